@@ -1,0 +1,1 @@
+"""skroll: steady-state rolling contact of viscoelastic solid-rubber tires."""
