@@ -1,0 +1,315 @@
+"""Scenes: the input of a skroll computation, as plain nested dicts.
+
+A scene is ``{section: {key: value}}``, e.g. ``scene["tire"]["outer_radius"]``.
+Units everywhere: mm, N, MPa, s, rad (see MODEL.md).  Every field is declared
+once, in :data:`SCHEMA`; defaults, validation and the comments written by
+:func:`scene_to_toml` all derive from that table, so a new field is one new row.
+
+Each row of :data:`SCHEMA` holds
+
+- ``default``: the value of the paper's scene (MODEL.md §1);
+- ``type``: ``"float"``, ``"int"``, ``"bool"`` or a tuple of allowed strings;
+- optional bounds ``gt`` (>), ``ge`` (>=), ``lt`` (<), ``le`` (<=);
+- optional ``allow_inf``: a float field is finite unless this is true, and then
+  only +inf passes the bounds (the bounds still refuse -inf);
+- ``doc``: one line with the meaning and the units.
+
+Constraints that involve several fields are the functions in
+:data:`CROSS_CHECKS`.
+"""
+
+import difflib
+import json
+import math
+import numbers
+import operator
+import tomllib
+
+SCHEMA = {
+    "tire": {
+        "outer_radius": {"default": 312.8, "type": "float", "gt": 0, "doc": "R0, outer (tread) radius, mm"},
+        "inner_radius": {"default": 272.8, "type": "float", "gt": 0, "doc": "Ri, inner (rim) radius, mm"},
+        "tread_width": {"default": 149.0, "type": "float", "gt": 0, "doc": "H0, width at R0, mm"},
+        "base_width": {"default": 162.6, "type": "float", "gt": 0, "doc": "Hi, width at Ri, mm"},
+    },
+    "rubber": {
+        "bulk_modulus": {"default": 108.0, "type": "float", "gt": 0, "doc": "K, bulk modulus, MPa"},
+        "shear_modulus": {"default": 3.9, "type": "float", "ge": 0,
+                          "doc": "G, equilibrium shear modulus, MPa"},
+        "viscous_shear_modulus": {"default": 3.2, "type": "float", "ge": 0,
+                                  "doc": "G*, shear modulus of the viscous branch, MPa"},
+        "flow_exponent_m": {"default": 1.0, "type": "float", "ge": 0,
+                            "doc": "m, stress exponent of the flow law, 1"},
+        "flow_exponent_n": {"default": 1.0, "type": "float", "ge": 0,
+                            "doc": "n, stretch exponent of the flow law, 1"},
+        "b_over_omega": {"default": 0.147, "type": "float", "ge": 0,
+                         "doc": "B/omega of the flow law, MPa^-(m+1)"},
+        "epsilon0": {"default": 0.01, "type": "float", "gt": 0,
+                     "doc": "eps0 of the flow law (provisional, to be calibrated), 1"},
+    },
+    "drum": {
+        "radius": {"default": 1000.0, "type": "float", "gt": 0, "allow_inf": True,
+                   "doc": "Rd, drum radius (inf = flat road), mm"},
+    },
+    "operation": {
+        "load": {"default": 11500.0, "type": "float", "gt": 0, "doc": "F1, radial load on the axle, N"},
+        "speed_kmh": {"default": 60.0, "type": "float", "gt": 0, "doc": "V, drum surface speed, km/h"},
+    },
+    "contact": {
+        "normal_penalty": {"default": 2000.0, "type": "float", "gt": 0, "doc": "kn, normal penalty, MPa/mm"},
+        "tangential_penalty": {"default": 2000.0, "type": "float", "gt": 0,
+                               "doc": "kt, tangential penalty, MPa/mm"},
+        "static_tangential": {"default": "frictionless", "type": ("frictionless", "stick"),
+                              "doc": "tangential contact law of the immovable tire"},
+    },
+    "mesh": {
+        "phi_minus": {"default": -math.pi / 3, "type": "float", "ge": -math.pi, "lt": 0,
+                      "doc": "phi-, inlet end of the sector, rad"},
+        "phi_plus": {"default": math.pi / 3, "type": "float", "gt": 0, "le": math.pi,
+                     "doc": "phi+, outlet end of the sector, rad"},
+        "fine_half_angle": {"default": 0.3, "type": "float", "gt": 0,
+                            "doc": "a, half-angle of the uniformly fine zone around phi = 0, rad"},
+        "n_fine": {"default": 48, "type": "int", "ge": 1, "doc": "elements across the fine zone [-a, a]"},
+        "growth": {"default": 1.15, "type": "float", "ge": 1, "le": 2,
+                   "doc": "ratio of consecutive element sizes outside the fine zone, 1"},
+        "n_radial": {"default": 8, "type": "int", "ge": 1, "doc": "elements through the rubber thickness"},
+        "radial_ratio": {"default": 1.0, "type": "float", "gt": 0,
+                         "doc": "innermost over outermost radial element thickness"
+                                " (1 = uniform, > 1 grades toward the tread), 1"},
+        "n_axial": {"default": 6, "type": "int", "ge": 1, "doc": "elements across HALF the width"},
+        "half_model": {"default": True, "type": "bool", "doc": "model x3 >= 0 only, with u3 = 0 on x3 = 0"},
+        "plane_strain": {"default": False, "type": "bool", "doc": "one element layer, u3 = 0 everywhere"},
+        "quadrature": {"default": 2, "type": "int", "ge": 2, "le": 3,
+                       "doc": "Gauss points per direction (2 or 3)"},
+        "volumetric": {"default": "full", "type": ("full", "bbar"),
+                       "doc": "full integration or mean-dilatation B-bar"},
+    },
+    "static": {
+        "modulus": {"default": "relaxed", "type": ("relaxed", "instantaneous"),
+                    "doc": "shear modulus of the immovable tire: G (relaxed) or G + G* (instantaneous)"},
+        "load_steps": {"default": 4, "type": "int", "ge": 1,
+                       "doc": "load increments for the stick tangential law"},
+    },
+    "solver": {
+        "linear": {"default": "auto", "type": ("auto", "direct", "amg", "superlu"), "doc": "linear solver"},
+        "rtol": {"default": 1e-10, "type": "float", "gt": 0, "lt": 1e-3,
+                 "doc": "relative residual tolerance of a linear solve, 1"},
+        "max_cg_iterations": {"default": 2000, "type": "int", "ge": 1,
+                              "doc": "iteration cap of one CG solve"},
+        "max_iterations": {"default": 50, "type": "int", "ge": 1, "doc": "outer (active-set) iterations"},
+    },
+}
+
+_BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge),
+           ("lt", "<", operator.lt), ("le", "<=", operator.le))
+
+
+class SceneError(ValueError):
+    """A scene, scene file or override that cannot be used; the message names the field."""
+
+
+def _fmt(value):
+    """The value as TOML would write it (repr for anything TOML cannot hold)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        # repr is the shortest text that reads back to the same float; it
+        # spells the non-finite values inf, -inf and nan as TOML does.
+        return repr(float(value))
+    return repr(value)
+
+
+def _check_value(name, value, field):
+    """Check one value against its SCHEMA row; return it with ints promoted in float fields."""
+    kind = field["type"]
+    where = f"{name} = {_fmt(value)}"
+    if isinstance(kind, tuple):
+        if not isinstance(value, str) or value not in kind:
+            raise SceneError(f"{where}: must be one of {', '.join(map(_fmt, kind))}")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise SceneError(f"{where}: must be true or false")
+        return value
+    noun = "an integer" if kind == "int" else "a number"
+    # bool is an int subclass in Python, but true is never meant as 1.
+    if isinstance(value, bool):
+        raise SceneError(f"{where}: must be {noun}, not a boolean")
+    if not isinstance(value, numbers.Real):
+        raise SceneError(f"{where}: must be {noun}")
+    if kind == "int":
+        if not isinstance(value, numbers.Integral):
+            raise SceneError(f"{where}: must be an integer")
+        value = int(value)
+    else:
+        value = float(value)
+        # Report the value as resolved: an int 0 reads "0.0", as scene_to_toml writes it.
+        where = f"{name} = {_fmt(value)}"
+        if math.isnan(value):
+            raise SceneError(f"{where}: must be a number, not nan")
+        if math.isinf(value) and not field.get("allow_inf", False):
+            raise SceneError(f"{where}: must be finite")
+    bounds = [(symbol, holds, field[key]) for key, symbol, holds in _BOUNDS if key in field]
+    if not all(holds(value, bound) for _, holds, bound in bounds):
+        allowed = " and ".join(f"{symbol} {_fmt(bound)}" for symbol, _, bound in bounds)
+        raise SceneError(f"{where}: must be {allowed}")
+    return value
+
+
+def _rim_inside_tread(scene):
+    inner, outer = scene["tire"]["inner_radius"], scene["tire"]["outer_radius"]
+    if not inner < outer:
+        return f"tire.inner_radius = {_fmt(inner)}: must be < tire.outer_radius ({_fmt(outer)})"
+    return None
+
+
+def _some_shear_stiffness(scene):
+    # Either branch may vanish (purely elastic or purely viscous rubber), not both:
+    # with K alone the deviatoric part of the stiffness matrix is singular.
+    g, g_star = scene["rubber"]["shear_modulus"], scene["rubber"]["viscous_shear_modulus"]
+    if not g + g_star > 0:
+        return (f"rubber.shear_modulus + rubber.viscous_shear_modulus = {_fmt(g)} + {_fmt(g_star)}: "
+                "must be > 0")
+    return None
+
+
+def _fine_zone_inside_sector(scene):
+    mesh = scene["mesh"]
+    limit = min(-mesh["phi_minus"], mesh["phi_plus"])
+    if not mesh["fine_half_angle"] < limit:
+        return (f"mesh.fine_half_angle = {_fmt(mesh['fine_half_angle'])}: "
+                f"must be < min(-mesh.phi_minus, mesh.phi_plus) ({_fmt(limit)})")
+    return None
+
+
+def _half_model_needs_depth(scene):
+    if scene["mesh"]["half_model"] and scene["mesh"]["plane_strain"]:
+        return ("mesh.half_model = true: plane strain has no x3 symmetry to exploit: "
+                "set mesh.half_model = false (mesh.plane_strain = true)")
+    return None
+
+
+#: Checks that involve several fields; each takes a scene whose fields are all
+#: individually valid and returns an error message, or None if it holds.
+CROSS_CHECKS = [_rim_inside_tread, _some_shear_stiffness, _fine_zone_inside_sector, _half_model_needs_depth]
+
+
+def default_scene():
+    """A fresh copy of the paper's scene (MODEL.md §1), in the units of :data:`SCHEMA`."""
+    return {section: {key: field["default"] for key, field in fields.items()}
+            for section, fields in SCHEMA.items()}
+
+
+def validate(scene):
+    """Check a complete scene and return a resolved copy of it.
+
+    The copy has ints promoted to floats in float fields; the argument is not
+    modified.  Raises :class:`SceneError` on the first problem: an unknown,
+    missing or non-table section, an unknown or missing key, a value of the wrong
+    type, nan, an infinity where a finite number is needed, a value out of range,
+    or a failed cross-field check.
+    """
+    for section, table in scene.items():
+        if section not in SCHEMA:
+            # Name the first offending field too, so that a mistyped --set is recognised.
+            where = ""
+            if not isinstance(table, dict):
+                where = f"{section} = {_fmt(table)}: "
+            elif table:
+                key, value = next(iter(table.items()))
+                where = f"{section}.{key} = {_fmt(value)}: "
+            match = difflib.get_close_matches(section, list(SCHEMA), n=1)
+            hint = f" (did you mean [{match[0]}]?)" if match else ""
+            raise SceneError(f"{where}unknown section [{section}]{hint}; known sections: {', '.join(SCHEMA)}")
+    resolved = {}
+    for section, fields in SCHEMA.items():
+        if section not in scene:
+            raise SceneError(f"missing section [{section}]")
+        table = scene[section]
+        if not isinstance(table, dict):
+            raise SceneError(f"{section} = {_fmt(table)}: must be a table [{section}] of keys")
+        for key, value in table.items():
+            if key not in fields:
+                match = difflib.get_close_matches(key, list(fields), n=1)
+                hint = (f" (did you mean {section}.{match[0]}?)" if match
+                        else f"; known keys in [{section}]: {', '.join(fields)}")
+                raise SceneError(f"{section}.{key} = {_fmt(value)}: unknown key{hint}")
+        resolved[section] = {}
+        for key, field in fields.items():
+            if key not in table:
+                raise SceneError(f"{section}.{key}: missing (default {_fmt(field['default'])})")
+            resolved[section][key] = _check_value(f"{section}.{key}", table[key], field)
+    for check in CROSS_CHECKS:
+        message = check(resolved)
+        if message is not None:
+            raise SceneError(message)
+    return resolved
+
+
+def _parse_override(text):
+    """Split a --set string "section.key=value" into (section, key, value)."""
+    name, sep, raw = text.partition("=")
+    parts = name.strip().split(".")
+    if not sep or len(parts) != 2 or not all(parts):
+        raise SceneError(f"malformed override {_fmt(text)}: expected section.key=value")
+    raw = raw.strip()
+    try:
+        value = tomllib.loads("v = " + raw)["v"]
+    except tomllib.TOMLDecodeError:
+        # Not a TOML value: take the text itself, so that choices need no quotes
+        # on the command line (--set contact.static_tangential=stick).
+        value = raw
+    return parts[0], parts[1], value
+
+
+def load_scene(path=None, overrides=()):
+    """Resolve a scene: the defaults, then the TOML file at path, then overrides.
+
+    path : str or path-like, optional -- a TOML file of ``[section]`` tables.
+    overrides : iterable of str -- "section.key=value" (the CLI's --set), applied
+        in order; the value is read as a TOML value, or as a bare string if it is
+        not one.
+
+    Returns the validated scene (see :func:`validate`).  Raises
+    :class:`SceneError` on invalid TOML, a malformed override or an invalid scene.
+    """
+    scene = default_scene()
+    if path is not None:
+        with open(path, "rb") as file:
+            try:
+                data = tomllib.load(file)
+            except tomllib.TOMLDecodeError as exc:
+                raise SceneError(f"{path}: invalid TOML: {exc}") from exc
+        for section, table in data.items():
+            if isinstance(table, dict) and isinstance(scene.get(section), dict):
+                scene[section].update(table)
+            else:
+                # Unknown sections and non-tables are kept so that validate reports them.
+                scene[section] = table
+    for text in overrides:
+        section, key, value = _parse_override(text)
+        table = scene.setdefault(section, {})
+        # A section that the file made a non-table is left for validate to report.
+        if isinstance(table, dict):
+            table[key] = value
+    return validate(scene)
+
+
+def scene_to_toml(scene):
+    """The scene as TOML text, each field commented with its doc; load_scene reads it back unchanged.
+
+    The scene is validated first, so only a usable scene is ever written.  Floats
+    are written with repr (exact round trip; inf as ``inf``).
+    """
+    scene = validate(scene)
+    lines = []
+    for section, fields in SCHEMA.items():
+        lines.append(f"[{section}]")
+        for key, field in fields.items():
+            lines.append(f"{key} = {_fmt(scene[section][key])}  # {field['doc']}")
+        lines.append("")
+    return "\n".join(lines)
