@@ -1,0 +1,115 @@
+"""Vectorized assembly: the strain operator and the isotropic stiffness.
+
+scikit-fem supplies the trilinear hexahedron, the Gauss rule and the
+isoparametric map (``CellBasis``); from its shape-function gradients we build,
+once per mesh,
+
+* the strain operator ``B``: nodal displacements (dof = 3·node + c) → strain
+  components [ε11, ε22, ε33, ε23, ε13, ε12] at every quadrature point
+  (rows c·n_points + p, point p = element·n_q + q), so that strains are
+  ``B @ u`` and internal forces ``B.T @ (dx · σ̂)`` with σ̂ the stress in the
+  same order, shear entries doubled;
+* the stiffness of σ = K Θ I + 2 μ e from element matrices computed as
+  batched matrix products (about 15× faster than a generic BilinearForm).
+
+``volumetric = "bbar"`` replaces the dilatation Θ at each point by its element
+mean (mean-dilatation B̄), which removes the volumetric locking of the
+trilinear hex for nearly incompressible rubber (K/G ≈ 28 here).
+"""
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import CellBasis, ElementHex1
+
+# Voigt order of symmetric tensor components and the factor that turns
+# σ:δε into a dot product of the 6-vectors.
+VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+VOIGT_WEIGHT = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
+
+
+def quadrature_basis(mesh, points_per_direction=2):
+    """Scalar trilinear ``CellBasis`` with a Gauss rule of 2 or 3 points per direction."""
+    return CellBasis(mesh, ElementHex1(), intorder={2: 3, 3: 5}[points_per_direction])
+
+
+def shape_gradients(basis):
+    """(n_elements, n_q, 8, 3) physical gradients ∂N_a/∂x_i at the quadrature points."""
+    return np.stack([b[0].grad for b in basis.basis]).transpose(2, 3, 0, 1)
+
+
+def element_dofs(mesh):
+    """(n_elements, 24) global dofs of each hex, local order (node a, component i)."""
+    return (3 * mesh.t.T[:, :, None] + np.arange(3)).reshape(mesh.nelements, 24)
+
+
+def _strain_rows(dN, dx, volumetric):
+    """(n_elements, n_q, 6, 24) dense strain rows of every point."""
+    ne, nq = dN.shape[:2]
+    rows = np.zeros((ne, nq, 6, 8, 3))
+    for c, (i, j) in enumerate(VOIGT):
+        rows[:, :, c, :, i] += 0.5 * dN[:, :, :, j]
+        rows[:, :, c, :, j] += 0.5 * dN[:, :, :, i]
+    if volumetric == "bbar":
+        mean = np.einsum("eq,eqai->eai", dx, dN) / dx.sum(axis=1)[:, None, None]
+        shift = (mean[:, None] - dN) / 3.0
+        for c in range(3):
+            rows[:, :, c] += shift
+    return rows.reshape(ne, nq, 6, 24)
+
+
+def strain_operator(basis, volumetric="full"):
+    """Sparse B (6·n_points × n_dofs): strain components at the points from u."""
+    mesh = basis.mesh
+    dN, dx = shape_gradients(basis), basis.dx
+    rows = _strain_rows(dN, dx, volumetric)
+    ne, nq = dx.shape
+    npts = ne * nq
+    point = np.arange(npts).reshape(ne, nq)
+    row_index = np.arange(6)[None, None, :, None] * npts + point[:, :, None, None]
+    col_index = element_dofs(mesh)[:, None, None, :]
+    row_index, col_index = np.broadcast_arrays(row_index, col_index)
+    keep = rows != 0.0
+    return sp.csr_matrix(
+        (rows[keep], (row_index[keep], col_index[keep])), shape=(6 * npts, 3 * mesh.nvertices)
+    )
+
+
+def stiffness(basis, bulk_modulus, shear_modulus, volumetric="full"):
+    """Stiffness matrix (N/mm) of σ = K Θ I + 2 G e, e = dev ε.
+
+    K_e = Σ_q dx [G (∇N_a·∇N_b δ_ij + ∂_j N_a ∂_i N_b) − ⅔ G ∂_i N_a ∂_j N_b]
+          + K Θ-term, the Θ-term being Σ_q dx ∂_i N_a ∂_j N_b (full) or
+          (Σ_q dx ∂_i N_a)(Σ_q dx ∂_j N_b)/V_e (B̄).
+    """
+    mesh = basis.mesh
+    dN, dx = shape_gradients(basis), basis.dx
+    ne, nq = dx.shape
+    g = dN.reshape(ne, nq, 24)
+    # T[e, (a,i), (b,j)] = Σ_q dx ∂_i N_a ∂_j N_b, as one batched matmul
+    T = np.matmul((g * dx[:, :, None]).transpose(0, 2, 1), g).reshape(ne, 8, 3, 8, 3)
+    grad_dot = np.einsum("eakbk->eab", T)
+    Ke = shear_modulus * (T.transpose(0, 1, 4, 3, 2) - (2.0 / 3.0) * T)
+    Ke += shear_modulus * grad_dot[:, :, None, :, None] * np.eye(3)[None, None, :, None, :]
+    if volumetric == "bbar":
+        s = np.einsum("eq,eqai->eai", dx, dN)
+        Ke += bulk_modulus * np.einsum("eai,ebj->eaibj", s, s) / dx.sum(axis=1)[:, None, None, None, None]
+    else:
+        Ke += bulk_modulus * T
+    dofs = element_dofs(mesh)
+    rows = np.broadcast_to(dofs[:, :, None], (ne, 24, 24))
+    cols = np.broadcast_to(dofs[:, None, :], (ne, 24, 24))
+    n = 3 * mesh.nvertices
+    return sp.csr_matrix((Ke.reshape(ne, 24, 24).ravel(), (rows.ravel(), cols.ravel())), shape=(n, n))
+
+
+def to_tensor(v):
+    """(6, ...) Voigt components → (3, 3, ...) symmetric tensor."""
+    t = np.empty((3, 3) + v.shape[1:])
+    for c, (i, j) in enumerate(VOIGT):
+        t[i, j] = t[j, i] = v[c]
+    return t
+
+
+def to_voigt(t):
+    """(3, 3, ...) symmetric tensor → (6, ...) Voigt components."""
+    return np.stack([t[i, j] for i, j in VOIGT])

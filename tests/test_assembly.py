@@ -1,0 +1,65 @@
+"""Strain operator and stiffness: patch test, consistency, rigid-body modes."""
+
+import numpy as np
+import pytest
+from skfem import MeshHex
+
+from skroll.assembly import VOIGT, VOIGT_WEIGHT, quadrature_basis, stiffness, strain_operator, to_tensor, to_voigt
+from skroll.mesh import build_mesh
+from skroll.scene import load_scene
+
+
+@pytest.fixture(scope="module")
+def distorted():
+    """A coarse half-model sector whose interior nodes are moved at random."""
+    sc = load_scene(overrides=["mesh.n_fine=6", "mesh.n_radial=3", "mesh.n_axial=3", "mesh.growth=1.5"])
+    sm = build_mesh(sc)
+    p = sm.mesh.p.copy()
+    rng = np.random.default_rng(1)
+    h = 3.0  # well below the smallest element size (≈ 13 mm)
+    p += rng.uniform(-h, h, p.shape)
+    return MeshHex(p, sm.mesh.t)
+
+
+@pytest.mark.parametrize("volumetric", ["full", "bbar"])
+@pytest.mark.parametrize("points", [2, 3])
+def test_patch_linear_field_gives_exact_uniform_strain(distorted, volumetric, points):
+    basis = quadrature_basis(distorted, points)
+    B = strain_operator(basis, volumetric)
+    rng = np.random.default_rng(2)
+    grad = rng.normal(size=(3, 3)) * 1e-2
+    u = (grad @ distorted.p + rng.normal(size=(3, 1))).T.ravel()
+    eps = (B @ u).reshape(6, -1)
+    exact = to_voigt(0.5 * (grad + grad.T))
+    assert np.abs(eps - exact[:, None]).max() < 1e-12
+
+
+@pytest.mark.parametrize("volumetric", ["full", "bbar"])
+def test_stiffness_equals_strain_operator_product(distorted, volumetric):
+    """K u = Bᵀ (dx · σ̂(B u)): two independent assemblies of the same form."""
+    K_mod, G = 108.0, 3.9
+    basis = quadrature_basis(distorted, 2)
+    B = strain_operator(basis, volumetric)
+    K = stiffness(basis, K_mod, G, volumetric)
+    u = np.random.default_rng(3).normal(size=K.shape[0])
+    eps = to_tensor((B @ u).reshape(6, -1))
+    theta = np.trace(eps)
+    sigma = K_mod * theta * np.eye(3)[:, :, None] + 2 * G * (eps - theta * np.eye(3)[:, :, None] / 3)
+    f = B.T @ (to_voigt(sigma) * VOIGT_WEIGHT[:, None] * basis.dx.ravel()).ravel()
+    assert np.allclose(K @ u, f, rtol=1e-10, atol=1e-10 * np.abs(f).max())
+    assert abs(K - K.T).max() < 1e-10 * abs(K).max()
+
+
+def test_rigid_motion_has_no_strain_energy(distorted):
+    basis = quadrature_basis(distorted, 2)
+    K = stiffness(basis, 108.0, 3.9)
+    W = np.array([[0, -1, 2], [1, 0, -0.5], [-2, 0.5, 0]]) * 1e-3  # skew: infinitesimal rotation
+    u = (W @ distorted.p + np.array([[1.0], [2.0], [3.0]])).T.ravel()
+    assert np.abs(K @ u).max() < 1e-10 * abs(K).max()
+
+
+def test_voigt_round_trip():
+    t = np.random.default_rng(4).normal(size=(3, 3, 5))
+    t = t + t.transpose(1, 0, 2)
+    assert np.allclose(to_tensor(to_voigt(t)), t)
+    assert [VOIGT[c] for c in range(3)] == [(0, 0), (1, 1), (2, 2)]
