@@ -65,13 +65,13 @@ def constrain(A, fixed):
     return (free @ A @ free + sp.diags(fixed.astype(float))).tocsr()
 
 
-def discretize(scene):
-    """Build the mesh, bases and contact operators of a validated scene."""
+def discretize(scene, sector=None):
+    """Build the mesh (unless given), bases and contact operators of a validated scene."""
     t = time.perf_counter()
-    sector = build_mesh(scene)
+    sector = sector or build_mesh(scene)
     m = scene["mesh"]
     basis = quadrature_basis(sector.mesh, m["quadrature"])
-    surface = tread_surface(sector, m["quadrature"])
+    surface = tread_surface(sector, m["quadrature"], scene["contact"]["quadrature"])
     free = sp.diags((~sector.fixed).astype(float))
     interpolation = (surface.interpolation @ free).tocsr()
     normal = normal_operator(interpolation, surface.x[1], scene["drum"]["radius"]).tocsr()

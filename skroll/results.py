@@ -64,9 +64,15 @@ def nodal_pressure(disc, pressure):
 
 def central_line_values(disc, values):
     """(x2, values at x3 = 0) extrapolated from the two point lines nearest x3 = 0."""
+    values = values.reshape(disc.surface.weight.shape)
+    if disc.sector.plane_strain:  # the solution does not depend on x3
+        return disc.surface.x[1][0], values[0]
     x3 = disc.surface.x[2][:, 0]
+    on_plane = np.flatnonzero(np.abs(x3) < 1e-9)
+    if on_plane.size:  # nodal rule: a line of points lies on x3 = 0
+        return disc.surface.x[1][on_plane[0]], values[on_plane[0]]
     order = np.flatnonzero(x3 > 0)[np.argsort(x3[x3 > 0])][:2]
-    (d1, d2), (v1, v2) = x3[order], values.reshape(disc.surface.weight.shape)[order]
+    (d1, d2), (v1, v2) = x3[order], values[order]
     return disc.surface.x[1][order[0]], (v1 * d2**2 - v2 * d1**2) / (d2**2 - d1**2)
 
 

@@ -59,6 +59,8 @@ SCHEMA = {
         "normal_penalty": {"default": 2000.0, "type": "float", "gt": 0, "doc": "kn, normal penalty, MPa/mm"},
         "tangential_penalty": {"default": 2000.0, "type": "float", "gt": 0,
                                "doc": "kt, tangential penalty, MPa/mm"},
+        "quadrature": {"default": "nodal", "type": ("nodal", "gauss"),
+                       "doc": "contact points: tread nodes (lumped areas) or facet Gauss points"},
         "static_tangential": {"default": "frictionless", "type": ("frictionless", "stick"),
                               "doc": "tangential contact law of the immovable tire"},
     },
@@ -97,6 +99,17 @@ SCHEMA = {
         "max_cg_iterations": {"default": 2000, "type": "int", "ge": 1,
                               "doc": "iteration cap of one CG solve"},
         "max_iterations": {"default": 50, "type": "int", "ge": 1, "doc": "outer (active-set) iterations"},
+    },
+    "rolling": {
+        "integrator": {"default": "implicit", "type": ("implicit", "rk4"),
+                       "doc": "row integrator of the viscous strain (rk4 = the paper's scheme)"},
+        "tolerance": {"default": 1e-8, "type": "float", "gt": 0, "lt": 1e-2,
+                      "doc": "convergence: relative displacement change per iteration, 1"},
+        "max_iterations": {"default": 80, "type": "int", "ge": 1, "doc": "outer fixed-point iterations"},
+        "anderson_depth": {"default": 6, "type": "int", "ge": 0,
+                           "doc": "iterates kept by the Anderson acceleration (0 = plain fixed point)"},
+        "keep_unconverged": {"default": False, "type": "bool",
+                             "doc": "write results marked converged = false instead of stopping with an error"},
     },
 }
 

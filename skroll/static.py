@@ -56,16 +56,18 @@ def solve_static(scene, disc=None):
     anchor = np.full((2, n), np.nan)  # tangential displacement (u2, u3) at first touch
     u = np.zeros(disc.n_dofs)
     approach = 0.0
-    converged = False
+    converged, reason = False, None
     for step in range(1, steps + 1):
         u_prev = u
-        u, approach, active, converged = _active_set_loop(disc, K, target * step / steps, anchor, stick, stats)
+        u, approach, active, reason = _active_set_loop(disc, K, target * step / steps, anchor, stick, stats)
         if stick:
             touched = active & np.isnan(anchor[0])
             tangential = (disc.interpolation @ u_prev).reshape(3, n)[1:]
             anchor[:, touched] = tangential[:, touched]
             anchor[:, ~active] = np.nan
+        converged = reason is None
         if not converged:
+            log.warning("static solve not converged: %s", reason)
             break
     overlap = initial_penetration(disc.surface.x[1].ravel(), approach, scene["tire"]["outer_radius"],
                                   scene["drum"]["radius"]) - disc.normal @ u
@@ -77,6 +79,7 @@ def solve_static(scene, disc=None):
     summary = {
         "mode": "static",
         "converged": bool(converged),
+        **({} if converged else {"reason": reason}),
         "load_N": disc.mirror * float(np.dot(disc.surface.weight.ravel(), pressure)),
         "approach_mm": float(approach),
         "contact": contact_measures,
@@ -126,14 +129,14 @@ def _active_set_loop(disc, K, target, anchor, stick, stats):
         log.info("active set %2d: u0 = %.6f mm, contact points %d, changes %d", it, approach,
                  int(new_active.sum()), changes)
         if changes == 0:
-            return u, approach, active, True
+            return u, approach, active, None
         key = new_active.tobytes()
         if key in history:
-            log.warning("active set cycles; stopping")
-            return u, approach, active, False
+            return u, approach, active, f"the active set cycles (iteration {it}, {changes} points flip)"
         history.add(key)
         active = new_active
-    return u, approach, active, False
+    return u, approach, active, (f"the active set still changed by {changes} points after "
+                                 f"solver.max_iterations = {solver_opts['max_iterations']} iterations")
 
 
 def _account(stats, solve):

@@ -39,8 +39,17 @@ def gauss_rule(n):
     return 0.5 * (s + 1.0), 0.5 * w
 
 
-def tread_surface(sector, points_per_direction=2):
-    """Quadrature points of the tread facets of a ``SectorMesh``."""
+def tread_surface(sector, points_per_direction=2, rule="gauss"):
+    """Quadrature points of the tread facets of a ``SectorMesh``.
+
+    ``rule = "gauss"``: n×n Gauss points per facet.  ``rule = "nodal"``: the
+    tread nodes themselves, each weighted by its lumped share of the facet
+    areas (the trapezoidal rule): one contact constraint per node, which
+    avoids the pressure oscillation of over-constrained Gauss-point penalty
+    contact when kn·h is large compared with the modulus.
+    """
+    if rule == "nodal":
+        return _nodal_surface(sector, tread_surface(sector, points_per_direction))
     nr, nphi, nz = sector.shape
     p = sector.mesh.p
     ip, iz = np.meshgrid(np.arange(nphi), np.arange(nz), indexing="ij")
@@ -73,3 +82,18 @@ def tread_surface(sector, points_per_direction=2):
     vals = np.tile(shape.ravel(), 3)
     interpolation = sp.csr_matrix((vals, (rows, cols)), shape=(3 * npts, 3 * sector.mesh.nvertices))
     return TreadSurface(x, weight, interpolation)
+
+
+def _nodal_surface(sector, gauss):
+    """Tread nodes as quadrature points, weights lumped from a Gauss rule."""
+    nr, nphi, nz = sector.shape
+    ip, iz = np.meshgrid(np.arange(nphi + 1), np.arange(nz + 1), indexing="ij")
+    node = sector.node(nr, ip, iz).T  # (lines = iz, along = iφ)
+    n = gauss.n_points
+    lumped = gauss.interpolation[:n, 0::3].T @ gauss.weight.ravel()
+    weight = lumped[node]
+    npts = node.size
+    rows = np.concatenate([c * npts + np.arange(npts) for c in range(3)])
+    cols = np.concatenate([3 * node.ravel() + c for c in range(3)])
+    interpolation = sp.csr_matrix((np.ones(3 * npts), (rows, cols)), shape=(3 * npts, 3 * sector.mesh.nvertices))
+    return TreadSurface(sector.mesh.p[:, node], weight, interpolation)

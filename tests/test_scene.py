@@ -193,8 +193,8 @@ def test_unknown_section(tmp_path):
     with raises("tyre.outer_radius = 300.0", "unknown section [tyre]", "did you mean [tire]?",
                 "known sections: tire, rubber"):
         load_scene(path)
-    with raises("rolling.slip = 0.1", "unknown section [rolling]"):
-        load_scene(overrides=["rolling.slip=0.1"])
+    with raises("roling.slip = 0.1", "unknown section [roling]"):
+        load_scene(overrides=["roling.slip=0.1"])
 
 
 @pytest.mark.parametrize("text, fragments", [
