@@ -15,7 +15,16 @@ def _static(scene):
     return solve_static(scene)
 
 
-COMMANDS = {"static": (_static, "static footprint of the immovable tire pressed on the drum")}
+def _roll(scene):
+    from .rolling import solve_rolling
+
+    return solve_rolling(scene)
+
+
+COMMANDS = {
+    "static": (_static, "static footprint of the immovable tire pressed on the drum"),
+    "roll": (_roll, "free steady rolling on the drum: contact, rolling resistance, heat source"),
+}
 
 
 def _summary_lines(result):
@@ -32,6 +41,18 @@ def _summary_lines(result):
         f"  solver             {s['solver']['iterations']} iterations, {s['solver']['linear_solves']} linear solves, "
         f"{s['solver']['wall_time_s']:.2f} s, {s['solver']['peak_memory_mb']:.0f} MB peak",
     ]
+    if "rolling" in s:
+        r = s["rolling"]
+        lines += [
+            f"  rolling resistance {r['rolling_resistance_N']:.5g} N (dissipation), "
+            f"{r['rolling_resistance_drum_N']:.5g} N (drum torque), F_R/F1 = {r['coefficient']:.5f}",
+            f"  energy balance     {100 * r['energy_balance_error']:.2f} % residual, "
+            f"stored energy out {r['energy_out_N']:.3g} N",
+            f"  slip               {r['slip_mm_per_rad']:.4g} mm/rad, omega {r['omega_rad_s']:.4g} rad/s, "
+            f"power {r['dissipated_power_W']:.4g} W ({r['integrator']})",
+        ]
+        if r["rk4_stability_exceeded"]:
+            lines.append("  WARNING            rk4 steps exceeded their stability limit: the result may be wrong")
     return lines
 
 
@@ -58,6 +79,10 @@ def main(argv=None):
         return 2
     except (FileNotFoundError, RuntimeError) as err:
         print(f"skroll: error: {err}", file=sys.stderr)
+        for h in getattr(err, "history", [])[-5:]:
+            print(f"  iteration {h['iteration']}: displacement change {h['displacement_change']:.2e}, "
+                  f"|F1 - target| {abs(h['load_error_N']):.2e} N, |M_t| {abs(h['axle_torque_Nmm']):.2e} Nmm",
+                  file=sys.stderr)
         return 1
     from .results import write_results
 

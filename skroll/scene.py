@@ -83,8 +83,8 @@ SCHEMA = {
         "plane_strain": {"default": False, "type": "bool", "doc": "one element layer, u3 = 0 everywhere"},
         "quadrature": {"default": 2, "type": "int", "ge": 2, "le": 3,
                        "doc": "Gauss points per direction (2 or 3)"},
-        "volumetric": {"default": "full", "type": ("full", "bbar"),
-                       "doc": "full integration or mean-dilatation B-bar"},
+        "volumetric": {"default": "bbar", "type": ("bbar", "full"),
+                       "doc": "mean-dilatation B-bar (no volumetric locking) or full integration (the paper's)"},
     },
     "static": {
         "modulus": {"default": "relaxed", "type": ("relaxed", "instantaneous"),
