@@ -1,0 +1,340 @@
+"""Upwind march of the viscous strain along point rows (MODEL §4).
+
+Along a point row with angles φ_k (rad), deviatoric strains e_k (cylindrical
+components) and steps h_k = φ_k − φ_(k−1), the viscous strain obeys
+
+    de^v/dφ = f̃ S^v = a (e(φ) − e^v),   a = 2 G* f̃ (rad^-1),
+
+with e linear between consecutive points and a fictitious first point one
+step before φ_0 where e = e^v = 0.
+
+Two-coordinate form.  The rate is parallel to e(φ) − e^v, and over step k
+e(φ) − e^v_(k−1) lies in span{d = e_(k−1) − e^v_(k−1), Δ = e_k − e_(k−1)}.
+Hence every Runge–Kutta stage of the step is e^v_(k−1) + α d + β Δ, and
+
+    dα/dφ = a (1 − α),   dβ/dφ = a (c − β),   c = (φ − φ_(k−1))/h_k,
+
+where a depends on (α, β, c) only through |e − e^v|² and |e^v|², quadratic
+forms in the products d:d, d:Δ, Δ:Δ, e:e, e:d, e:Δ (e = e_(k−1)).  The step
+ends on e_k − e^v_k = p d + q Δ, from which d:d, e:e and e:d of the next step
+follow; each step thus costs three double-dot products and a few 6-vector
+operations, and the stages work on per-point scalars.  The result is the
+same Runge–Kutta step as on the six components (equal to rounding, see the
+tests).
+
+Integrators.
+
+* ``"rk4"``: the paper's scheme, one classical RK4 step per point step.  Its
+  stability interval on the negative real axis ends at h λ = 2.785, λ the
+  stiffness of the flow (``material.flow_stiffness``).  Past it the march may
+  settle on a wrong answer rather than overflow, so the march reports
+  max h λ and warns when it exceeds the limit.
+* ``"implicit"`` (default): one step of ESDIRK4(3)6L[2]SA (Kennedy & Carpenter,
+  NASA/TM-2016-219173, Table 16) per point step: order 4, stage order 2,
+  L-stable, stiffly accurate, explicit first stage.  Each implicit stage
+  Y = B + γh F(Y) is a return map: with T = e(c) − B the residual stress
+  direction is fixed, e(c) − Y = x T, and x ∈ (0, 1] solves the scalar
+  equation x (1 + γ h a(x)) = 1, by a bracketed Newton iteration per point.
+
+Why this integrator.  Relative max error of e^v along a row against
+solve_ivp(Radau, rtol 1e-10) on the same piecewise-linear strain, for the
+representative history e = A exp(−(φ/0.1)²), |A| = 0.03, φ ∈ [−π/3, π/3]
+(tests/test_rows.py; h λ is the largest step stiffness met):
+
+=============================  ============  ============  ==============
+case                           h = 0.02      h = 0.01      h = 0.005
+=============================  ============  ============  ==============
+ε0 = 0.01, rk4 (h λ ≤ 0.47)    1.6e-4        4.8e-6        3.4e-6
+ε0 = 0.01, implicit            4.8e-5        1.2e-6        4.5e-7
+ε0 = 1e-4, rk4                 1.9e+1        3.7e-3        5.9e-5
+ε0 = 1e-4, implicit (h λ 4.6)  3.7e-4        6.9e-5        2.3e-6
+=============================  ============  ============  ==============
+
+The errors at h ≤ 0.01 are limited by the kink of σ_v^m S^v where S^v
+changes sign; on a strain path that keeps S^v away from 0 both integrators
+converge at order 4 (observed 4.1 for rk4, 3.9 for implicit; linear Maxwell
+flow: 4.2 and 4.0).  The two agree to 1.2e-4 at h = 0.02 and 5e-6 at
+h = 0.01.  In prototypes on the same cases, SDIRK2 and TR-BDF2 erred by
+1e-3 at h = 0.01 and ESDIRK3 by 6e-5; the Hairer–Wanner SDIRK4 (stage order
+1, also 5 implicit stages) was 1.4–8× less accurate than this stage-order-2
+ESDIRK4 at h = 0.01–0.02; 3-stage Radau IIA was as accurate but couples its
+stages, which loses the scalar return map of each stage.  The Newton iteration
+takes 1–3 sweeps per stage (6 at h λ ≈ 260), starting from
+x = 1/(1 + γ h a) with a from the previous stage.
+
+Cost: one march over 50 000 rows × 200 steps of the default scene
+(``python tests/test_rows.py``: e stored φ-major, ``out`` reused) takes
+1.6–1.9 s CPU with rk4 and 3.8–4.3 s CPU with implicit on the 2-core test
+machine (wall 1.7–3.0 s and 3.9–6.7 s while other jobs shared the cores);
+the implicit march adds 5 stages × 1.6 Newton sweeps of ~45 scalar array
+operations per step, and at the same steps it is 3–4× more accurate (table).
+Rows are independent: a caller may split them across processes.
+"""
+
+import logging
+
+import numpy as np
+
+from skroll import material
+
+log = logging.getLogger("skroll")
+
+# Root of z + z²/2 + z³/6 + z⁴/24 = 0: RK4 amplifies e^(−h λ) modes past h λ ≈ 2.7853.
+RK4_STABILITY_LIMIT = 2.7853
+
+
+def _esdirk4_table():
+    """(A, c) of ESDIRK4(3)6L[2]SA (Kennedy & Carpenter 2016, Table 16); b = last row of A."""
+    r2 = np.sqrt(2.0)
+    g = 0.25
+    c = np.array([0.0, 2 * g, (2 - r2) / 4, 5 / 8, 26 / 25, 1.0])
+    A = np.zeros((6, 6))
+    A[1, :2] = g
+    A[2, 1] = (1 - r2) / 8
+    A[3, 1:3] = (5 - 7 * r2) / 64, 7 * (1 + r2) / 32
+    A[4, 1:4] = (-13796 - 54539 * r2) / 125000, (506605 + 132109 * r2) / 437500, 166 * (-97 + 376 * r2) / 109375
+    A[5, 1:5] = ((1181 - 987 * r2) / 13782, 47 * (-267 + 1783 * r2) / 273343,
+                 -16 * (-22922 + 3525 * r2) / 571953, -15625 * (97 + 376 * r2) / 90749876)
+    for i in range(2, 6):
+        A[i, i] = g
+    # the first column makes each row sum to its node c_i
+    A[1:, 0] = c[1:] - A[1:, 1:].sum(axis=1)
+    return A, c
+
+
+ESDIRK4_A, ESDIRK4_C = _esdirk4_table()
+
+
+def _rotate(v, angle):
+    """Components Qᵀ T Q of the (6, ...) tensor T in the basis turned by ``angle`` about x3."""
+    c, s = np.cos(angle), np.sin(angle)
+    t11, t22, t33, t23, t13, t12 = v
+    return np.stack([
+        c * c * t11 + 2 * c * s * t12 + s * s * t22,
+        s * s * t11 - 2 * c * s * t12 + c * c * t22,
+        t33 + 0.0 * c,  # broadcast like the other components
+        c * t23 - s * t13,
+        c * t13 + s * t23,
+        c * s * (t22 - t11) + (c * c - s * s) * t12,
+    ])
+
+
+def to_cylindrical(v, phi):
+    """Cartesian → cylindrical (r, φ, 3) components of (6, ...) tensors at angles ``phi``: Qᵀ T Q.
+
+    Q = [e_r e_φ e_3], e_r = (cos φ, sin φ, 0), e_φ = (−sin φ, cos φ, 0); ``phi``
+    broadcasts against v[0].
+    """
+    return _rotate(v, phi)
+
+
+def to_cartesian(v, phi):
+    """Cylindrical (r, φ, 3) → Cartesian components of (6, ...) tensors at angles ``phi``: Q T Qᵀ."""
+    return _rotate(v, -np.asarray(phi))
+
+
+def _constants(rubber):
+    """(2G*, B/ω, m, n, ε0) of the flow law."""
+    return (2.0 * rubber["viscous_shear_modulus"], rubber["b_over_omega"], rubber["flow_exponent_m"],
+            rubber["flow_exponent_n"], rubber["epsilon0"])
+
+
+def _norm2(frame, p, q):
+    """|p d + q Δ|², clipped at 0 against rounding."""
+    dd, dD, DD = frame[:3]
+    return np.maximum(p * (p * dd + 2.0 * q * dD) + q * q * DD, 0.0)
+
+
+def _strain_products(frame, c):
+    """(|E|², E:d, E:Δ) of the strain E = e(c) = e_(k−1) + c Δ."""
+    dd, dD, DD, ee, ed, eD = frame
+    return ee + c * (2.0 * eD + c * DD), ed + c * dD, eD + c * DD
+
+
+def _rate_factor(frame, p, q, c, law):
+    """a = 2 G* f̃ at strain e(c) and viscous strain e(c) − (p d + q Δ)."""
+    g2, b, m, n, eps0 = law
+    D2 = _norm2(frame, p, q)
+    EE, Ed, ED = _strain_products(frame, c)
+    excess = material.stretch_excess(EE - 2.0 * (p * Ed + q * ED) + D2)
+    return g2 * material.flow_law(g2 * np.sqrt(1.5 * D2), excess, b, m, n, eps0)
+
+
+def _rk4_step(frame, a0, h, law, newton):
+    """Classical RK4 on (α, β): k1 at (e^v_(k−1), e_(k−1)), k2, k3 at e_mid, k4 at e_k.
+
+    A stage e^v_(k−1) + α d + β Δ at node c has e(c) − e^v = (1 − α) d + (c − β) Δ,
+    and the slope (dα/dφ, dβ/dφ) = a (1 − α, c − β).
+    """
+    k1a, k1b = a0, 0.0
+    a2, b2 = 0.5 * h * k1a, 0.5 * h * k1b
+    f2 = _rate_factor(frame, 1.0 - a2, 0.5 - b2, 0.5, law)
+    k2a, k2b = f2 * (1.0 - a2), f2 * (0.5 - b2)
+    a3, b3 = 0.5 * h * k2a, 0.5 * h * k2b
+    f3 = _rate_factor(frame, 1.0 - a3, 0.5 - b3, 0.5, law)
+    k3a, k3b = f3 * (1.0 - a3), f3 * (0.5 - b3)
+    a4, b4 = h * k3a, h * k3b
+    f4 = _rate_factor(frame, 1.0 - a4, 1.0 - b4, 1.0, law)
+    k4a, k4b = f4 * (1.0 - a4), f4 * (1.0 - b4)
+    alpha = h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+    beta = h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
+    return 1.0 - alpha, 1.0 - beta, [], True
+
+
+def _implicit_stage(frame, t0, t1, c, kappa, a_guess, law, tol, max_iter):
+    """Solve the stage Y = B + κ F(Y) as e(c) − Y = x T, T = e(c) − B = t0 d + t1 Δ.
+
+    g(x) = x (1 + κ a(x)) − 1 = 0 with a(x) = 2 G* (B/ω) (x σ_T)^m / (λ_ch(x) − 1 + ε0)^n,
+    σ_T = 2 G* sqrt(3/2 |T|²) and |Y(x)|² = |E|² − 2 x E:T + x² |T|² (E = e(c));
+    g(0) = −1 and g(1) ≥ 0, so a root lies in (0, 1].  Newton steps that leave
+    the bracket [lo, hi] are replaced by bisection, which keeps the iteration
+    safe where λ_ch hardening makes g non-monotone.  Returns (x, a at the
+    last iterate, sweeps, converged).
+    """
+    g2, b, m, n, eps0 = law
+    T2 = _norm2(frame, t0, t1)
+    EE, Ed, ED = _strain_products(frame, c)
+    ET = t0 * Ed + t1 * ED
+    two_ET = 2.0 * ET
+    sigma_T = g2 * np.sqrt(1.5 * T2)
+    x = 1.0 / (1.0 + kappa * a_guess)
+    lo, hi = 0.0, 1.0
+    for sweep in range(1, max_iter + 1):
+        xT2 = x * T2
+        excess = material.stretch_excess(EE + x * (xT2 - two_ET))
+        kappa_a = kappa * material.flow_law(x * sigma_T, excess, g2 * b, m, n, eps0)
+        g = x + x * kappa_a - 1.0
+        # bracket the root without branches: g(x) < 0 puts it above x, else below
+        below = g < 0.0
+        lo, hi = np.maximum(lo, x * below), np.minimum(hi, np.maximum(x, below))
+        # x dlog a/dx = m − n x (dλ_ch/dx)/(λ_ch − 1 + ε0), dλ_ch/dx = (x|T|² − E:T)/(3 λ_ch)
+        x_dlog_a = m - n / 3.0 * x * (xT2 - ET) / ((1.0 + excess) * (excess + eps0))
+        dx = g / (1.0 + kappa_a * (1.0 + x_dlog_a))
+        x_new = x - dx
+        outside = (x_new <= lo) | (x_new > hi)
+        if outside.any():
+            x_new = np.where(outside, 0.5 * (lo + hi), x_new)
+        # quadratic convergence: a relative step below tol leaves an error of order tol²
+        done = (np.abs(dx) / x).max() <= tol
+        x = x_new
+        if done:
+            return x, kappa_a / kappa, sweep, True
+    return x, kappa_a / kappa, max_iter, False
+
+
+def _esdirk4_step(frame, a0, h, law, newton):
+    """One ESDIRK4(3)6L[2]SA step; returns (p, q, Newton sweeps of each stage, converged)."""
+    A, c = ESDIRK4_A, ESDIRK4_C
+    kappa = A[1, 1] * h
+    # stage slopes (dα/dφ, dβ/dφ) of the stages e^v_(k−1) + α d + β Δ
+    slope_a, slope_b = np.empty((6,) + np.shape(a0)), np.empty((6,) + np.shape(a0))
+    slope_a[0], slope_b[0] = a0, 0.0
+    a, sweeps, converged = a0, [], True
+    for i in range(1, 6):
+        t0 = 1.0 - h * (A[i, :i] @ slope_a[:i])
+        t1 = c[i] - h * (A[i, :i] @ slope_b[:i])
+        x, a, n, ok = _implicit_stage(frame, t0, t1, c[i], kappa, a, law, *newton)
+        sweeps.append(n)
+        converged &= ok
+        # the slope from the stage equation, (Y − B)/κ = (1 − x) T/κ: no product with a stiff a
+        slope_a[i], slope_b[i] = (1.0 - x) / kappa * t0, (1.0 - x) / kappa * t1
+    # stiffly accurate: the step ends on the last stage (c = 1), e_k − e^v_k = x T
+    return x * t0, x * t1, sweeps, converged
+
+
+_STEPS = {"rk4": _rk4_step, "implicit": _esdirk4_step}
+
+
+def _point_flow(dd, ee, ed, law, rubber):
+    """(a, λ) at a point from d:d, e:e, e:d with d = e − e^v."""
+    g2, b, m, n, eps0 = law
+    excess = material.stretch_excess(ee - 2.0 * ed + dd)
+    f = material.flow_law(g2 * np.sqrt(1.5 * dd), excess, b, m, n, eps0)
+    return g2 * f, material.flow_stiffness(f, excess, g2 * (ed - dd), rubber)
+
+
+def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_newton=50):
+    """Viscous strain e^v at the points of each row by an upwind march in φ.
+
+    e: (6, n_rows, n_phi) deviatoric strain, cylindrical components; phi:
+    (n_rows, n_phi) the points' angles (rad), strictly increasing along each
+    row, n_phi ≥ 2; rubber: the scene's rubber table.  ``integrator`` is
+    "implicit" (ESDIRK4, the default) or "rk4" (the paper's scheme).  ``out``
+    is an optional (6, n_rows, n_phi) array to write e^v into, typically the
+    ev of the previous call: a fresh result costs the page faults of
+    48·n_rows·n_phi bytes.  The Newton iteration of the implicit stages stops
+    at a relative step below ``newton_tol``.
+
+    The march reads e[:, :, k] and writes ev[:, :, k] once per step, so a
+    φ-major memory layout (that of the returned ev) makes both contiguous.
+
+    Returns (ev, info): ev (6, n_rows, n_phi) (``out`` if given, else a view
+    of a φ-major array); info has
+
+    * integrator;
+    * max_step_stiffness: max over steps and rows of h_k max(λ_(k−1), λ_k),
+      λ the flow stiffness (``material.flow_stiffness``) at the points;
+    * rk4_stability_exceeded: max_step_stiffness > RK4_STABILITY_LIMIT, i.e.
+      an RK4 march on these steps is (or would be) unstable somewhere —
+      warned about through the "skroll" logger when integrator is "rk4";
+    * rows_beyond_rk4_limit: how many rows have such a step;
+    * newton_sweeps, max_newton_sweeps, newton_converged: Newton sweeps
+      in total and in the worst stage (0, 0, True for rk4).
+    """
+    if integrator not in _STEPS:
+        raise ValueError(f"integrator must be one of {sorted(_STEPS)}, got {integrator!r}")
+    e, phi = np.asarray(e, dtype=float), np.asarray(phi, dtype=float)
+    n_rows, n_phi = phi.shape
+    if e.shape != (6, n_rows, n_phi) or n_phi < 2:
+        raise ValueError(f"e must be (6, n_rows, n_phi) with n_phi >= 2 matching phi {phi.shape}, "
+                         f"got {e.shape}")
+    # steps h_k as (n_phi, n_rows), the first from the fictitious point φ_0 − (φ_1 − φ_0)
+    steps = np.empty((n_phi, n_rows))
+    steps[1:] = (phi[:, 1:] - phi[:, :-1]).T
+    steps[0] = steps[1]
+    if not np.all(steps > 0):
+        raise ValueError("phi must be strictly increasing along each row")
+    if out is None:
+        out = np.moveaxis(np.empty((n_phi, 6, n_rows)), 0, 2)
+    step, law, newton = _STEPS[integrator], _constants(rubber), (newton_tol, max_newton)
+    dot = material.double_dot
+    # state: d = e_(k−1) − e^v_(k−1), e_(k−1), and their products d:d, e:e, e:d
+    d, e_prev = np.zeros((6, n_rows)), np.zeros((6, n_rows))
+    dd, ee, ed = np.zeros(n_rows), np.zeros(n_rows), np.zeros(n_rows)
+    stiffness = np.zeros(n_rows)
+    sweeps, max_sweeps, converged = 0, 0, True
+    for i in range(n_phi):
+        h = steps[i]
+        e_i = np.ascontiguousarray(e[:, :, i])
+        delta = e_i - e_prev
+        dD, DD, eD = dot(d, delta), dot(delta, delta), dot(e_prev, delta)
+        a0, lam = _point_flow(dd, ee, ed, law, rubber)
+        stiffness = np.maximum(stiffness, h * lam)
+        if i:
+            stiffness = np.maximum(stiffness, steps[i - 1] * lam)
+        p, q, n, ok = step((dd, dD, DD, ee, ed, eD), a0, h, law, newton)
+        sweeps, max_sweeps, converged = sweeps + sum(n), max([max_sweeps] + n), converged and ok
+        # carry d = e_k − e^v_k itself: in stiff flow it is small, and e_k − e^v_k would cancel
+        d = p * d + q * delta
+        np.subtract(e_i, d, out=out[:, :, i])
+        # products for the next step from this one's (no new double-dot products needed)
+        dd, ee, ed = _norm2((dd, dD, DD), p, q), ee + 2.0 * eD + DD, p * (ed + dD) + q * (eD + DD)
+        e_prev = e_i
+    stiffness = np.maximum(stiffness, steps[-1] * _point_flow(dd, ee, ed, law, rubber)[1])
+    beyond = stiffness > RK4_STABILITY_LIMIT
+    info = {
+        "integrator": integrator,
+        "max_step_stiffness": float(stiffness.max()),
+        "rk4_stability_exceeded": bool(beyond.any()),
+        "rows_beyond_rk4_limit": int(beyond.sum()),
+        "newton_sweeps": sweeps,
+        "max_newton_sweeps": max_sweeps,
+        "newton_converged": converged,
+    }
+    if not converged:
+        log.warning("rows: implicit stage Newton iteration not converged in %d sweeps somewhere", max_newton)
+    if integrator == "rk4" and info["rk4_stability_exceeded"]:
+        log.warning("rows: RK4 step stiffness h·λ up to %.3g exceeds the stability limit %.4g on %d of %d "
+                    "rows; the viscous strain may be wrong (use integrator='implicit' or finer steps)",
+                    info["max_step_stiffness"], RK4_STABILITY_LIMIT, info["rows_beyond_rk4_limit"], n_rows)
+    return out, info
