@@ -232,7 +232,7 @@ def _iterate(state, x):
     nl = len(lines)
     # unknown order: u0, s, c_1..c_nl, (d_1..d_nl)
     y = np.vstack([state["x1"], state["x2"]]) + (disc.interpolation @ u).reshape(3, -1)[:2]
-    lever_n = y[1] * (y[0] / Rd + 1.0)
+    lever_n, lever_t = y[1] * (y[0] / Rd + 1.0), y[0]  # deformed arms, n_d at y2 (MODEL §5)
     nz = U.shape[1]
     M = np.zeros((nz, nz))
     rhs = np.zeros(nz)
@@ -244,7 +244,7 @@ def _iterate(state, x):
     M[0, 0] += mirror * Wn.sum()
     rhs[0] = target - mirror * (Wn @ g_shape - fa @ ua)
     # torque: Σ [kn a w (g + u0 − C u) lever_n + kt a w (s φ_rel + c − T2 u) y1] = 0
-    tn, tt = Wn * lever_n, Wt * y[0]
+    tn, tt = Wn * lever_n, Wt * lever_t
     ft = C.T @ tn + T2.T @ tt
     M[1] = -(ft @ U)
     M[1, 0] += tn.sum()

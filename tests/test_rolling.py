@@ -1,0 +1,89 @@
+"""Rolling solve: limits, balances, symmetry and reproducibility on a coarse mesh."""
+
+import numpy as np
+import pytest
+
+from skroll.rolling import solve_rolling
+from skroll.scene import load_scene
+from skroll.static import solve_static
+
+COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
+
+
+def coarse(*overrides):
+    return load_scene(overrides=COARSE + list(overrides))
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return solve_rolling(coarse())
+
+
+def test_load_and_free_rolling_met(paper):
+    assert paper["converged"]
+    assert paper["load_N"] == pytest.approx(11500.0, rel=1e-6)
+    r = paper["rolling"]
+    # torque relative to the load's moment arm scale F1·R0
+    assert abs(r["axle_torque_Nmm"]) < 1e-6 * 11500.0 * 312.8
+    assert r["rolling_resistance_N"] > 0 and not r["rk4_stability_exceeded"]
+
+
+def test_drum_torque_balances_dissipation_and_outflow(paper):
+    r = paper["rolling"]
+    balance = r["rolling_resistance_N"] + r["energy_out_N"]
+    assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.06)
+    assert r["energy_balance_error"] == pytest.approx(
+        abs(balance - r["rolling_resistance_drum_N"]) / r["rolling_resistance_N"])
+
+
+def test_peak_pressure_moves_toward_inlet(paper):
+    static = solve_static(coarse("drum.radius=1000.0"))
+    x2, p = np.array(paper["profile"]["x2_mm"]), np.array(paper["profile"]["pressure_MPa"])
+    xs, ps = np.array(static["profile"]["x2_mm"]), np.array(static["profile"]["pressure_MPa"])
+    centroid = (x2 * p).sum() / p.sum()
+    assert centroid < (xs * ps).sum() / ps.sum() - 0.5  # inlet is at negative x2
+
+
+def test_elastic_rubber_rolls_without_resistance():
+    r = solve_rolling(coarse("rubber.viscous_shear_modulus=0.0"))
+    assert r["rolling"]["coefficient"] < 1e-4
+    x2, p = np.array(r["profile"]["x2_mm"]), np.array(r["profile"]["pressure_MPa"])
+    # symmetric about the contact centre (the node grid is symmetric about x2 = 0); adhesion
+    # shear is not antisymmetric (stick accumulates from the inlet), which shifts p by ~1 %
+    assert np.allclose(p, p[::-1], atol=0.02 * p.max())
+    # the same footprint as the immovable tire pressed frictionless on the drum
+    static = solve_static(coarse("rubber.viscous_shear_modulus=0.0", "drum.radius=1000.0",
+                                 "static.modulus=\"instantaneous\""))
+    assert np.allclose(p, static["profile"]["pressure_MPa"], atol=0.03 * p.max())
+    assert r["contact"]["length_mm"] == pytest.approx(static["contact"]["length_mm"], rel=0.1)
+
+
+def test_resistance_vanishes_at_both_ends_of_the_relaxation_rate():
+    b = [1e-5, 1e-2, 0.147, 10.0, 1e4]
+    f = [solve_rolling(coarse(f"rubber.b_over_omega={v}"))["rolling"]["rolling_resistance_N"] for v in b]
+    k = int(np.argmax(f))
+    assert 0 < k < len(b) - 1
+    assert f[0] < 0.01 * f[k] and f[-1] < 0.01 * f[k]
+
+
+def test_half_model_equals_full_model(paper):
+    full = solve_rolling(coarse("mesh.half_model=false"))
+    for key in ("rolling_resistance_N", "rolling_resistance_drum_N", "slip_mm_per_rad"):
+        assert full["rolling"][key] == pytest.approx(paper["rolling"][key], rel=1e-6)
+    assert full["approach_mm"] == pytest.approx(paper["approach_mm"], rel=1e-7)
+
+
+def test_plane_strain_roller_rolls():
+    r = solve_rolling(coarse("mesh.half_model=false", "mesh.plane_strain=true", "operation.load=3000.0",
+                             "mesh.n_fine=48", "mesh.n_radial=8"))
+    assert r["converged"] and r["load_N"] == pytest.approx(3000.0, rel=1e-6)
+    assert r["rolling"]["rolling_resistance_N"] > 0
+    # measured floor of the residual in plane strain with deformed lever arms: 4.4 % (it does not
+    # fall under refinement; see the README's "Known limitations")
+    assert r["rolling"]["energy_balance_error"] < 0.06
+
+
+def test_identical_runs_give_identical_numbers(paper):
+    again = solve_rolling(coarse())
+    assert again["rolling"] == paper["rolling"]
+    assert again["profile"] == paper["profile"]
