@@ -132,7 +132,7 @@ def _setup(scene, disc):
 
 
 def _viscous_strain(state, u):
-    """March e^v along the point rows for the displacement u; Cartesian 6-vectors."""
+    """March e^v along the point rows for the displacement u: (e, e^v) in cylindrical components."""
     scene = state["scene"]
     t = time.perf_counter()
     eps = (state["B"] @ u).reshape(6, -1)
@@ -224,7 +224,8 @@ def _iterate(state, x):
     phi_rel = np.where(active, state["phi_s"].ravel() - phi0[line], 0.0)
     r_a = C.T @ (Wn * g_shape)
     if x is not None:
-        r_a = r_a + state["Bt"] @ (2.0 * rubber["viscous_shear_modulus"] * ev * VOIGT_WEIGHT[:, None]
+        ev_cartesian = to_cartesian(ev, state["point_phi"])
+        r_a = r_a + state["Bt"] @ (2.0 * rubber["viscous_shear_modulus"] * ev_cartesian * VOIGT_WEIGHT[:, None]
                                    * state["dx"]).ravel()
     ua_us = _solve(state, np.column_stack([r_a, T2.T @ (Wt * phi_rel)]))
     ua = ua_us[:, 0]

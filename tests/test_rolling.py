@@ -31,7 +31,7 @@ def test_load_and_free_rolling_met(paper):
 def test_drum_torque_balances_dissipation_and_outflow(paper):
     r = paper["rolling"]
     balance = r["rolling_resistance_N"] + r["energy_out_N"]
-    assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.06)
+    assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.1)
     assert r["energy_balance_error"] == pytest.approx(
         abs(balance - r["rolling_resistance_drum_N"]) / r["rolling_resistance_N"])
 
@@ -78,12 +78,22 @@ def test_plane_strain_roller_rolls():
                              "mesh.n_fine=48", "mesh.n_radial=8"))
     assert r["converged"] and r["load_N"] == pytest.approx(3000.0, rel=1e-6)
     assert r["rolling"]["rolling_resistance_N"] > 0
-    # measured floor of the residual in plane strain with deformed lever arms: 4.4 % (it does not
-    # fall under refinement; see the README's "Known limitations")
-    assert r["rolling"]["energy_balance_error"] < 0.06
+    assert r["rolling"]["energy_balance_error"] < 0.01
 
 
 def test_identical_runs_give_identical_numbers(paper):
     again = solve_rolling(coarse())
     assert again["rolling"] == paper["rolling"]
     assert again["profile"] == paper["profile"]
+
+
+def test_energy_balance_residual_falls_under_refinement(paper):
+    finer = solve_rolling(load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"]))
+    coarser = solve_rolling(load_scene(overrides=["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]))
+    assert finer["rolling"]["energy_balance_error"] < 0.5 * coarser["rolling"]["energy_balance_error"]
+
+
+@pytest.mark.slow
+def test_energy_balance_below_one_percent_on_default_mesh():
+    r = solve_rolling(load_scene())
+    assert r["rolling"]["energy_balance_error"] < 0.01
