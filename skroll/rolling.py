@@ -403,11 +403,22 @@ def _energy_terms(state, u, e, ev):
     W_pts = np.empty_like(dx)
     W_pts[rows] = W
     stored = disc.mirror * float(W_pts[pts_last] @ dx[pts_last]) / dphi_last
-    de = np.gradient(e_r, axis=-1) / np.gradient(phi, axis=-1)
-    dth = np.gradient(th_r, axis=-1) / np.gradient(phi, axis=-1)
+    de = _row_derivative(e_r, phi)
+    dth = _row_derivative(th_r, phi)
     density = K * th_r * dth + double_dot(2.0 * G * e_r + S, de)
     power = disc.mirror * float((density * dx[rows]).sum())
     return stored, power
+
+
+def _row_derivative(f, phi):
+    """∂f/∂φ along the last axis, second order on the non-uniform point spacing of each row."""
+    d = np.empty_like(f)
+    h1, h2 = phi[..., 1:-1] - phi[..., :-2], phi[..., 2:] - phi[..., 1:-1]
+    d[..., 1:-1] = (-h2 / (h1 * (h1 + h2)) * f[..., :-2] + (h2 - h1) / (h1 * h2) * f[..., 1:-1]
+                    + h1 / (h2 * (h1 + h2)) * f[..., 2:])
+    d[..., 0] = (f[..., 1] - f[..., 0]) / (phi[..., 1] - phi[..., 0])
+    d[..., -1] = (f[..., -1] - f[..., -2]) / (phi[..., -1] - phi[..., -2])
+    return d
 
 
 def _rolling_cell_fields(state, u, e, ev, omega):
