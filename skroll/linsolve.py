@@ -1,0 +1,337 @@
+"""Solvers for the symmetric positive definite systems of skroll.
+
+The stiffness matrices are SciPy CSR matrices with the DOFs interleaved per
+node (``dof = 3*node + c``).  The caller applies Dirichlet conditions by
+zeroing rows and columns and putting 1 on the diagonal, so the matrix keeps
+its 3x3 nodal block structure, and passes the constrained DOFs as a mask
+``fixed`` to :func:`rigid_body_modes`.
+
+:func:`linear_solver` does the expensive setup (a factorization or an AMG
+hierarchy) once per matrix and returns a callable that solves for any number
+of right-hand sides::
+
+    solve = linear_solver(A, "amg", near_nullspace=rigid_body_modes(X, fixed))
+    x = solve(b)
+    x = solve(b2, x0=x)   # warm start, same hierarchy
+
+Every solve is checked against the true residual ``|b - A x| / |b|`` and a
+:class:`LinearSolveError` is raised when it exceeds ``rtol``: a stiff contact
+penalty makes the systems ill-conditioned, and a wrong displacement must not
+pass silently into the Newton iteration.
+
+Methods:
+
+- ``"direct"``: sparse Cholesky of CHOLMOD through the optional package
+  cholespy.  cholespy runs CHOLMOD's simplicial (single-threaded, no BLAS)
+  factorization: fast solves, but the setup grows steeply with the mesh
+  (about 1 s at 30k DOFs, 17 s at 114k on the benchmark).
+- ``"pardiso"``: MKL PARDISO in its symmetric positive definite mode through
+  the optional package pypardiso (which brings MKL, some 700 MB); about 2 s
+  of setup at 114k DOFs.
+- ``"amg"``: conjugate gradients preconditioned by pyamg smoothed
+  aggregation; cheap setup, some 30-50 iterations per solve.
+- ``"superlu"``: SciPy's SuperLU, as a reference; it is far slower and needs
+  far more memory on 3D meshes (130 s and 11 GB at 114k DOFs).
+- ``"auto"``: ``"direct"`` if cholespy imports, else ``"amg"``.
+
+"""
+import importlib
+import time
+import weakref
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from pyamg import smoothed_aggregation_solver
+
+
+# Chosen on the ring sector of benchmarks/linear_solvers.py (114k DOFs,
+# K=108, G=3.9, kn=2000; setup + one solve to rtol 1e-10, fastest of two):
+#   pyamg defaults                          2.6 + 3.6 s, 23 iterations
+#   smooth='energy'                         3.1 + 3.6 s, 21
+#   strength theta=0.02                     3.5 + 3.6 s, 22
+#   max_coarse=300                          5.1 + 8.3 s, 23
+#   one forward / one backward GS sweep     2.4 + 3.7 s, 33
+#   ... and improve_candidates=None         1.1 + 3.9 s, 35   <- these
+# (pyamg's default strength already is ('symmetric', {'theta': 0.0}).)  The
+# matrix changes with the contact set in every Newton step, so the setup
+# counts as much as the solve: skipping the relaxation of the rigid-body
+# modes halves it, and half a symmetric Gauss-Seidel sweep per side makes an
+# iteration 30% cheaper, which pays for the extra iterations.  On 30k DOFs
+# all but 'energy' and theta > 0 are within 5% of each other (0.8 s).
+AMG_OPTIONS = {
+    "presmoother": ("block_gauss_seidel", {"sweep": "forward"}),
+    "postsmoother": ("block_gauss_seidel", {"sweep": "backward"}),
+    "improve_candidates": None,
+}
+
+
+class LinearSolveError(RuntimeError):
+    """A linear solve failed or did not reach its tolerance."""
+
+
+def rigid_body_modes(coords, fixed=None):
+    """The six rigid-body modes of a 3D body as near-null-space vectors.
+
+    Parameters
+    ----------
+    coords
+        Nodal coordinates, shape (n, 3).
+    fixed
+        Optional boolean mask over the 3n DOFs (``dof = 3*node + c``); the
+        modes are zeroed there, as the Dirichlet rows of the matrix are.
+
+    Returns
+    -------
+    ndarray of shape (3n, 6)
+        Columns: translations in x, y, z, then rotations about the z, x and
+        y axes through the centroid.
+
+    """
+    coords = np.asarray(coords, dtype=np.float64)
+    n = coords.shape[0]
+    # Rotations about the centroid rather than the origin: the tire sits
+    # ~300 mm off the axis, and far-off rotation centres make the rotational
+    # columns nearly translations, which spoils the aggregate bases.
+    x, y, z = (coords - coords.mean(axis=0)).T
+    B = np.zeros((3 * n, 6))
+    for c in range(3):
+        B[c::3, c] = 1.0
+    B[0::3, 3], B[1::3, 3] = -y, x
+    B[1::3, 4], B[2::3, 4] = -z, y
+    B[0::3, 5], B[2::3, 5] = z, -x
+    if fixed is not None:
+        B[np.asarray(fixed, dtype=bool)] = 0.0
+    return B
+
+
+def _import(name):
+    """Import an optional backend, None if it is not installed."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        return None
+
+
+def available_methods():
+    """The methods of :func:`linear_solver` whose backends import here."""
+    methods = []
+    if _import("cholespy") is not None:
+        methods.append("direct")
+    if _import("pypardiso") is not None:
+        methods.append("pardiso")
+    return methods + ["amg", "superlu"]
+
+
+def _residual(A, b, x):
+    """Largest relative residual |b - A x| / |b| over the columns of b."""
+    r = np.linalg.norm((b - A @ x).reshape(b.shape[0], -1), axis=0)
+    bn = np.linalg.norm(b.reshape(b.shape[0], -1), axis=0)
+    # A zero right-hand side has the solution 0: judge it absolutely.
+    return float(np.max(r / np.where(bn > 0, bn, 1.0)))
+
+
+def _setup_direct(A):
+    cholespy = _import("cholespy")
+    if cholespy is None:
+        raise LinearSolveError("method 'direct' needs cholespy, which is not installed")
+    # CHOLMOD reads only the lower triangle (cholespy calls it with stype=-1),
+    # so passing it alone halves the copy.  CSR input, which cholespy copies
+    # into CSC arrays of its own; CSC input it would sort and resize in place.
+    L = sp.tril(A, format="csr")
+    L.sort_indices()
+    try:
+        factor = cholespy.CholeskySolverD(
+            A.shape[0], L.indptr.astype(np.int32), L.indices.astype(np.int32),
+            L.data.astype(np.float64), cholespy.MatrixType.CSR)
+    except ValueError as err:  # CHOLMOD's "not positive definite"
+        raise LinearSolveError(f"direct: factorization failed: {err}") from err
+
+    def apply(b, x0):
+        # cholespy writes into a preallocated C-contiguous array and takes an
+        # (n, k) block in one call.
+        b = np.ascontiguousarray(b, dtype=np.float64)
+        x = np.zeros_like(b)
+        factor.solve(b, x)
+        return x, None
+
+    return apply
+
+
+def _setup_pardiso(A):
+    pypardiso = _import("pypardiso")
+    if pypardiso is None:
+        raise LinearSolveError("method 'pardiso' needs pypardiso, which is not installed")
+    # mtype=2 is real symmetric positive definite: PARDISO takes the upper
+    # triangle and computes a Cholesky factor, about half the work of the LU
+    # (mtype=11) that pypardiso uses by default.
+    U = sp.triu(A, format="csr")
+    U.sort_indices()
+    solver = pypardiso.PyPardisoSolver(mtype=2)
+    try:
+        solver.factorize(U)
+    except pypardiso.pardiso_wrapper.PyPardisoError as err:
+        raise LinearSolveError(f"pardiso: factorization failed: {err}") from err
+
+    def apply(b, x0):
+        return solver.solve(U, np.asarray(b, dtype=np.float64)), None
+
+    # PARDISO keeps its factor in MKL's memory until told to free it; tie
+    # that to the lifetime of the solver so that rebuilding per Newton step
+    # does not leak a factorization each time.  Phase -1 (everything=True)
+    # frees all of this handle's memory: phase 0 alone still leaks about a
+    # third of the factor size per solver.
+    apply.finalize = lambda: solver.free_memory(everything=True)
+    return apply
+
+
+def _setup_superlu(A):
+    try:
+        lu = spla.splu(sp.csc_matrix(A))
+    except RuntimeError as err:  # "Factor is exactly singular"
+        raise LinearSolveError(f"superlu: factorization failed: {err}") from err
+
+    def apply(b, x0):
+        return lu.solve(np.asarray(b, dtype=np.float64)), None
+
+    return apply
+
+
+def _setup_amg(A, rtol, maxiter, near_nullspace):
+    # BSR with the nodal 3x3 blocks lets the aggregation treat a node as a
+    # unit; the Dirichlet rows keep the blocks intact.
+    ml = smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=near_nullspace,
+                                     **AMG_OPTIONS)
+    M = ml.aspreconditioner()
+
+    def cg1(b, x0):
+        """CG for one right-hand side, checked on the true residual."""
+        count = [0]
+
+        def callback(xk):
+            count[0] += 1
+
+        bn = np.linalg.norm(b)
+        x = x0
+        # CG stops on its recursively updated residual, which drifts from the
+        # true one in ill-conditioned systems; restarting from the current x
+        # recomputes it, so a solve that only just missed rtol is finished
+        # instead of rejected.
+        while True:
+            before = count[0]
+            x, info = spla.cg(A, b, x0=x, rtol=rtol, maxiter=maxiter - count[0],
+                              M=M, callback=callback)
+            res = np.linalg.norm(b - A @ x) / (bn if bn > 0 else 1.0)
+            if res <= rtol or info != 0 or count[0] == before or count[0] >= maxiter:
+                break
+        if not res <= rtol:  # also catches NaN
+            raise LinearSolveError(f"amg: CG did not converge in {count[0]} iterations "
+                                   f"(maxiter={maxiter}): residual {res:.2e} > "
+                                   f"rtol={rtol:.1e}")
+        return x, count[0]
+
+    def apply(b, x0):
+        b = np.asarray(b, dtype=np.float64)
+        if x0 is None:
+            x0 = np.zeros_like(b)
+        x0 = np.asarray(x0, dtype=np.float64).reshape(b.shape)
+        if b.ndim == 1:
+            return cg1(b, x0)
+        x = np.empty_like(b)
+        iterations = 0
+        for j in range(b.shape[1]):
+            x[:, j], it = cg1(b[:, j], x0[:, j])
+            iterations += it
+        return x, iterations
+
+    return apply
+
+
+class _Solve:
+    """The callable returned by :func:`linear_solver`.
+
+    A class rather than a closure with attributes: a function that updates
+    its own attributes references itself, and that cycle would keep a
+    factorization alive until the cyclic garbage collector happens to run.
+    """
+
+    def __init__(self, A, method, apply, rtol, setup_time_s):
+        self._A, self._apply, self._rtol = A, apply, rtol
+        self.method = method
+        self.setup_time_s = setup_time_s
+        self.solves = 0
+        self.iterations = []
+        self.solve_time_s = 0.0
+
+    def __call__(self, b, x0=None):
+        """Solve ``A x = b`` for b of shape (n,) or (n, k); x0 warm-starts CG."""
+        start = time.perf_counter()
+        b = np.asarray(b, dtype=np.float64)
+        x, iterations = self._apply(b, x0)
+        if iterations is None:
+            res = _residual(self._A, b, x)
+            if not res <= self._rtol:  # also catches NaN
+                raise LinearSolveError(f"{self.method}: residual {res:.2e} > "
+                                       f"rtol={self._rtol:.1e}; the matrix is singular "
+                                       "or too ill-conditioned")
+        else:
+            self.iterations.append(iterations)
+        self.solves += 1
+        self.solve_time_s += time.perf_counter() - start
+        return x
+
+
+def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=None):
+    """Set up the solution of ``A x = b`` for a sparse SPD matrix.
+
+    Parameters
+    ----------
+    A
+        Symmetric positive definite sparse matrix, (n, n), DOFs interleaved
+        per node (n divisible by 3 for ``"amg"``).
+    method
+        ``"direct"``, ``"pardiso"``, ``"amg"``, ``"superlu"`` or ``"auto"``
+        (``"direct"`` if cholespy imports, else ``"amg"``).
+    rtol
+        Largest accepted relative residual ``|b - A x| / |b|`` (per column of
+        b).  The CG tolerance for ``"amg"``; a check for the direct methods.
+    maxiter
+        Most CG iterations per right-hand side (``"amg"`` only).
+    near_nullspace
+        Near-null-space vectors for the AMG aggregation, (n, m), normally
+        :func:`rigid_body_modes`; None uses pyamg's constant vectors.
+
+    Returns
+    -------
+    callable
+        ``solve(b, x0=None) -> x`` with b of shape (n,) or (n, k); x0 is the
+        CG starting guess (ignored by the direct methods).  Attributes:
+        ``method``, ``setup_time_s``, ``solves`` (number of calls),
+        ``iterations`` (CG iterations per call, summed over the columns of
+        b; empty for the direct methods) and ``solve_time_s`` (cumulative).
+
+    Raises
+    ------
+    LinearSolveError
+        When the setup fails or a solve does not reach ``rtol``.
+
+    """
+    if method == "auto":
+        method = "direct" if _import("cholespy") is not None else "amg"
+    A = sp.csr_matrix(A, dtype=np.float64)
+    start = time.perf_counter()
+    if method == "direct":
+        apply = _setup_direct(A)
+    elif method == "pardiso":
+        apply = _setup_pardiso(A)
+    elif method == "superlu":
+        apply = _setup_superlu(A)
+    elif method == "amg":
+        apply = _setup_amg(A, rtol, maxiter, near_nullspace)
+    else:
+        raise ValueError(f"unknown method {method!r}; "
+                         f"expected 'auto' or one of {available_methods()}")
+    solve = _Solve(A, method, apply, rtol, time.perf_counter() - start)
+    if hasattr(apply, "finalize"):
+        weakref.finalize(solve, apply.finalize)
+    return solve
