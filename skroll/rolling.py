@@ -80,7 +80,10 @@ def solve_rolling(scene, disc=None):
         if not np.all(np.isfinite(g)):
             reason = f"non-finite state at iteration {it}"
             break
-        if rel < opts["tolerance"] and out["changes"] == 0 and x is not None:
+        target = scene["operation"]["load"]
+        balanced = (abs(out["load_error"]) < 1e-6 * target
+                    and abs(out["torque"]) < 1e-6 * target * scene["tire"]["outer_radius"])
+        if rel < opts["tolerance"] and out["changes"] == 0 and balanced and x is not None:
             converged = True
             break
         if out["changes"]:
