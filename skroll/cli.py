@@ -56,7 +56,16 @@ def _summary_lines(result):
     return lines
 
 
+# Commands whose arguments are not a single scene live in their own modules.
+MODULE_COMMANDS = {"sweep": "skroll.sweep", "calibrate": "skroll.calibrate"}
+
+
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in MODULE_COMMANDS:
+        import importlib
+
+        return importlib.import_module(MODULE_COMMANDS[argv[0]]).main(argv[1:])
     parser = argparse.ArgumentParser(prog="skroll", description="Steady rolling contact of solid-rubber tires.")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (_, help_text) in COMMANDS.items():
