@@ -64,6 +64,7 @@ def solve_rolling(scene, disc=None):
     x = None
     anderson = _Anderson(opts["anderson_depth"])
     history = []
+    thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
     converged, reason = False, None
     out = None
     for it in range(1, opts["max_iterations"] + 1):
@@ -77,8 +78,9 @@ def solve_rolling(scene, disc=None):
                         "active_set_changes": out["changes"], "rolling_resistance_N": out["rolling_resistance"]})
         log.info("rolling %2d: du %.2e, |F1 - target| %.2e N, |M_t| %.2e Nmm, active changes %d, F_R %.6g N",
                  it, rel, abs(out["load_error"]), abs(out["torque"]), out["changes"], out["rolling_resistance"])
-        if not np.all(np.isfinite(g)):
-            reason = f"non-finite state at iteration {it}"
+        if not np.all(np.isfinite(g)) or np.abs(g[: disc.n_dofs]).max() > thickness:
+            reason = (f"the iteration diverged at iteration {it}: displacement "
+                      f"{np.abs(g[: disc.n_dofs]).max():.3g} mm against a rubber thickness of {thickness:g} mm")
             break
         target = scene["operation"]["load"]
         balanced = (abs(out["load_error"]) < 1e-6 * target
@@ -86,12 +88,18 @@ def solve_rolling(scene, disc=None):
         if rel < opts["tolerance"] and out["changes"] == 0 and balanced and x is not None:
             converged = True
             break
-        if out["changes"]:
+        if out["changes"] or (x is not None and x.size != g.size):
+            # the map changed (active set, or a tread line entered or left the patch): restart
             anderson.reset()
-        x = anderson.update(x, g) if x is not None else g
+            x = g
+        else:
+            x = anderson.update(x, g) if x is not None else g
     else:
         reason = (f"not converged after rolling.max_iterations = {opts['max_iterations']} iterations "
                   f"(last relative displacement change {history[-1]['displacement_change']:.2e})")
+    if not converged and opts["integrator"] == "rk4" and out["info"].get("rk4_stability_exceeded"):
+        reason += (f"; rk4 steps exceeded their stability limit (max h·λ = {out['info']['max_step_stiffness']:.3g}"
+                   " > 2.785): use rolling.integrator = \"implicit\" or a finer φ mesh")
     if not converged and not opts["keep_unconverged"]:
         raise RollingNotConverged(f"rolling solve failed: {reason}", history)
     timing["total_s"] = time.perf_counter() - t_start
@@ -372,7 +380,8 @@ def _result(scene, disc, state, out, converged, reason, history, iterations):
         "axle_force_x2_N": mirror * float(w @ (p_n * state["x2"] / Rd + p_t2)),
         "dissipated_power_W": F_R * speed * 1e-3,
         "integrator": scene["rolling"]["integrator"],
-        "rk4_stability_exceeded": bool(info.get("rk4_stability_exceeded", False)),
+        "rk4_stability_exceeded": scene["rolling"]["integrator"] == "rk4"
+        and bool(info.get("rk4_stability_exceeded", False)),
         "max_step_stiffness": float(info.get("max_step_stiffness", float("nan"))),
     }
     stats = dict(state["stats"])

@@ -139,15 +139,6 @@ def test_implicit_reports_the_step_stiffness_past_the_rk4_limit():
     assert 2.7853 < r["rolling"]["max_step_stiffness"] < 1e3
 
 
-RK4_BUG = pytest.mark.xfail(strict=True, reason=(
-    "skroll/rolling.py: once the unstable rk4 iterate diverges, (a) a tread line leaves the patch, z "
-    "changes length and _Anderson.update (f = g - x before any size check, even at "
-    "anderson_depth = 0) raises a bare ValueError 'operands could not be broadcast', or (b) _entry "
-    "raises ScopeError 'the contact patch reaches the inlet end of the sector: decrease "
-    "mesh.phi_minus', which names the wrong cause"))
-
-
-@RK4_BUG
 @pytest.mark.parametrize("eps0, extra", [("1e-4", ()), ("1e-3", ()), ("1e-4", ("mesh.growth=1.15",))],
                          ids=["eps0_1e-4", "eps0_1e-3", "eps0_1e-4_growth_1.15"])
 def test_rk4_on_stiff_flow_is_flagged_or_right(eps0, extra):
