@@ -1,0 +1,85 @@
+"""Shared helpers of the paper-figure scripts: scenes, sweeps, CSV and plotting set-up."""
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+if str(REPO) not in sys.path:  # run as a script: make skroll and paper_figures importable
+    sys.path.insert(0, str(REPO))
+
+from skroll.scene import load_scene, validate  # noqa: E402
+from skroll.sweep import run_sweep  # noqa: E402
+
+DEFAULT_OUT = HERE / "output"
+#: the coarse mesh of the smoke modes (about 1 s per rolling solve)
+COARSE = {"mesh.n_fine": 24, "mesh.n_radial": 4, "mesh.n_axial": 3}
+#: the paper's values (MODEL.md §7)
+PAPER = {
+    "measured_band": (0.017, 0.019),
+    "computed_band": (0.015, 0.018),
+    "flat_over_drum": 0.75,
+    "speed_rise_measured_max": 0.10,
+    "max_compression_fraction": 0.08,
+}
+
+
+def base_scene(scene=None, smoke=False):
+    """The resolved base scene: a scene dict, a TOML path, or None (the paper's scene); coarse if smoke."""
+    if scene is None or isinstance(scene, (str, Path)):
+        scene = load_scene(scene)
+    scene = {s: dict(t) for s, t in scene.items()}
+    if smoke:
+        for name, value in COARSE.items():
+            section, key = name.split(".")
+            scene[section][key] = value
+    return validate(scene)
+
+
+def mesh_label(scene):
+    m = scene["mesh"]
+    half = "half model" if m["half_model"] else "full model"
+    return f"{m['n_fine']}×{m['n_radial']}×{m['n_axial']} ({half}, {m['volumetric']})"
+
+
+def clark_ratio(drum_radius, outer_radius):
+    """ISO 28580 / SAE J1269 (Clark) drum-to-flat correction F_R∞/F_R = sqrt(Rd/(Rd + R0))."""
+    if math.isinf(drum_radius):
+        return 1.0
+    return math.sqrt(drum_radius / (drum_radius + outer_radius))
+
+
+def sweep(base, variations, out_dir, name, jobs=None, mode="roll", quiet=False):
+    """run_sweep into out_dir/runs/name; returns (ok rows, failed rows)."""
+    rows = run_sweep(base, variations, mode=mode, jobs=jobs, out=Path(out_dir) / "runs" / name,
+                     keep_fields=False, progress=not quiet)
+    ok = [r for r in rows if r["status"] == "ok"]
+    failed = [r for r in rows if r["status"] != "ok"]
+    for r in failed:
+        print(f"[{name}] point {r['point']} failed: {r['error']}", file=sys.stderr)
+    return ok, failed
+
+
+def write_table(path, header, rows):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as file:
+        writer = csv.writer(file)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow(["inf" if isinstance(v, float) and math.isinf(v) else v for v in row])
+    return path
+
+
+def fmt_radius(rd):
+    return "∞ (flat road)" if math.isinf(rd) else f"{rd:g} mm"
+
+
+def wall_time(rows):
+    return sum(r.get("wall_time_s") or 0.0 for r in rows)
