@@ -310,7 +310,7 @@ def _dask_client(scheduler):
 
 
 def run_sweep(base_scene, variations, mode="roll", jobs=None, out=None, scheduler=None, keep_fields=False,
-              progress=True):
+              progress=True, executor=None):
     """Solve base_scene at every point of the Cartesian product of variations.
 
     base_scene : a resolved scene (``load_scene(...)``); a path or None loads that file / the defaults.
@@ -325,6 +325,8 @@ def run_sweep(base_scene, variations, mode="roll", jobs=None, out=None, schedule
         points there instead of local processes.
     keep_fields : also write each point's fields.vtu.
     progress : print a progress line per finished point to stderr (False: silent; or a stream).
+    executor : an open ``concurrent.futures.Executor`` to run the points on (reused across
+        sweeps, e.g. by the calibration; see :func:`process_pool`) instead of a new pool.
 
     Returns one row dict per point, in point order: the varied values (keys = field names),
     ``point`` (directory name), ``status`` ("ok"/"failed"), ``error``, ``solved`` (1 if solved
@@ -381,26 +383,36 @@ def run_sweep(base_scene, variations, mode="roll", jobs=None, out=None, schedule
     else:
         jobs = jobs or os.cpu_count() or 1
         jobs = max(1, min(jobs, len(todo)))
-        if jobs == 1:
+        if executor is not None:
+            _run_on(executor, todo, args, finish)
+        elif jobs == 1:
             for i, a in zip(todo, args):
                 finish(i, solve_point(*a))
         else:
-            threads = max(1, (os.cpu_count() or 1) // jobs)
-            ctx = multiprocessing.get_context("spawn")
-            with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_limit_threads,
-                                        initargs=(threads,)) as pool:
-                futures = {pool.submit(solve_point, *a): i for i, a in zip(todo, args)}
-                for future in cf.as_completed(futures):
-                    i = futures[future]
-                    try:
-                        row = future.result()
-                    except Exception as exc:  # noqa: BLE001 - a crashed worker process
-                        row = {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "solved": 1,
-                               "summary": None}
-                    finish(i, row)
+            with process_pool(jobs) as pool:
+                _run_on(pool, todo, args, finish)
     if out is not None:
         write_csv(rows, names, out / "sweep.csv")
     return rows
+
+
+def process_pool(jobs=None):
+    """A pool of ``jobs`` local worker processes (spawned; BLAS threads capped at cores / jobs)."""
+    jobs = jobs or os.cpu_count() or 1
+    threads = max(1, (os.cpu_count() or 1) // jobs)
+    return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=_limit_threads, initargs=(threads,))
+
+
+def _run_on(pool, todo, args, finish):
+    futures = {pool.submit(solve_point, *a): i for i, a in zip(todo, args)}
+    for future in cf.as_completed(futures):
+        i = futures[future]
+        try:
+            row = future.result()
+        except Exception as exc:  # noqa: BLE001 - a crashed worker process
+            row = {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "solved": 1, "summary": None}
+        finish(i, row)
 
 
 def write_csv(rows, names, path):

@@ -1,6 +1,7 @@
 """skroll sweep: Cartesian product, CSV, resume, failure handling, local processes and Dask."""
 
 import csv
+import json
 import math
 
 import pytest
@@ -115,3 +116,58 @@ def test_dask_local_cluster(coarse, tmp_path):
     assert [r["status"] for r in rows] == ["ok", "failed"]
     assert rows[0]["load_N"] == pytest.approx(6000, rel=1e-6) and "ScopeError" in rows[1]["error"]
     assert (tmp_path / "sweep.csv").is_file()
+
+
+# ----------------------------------------------------------------------------- skroll calibrate (built on run_sweep)
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    """F_R at two loads computed at a known epsilon0 = 0.02, written as a 'measured' CSV."""
+    truth = load_scene(None, COARSE + ["rubber.epsilon0=0.02"])
+    rows = run_sweep(truth, {"operation.load": [6000.0, 11500.0]}, jobs=1, progress=False)
+    path = tmp_path_factory.mktemp("measured") / "measured.csv"
+    path.write_text("load_N,rolling_resistance_N\n" + "".join(f"{r['operation.load']},{r['F_R']!r}\n" for r in rows))
+    return path, [r["F_R"] for r in rows]
+
+
+def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
+    from skroll import calibrate
+
+    path, F = synthetic
+    out = tmp_path / "cal"
+    argv = ["--measured", str(path), "--bounds", "0.005:0.1", "--jobs", "2", "--out", str(out), "--quiet",
+            "--set", "rubber.epsilon0=0.012"] + [a for s in COARSE for a in ("--set", s)]
+    assert calibrate.main(argv) == 0
+    text = capsys.readouterr().out
+    assert "calibrated rubber.epsilon0 = 0.02" in text and "sensitivity" in text
+    report = json.loads((out / "calibration.json").read_text())
+    assert report["fitted"]["rubber.epsilon0"] == pytest.approx(0.02, rel=0.02)
+    assert report["residual_max"] < 0.01
+    # on the slow-flow side of the dissipation peak a larger eps0 means slower flow and less F_R
+    assert report["sensitivity"]["rubber.epsilon0"] < 0
+    # with m = n = 1 and lambda_ch - 1 << eps0 only (B/omega)/eps0 matters: the sensitivities nearly cancel
+    assert report["sensitivity"]["rubber.b_over_omega"] == pytest.approx(-report["sensitivity"]["rubber.epsilon0"],
+                                                                          rel=0.1)
+    fitted = load_scene(out / "calibrated.toml")  # what skroll roll reads
+    assert fitted["rubber.epsilon0".split(".")[0]]["epsilon0"] == report["fitted"]["rubber.epsilon0"]
+    assert fitted["mesh"]["n_fine"] == 24
+    assert (out / "calibration.csv").read_text().count("\n") == report["evaluations"] + 1
+
+    # a second fit on the same cache solves nothing and lands on the same value
+    again = calibrate.calibrate(load_scene(None, COARSE + ["rubber.epsilon0=0.012"]), measured=path,
+                                bounds={"rubber.epsilon0": (0.005, 0.1)}, jobs=1, work_dir=out, progress=False)
+    assert again["solves"] == 0
+    assert again["fitted"]["rubber.epsilon0"] == report["fitted"]["rubber.epsilon0"]
+
+
+def test_calibrate_measured_csv_parsing(tmp_path):
+    from skroll.calibrate import CalibrationError, read_measured
+
+    p = tmp_path / "m.csv"
+    p.write_text("F_R,F1\n150,9000\n100,6000\n")
+    assert read_measured(p) == ([6000.0, 9000.0], [100.0, 150.0])
+    p.write_text("6000,100\n9000,150\n")
+    assert read_measured(p) == ([6000.0, 9000.0], [100.0, 150.0])
+    p.write_text("6000,-1\n")
+    with pytest.raises(CalibrationError):
+        read_measured(p)
