@@ -51,7 +51,7 @@ def _contact_matrix(disc):
     return A, disc.normal.T @ W
 
 
-@pytest.mark.parametrize("method", ["direct", "amg", "superlu"])
+@pytest.mark.parametrize("method", ["pardiso", "cholmod", "amg", "superlu"])
 def test_linear_setup_and_solve(benchmark, disc, method):
     if method not in available_methods():
         pytest.skip(f"{method} not installed")

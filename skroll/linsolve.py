@@ -21,7 +21,7 @@ pass silently into the Newton iteration.
 
 Methods:
 
-- ``"direct"``: sparse Cholesky of CHOLMOD through the optional package
+- ``"cholmod"``: sparse Cholesky of CHOLMOD (simplicial) through the optional package
   cholespy.  cholespy runs CHOLMOD's simplicial (single-threaded, no BLAS)
   factorization: fast solves, but the setup grows steeply with the mesh
   (about 1 s at 30k DOFs, 17 s at 114k on the benchmark).
@@ -32,7 +32,11 @@ Methods:
   aggregation; cheap setup, some 30-50 iterations per solve.
 - ``"superlu"``: SciPy's SuperLU, as a reference; it is far slower and needs
   far more memory on 3D meshes (130 s and 11 GB at 114k DOFs).
-- ``"auto"``: ``"direct"`` if cholespy imports, else ``"amg"``.
+- ``"auto"``: ``"pardiso"`` if pypardiso imports, else ``"cholmod"`` if cholespy
+  imports, else ``"amg"``: on the tire sector PARDISO factorizes 2.4× (30k DOFs) to
+  9× (114k DOFs) faster than cholespy's simplicial CHOLMOD, and a direct factor
+  beats AMG-CG as soon as one matrix serves several right-hand sides (the rolling
+  solve uses one factor for 20–30); see ``benchmarks/linear_solvers.py``.
 
 """
 import importlib
@@ -117,7 +121,7 @@ def available_methods():
     """The methods of :func:`linear_solver` whose backends import here."""
     methods = []
     if _import("cholespy") is not None:
-        methods.append("direct")
+        methods.append("cholmod")
     if _import("pypardiso") is not None:
         methods.append("pardiso")
     return methods + ["amg", "superlu"]
@@ -134,7 +138,7 @@ def _residual(A, b, x):
 def _setup_direct(A):
     cholespy = _import("cholespy")
     if cholespy is None:
-        raise LinearSolveError("method 'direct' needs cholespy, which is not installed")
+        raise LinearSolveError("method 'cholmod' needs cholespy, which is not installed")
     # CHOLMOD reads only the lower triangle (cholespy calls it with stype=-1),
     # so passing it alone halves the copy.  CSR input, which cholespy copies
     # into CSC arrays of its own; CSC input it would sort and resize in place.
@@ -145,7 +149,7 @@ def _setup_direct(A):
             A.shape[0], L.indptr.astype(np.int32), L.indices.astype(np.int32),
             L.data.astype(np.float64), cholespy.MatrixType.CSR)
     except ValueError as err:  # CHOLMOD's "not positive definite"
-        raise LinearSolveError(f"direct: factorization failed: {err}") from err
+        raise LinearSolveError(f"cholmod: factorization failed: {err}") from err
 
     def apply(b, x0):
         # cholespy writes into a preallocated C-contiguous array and takes an
@@ -290,8 +294,8 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
         Symmetric positive definite sparse matrix, (n, n), DOFs interleaved
         per node (n divisible by 3 for ``"amg"``).
     method
-        ``"direct"``, ``"pardiso"``, ``"amg"``, ``"superlu"`` or ``"auto"``
-        (``"direct"`` if cholespy imports, else ``"amg"``).
+        ``"cholmod"``, ``"pardiso"``, ``"amg"``, ``"superlu"`` or ``"auto"``
+        (``"pardiso"``, else ``"cholmod"``, else ``"amg"``, by what imports).
     rtol
         Largest accepted relative residual ``|b - A x| / |b|`` (per column of
         b).  The CG tolerance for ``"amg"``; a check for the direct methods.
@@ -317,10 +321,10 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
 
     """
     if method == "auto":
-        method = "direct" if _import("cholespy") is not None else "amg"
+        method = next(m for m in ("pardiso", "cholmod", "amg") if m in available_methods())
     A = sp.csr_matrix(A, dtype=np.float64)
     start = time.perf_counter()
-    if method == "direct":
+    if method == "cholmod":
         apply = _setup_direct(A)
     elif method == "pardiso":
         apply = _setup_pardiso(A)

@@ -93,7 +93,7 @@ SCHEMA = {
                        "doc": "load increments for the stick tangential law"},
     },
     "solver": {
-        "linear": {"default": "auto", "type": ("auto", "direct", "amg", "superlu"), "doc": "linear solver"},
+        "linear": {"default": "auto", "type": ("auto", "pardiso", "cholmod", "amg", "superlu"), "doc": "linear solver"},
         "rtol": {"default": 1e-10, "type": "float", "gt": 0, "lt": 1e-3,
                  "doc": "relative residual tolerance of a linear solve, 1"},
         "max_cg_iterations": {"default": 2000, "type": "int", "ge": 1,

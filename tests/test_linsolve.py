@@ -69,16 +69,18 @@ def test_several_right_hand_sides(problem, method):
     assert solve.solves == 2 and solve.setup_time_s == setup
 
 
-def test_auto_prefers_direct(problem):
+def test_auto_prefers_a_direct_solver(problem, monkeypatch):
+    import sys
     pytest.importorskip("cholespy")
-    assert linear_solver(problem["A"]).method == "direct"
+    monkeypatch.setitem(sys.modules, "pypardiso", None)
+    assert linear_solver(problem["A"]).method == "cholmod"
 
 
 def test_direct_rejects_singular_matrix(problem):
     pytest.importorskip("cholespy")
     # The unconstrained stiffness has the six rigid-body modes as null space.
-    with pytest.raises(LinearSolveError, match="direct"):
-        linear_solver(problem["K"], "direct")(problem["b"][:, 0])
+    with pytest.raises(LinearSolveError, match="cholmod"):
+        linear_solver(problem["K"], "cholmod")(problem["b"][:, 0])
 
 
 def test_superlu_rejects_singular_matrix(problem):
@@ -133,16 +135,17 @@ def test_rigid_body_modes_span_null_space(problem):
 
 def test_unknown_method(problem):
     with pytest.raises(ValueError, match="unknown method"):
-        linear_solver(problem["A"], "cholmod")
+        linear_solver(problem["A"], "umfpack")
 
 
 def test_auto_falls_back_to_amg_without_cholespy(problem, monkeypatch):
     import sys
     # A None entry in sys.modules makes `import cholespy` raise ImportError.
     monkeypatch.setitem(sys.modules, "cholespy", None)
-    assert "direct" not in available_methods()
+    monkeypatch.setitem(sys.modules, "pypardiso", None)
+    assert "cholmod" not in available_methods()
     solve = linear_solver(problem["A"], near_nullspace=problem["B"])
     assert solve.method == "amg"
     assert relerr(solve(problem["b"][:, 0]), problem["x"][:, 0]) < 1e-8
     with pytest.raises(LinearSolveError, match="cholespy"):
-        linear_solver(problem["A"], "direct")
+        linear_solver(problem["A"], "cholmod")

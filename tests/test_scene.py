@@ -233,7 +233,7 @@ def test_drum_radius_refused(value, message):
 @pytest.mark.parametrize("text, fragments", [
     ("contact.static_tangential=slip", ('contact.static_tangential = "slip"',
                                         'must be one of "frictionless", "stick"')),
-    ("solver.linear=cholmod", ('solver.linear = "cholmod"', '"auto", "direct", "amg", "superlu"')),
+    ("solver.linear=umfpack", ('solver.linear = "umfpack"', '"auto", "pardiso", "cholmod", "amg", "superlu"')),
     ("mesh.volumetric=3", ("mesh.volumetric = 3", 'must be one of "bbar", "full"')),
     ("mesh.quadrature=4", ("mesh.quadrature = 4", "must be >= 2 and <= 3")),
 ])

@@ -89,9 +89,9 @@ def test_penetration_falls_like_inverse_penalty_and_approach_converges():
     assert abs(u0[2000.0] - u0[20000.0]) < 0.2 * abs(u0[200.0] - u0[2000.0])
 
 
-@pytest.mark.skipif("direct" not in available_methods(), reason="cholespy not installed")
+@pytest.mark.skipif("cholmod" not in available_methods(), reason="cholespy not installed")
 def test_direct_and_amg_give_the_same_displacement():
-    d = solve_static(coarse("solver.linear=\"direct\""))
+    d = solve_static(coarse("solver.linear=\"cholmod\""))
     a = solve_static(coarse("solver.linear=\"amg\"", "solver.rtol=1e-11"))
     ud, ua = d.point_data["displacement"], a.point_data["displacement"]
     assert np.abs(ud - ua).max() < 1e-6 * np.abs(ud).max()
