@@ -12,12 +12,35 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from paper_figures import drum_radius, fig3, fig4, fig5  # noqa: E402
+from paper_figures import make_all  # noqa: E402
+from skroll.scene import load_scene  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def out_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("paper_figures")
+def everything(tmp_path_factory):
+    """make_all in smoke mode: the calibration (one load, few evaluations), then every figure script."""
+    out = tmp_path_factory.mktemp("paper_figures")
+    return make_all.main(smoke=True, out_dir=out, quiet=True)
+
+
+@pytest.fixture(scope="module")
+def f3(everything):
+    return everything["fig3"]
+
+
+@pytest.fixture(scope="module")
+def f4(everything):
+    return everything["fig4"]
+
+
+@pytest.fixture(scope="module")
+def f5(everything):
+    return everything["fig5"]
+
+
+@pytest.fixture(scope="module")
+def fd(everything):
+    return everything["drum_radius"]
 
 
 def _files(data, n_rows=None):
@@ -28,26 +51,6 @@ def _files(data, n_rows=None):
     if n_rows is not None:
         assert len(rows) == n_rows + 1
     return rows
-
-
-@pytest.fixture(scope="module")
-def f3(out_dir):
-    return fig3.main(smoke=True, out_dir=out_dir, quiet=True)
-
-
-@pytest.fixture(scope="module")
-def f4(out_dir):
-    return fig4.main(smoke=True, out_dir=out_dir, quiet=True)
-
-
-@pytest.fixture(scope="module")
-def f5(out_dir):
-    return fig5.main(smoke=True, out_dir=out_dir, quiet=True)
-
-
-@pytest.fixture(scope="module")
-def fd(out_dir):
-    return drum_radius.main(smoke=True, out_dir=out_dir, quiet=True)
 
 
 def test_fig3_profiles(f3):
@@ -124,3 +127,25 @@ def test_fig5_and_drum_radius_agree(f5, fd):
     a = next(r["F_R_drum_N"] for r in f5["rows"] if r["load_N"] == 11500.0)
     b = next(r["F_R_N"] for r in fd["rows"] if r["drum_radius_mm"] == 1000.0)
     assert a == pytest.approx(b, rel=1e-9)
+
+
+def test_make_all_reproduction(everything):
+    """REPRODUCTION.md: one row per MODEL §7 result, its numbers those of the run; calibrated scene usable."""
+    path = Path(everything["reproduction"])
+    assert path.parent != ROOT / "paper_figures"  # a smoke run never overwrites the committed table
+    text = path.read_text()
+    table = [line for line in text.splitlines() if line.startswith("| ") and not line.startswith("| result")]
+    assert len(table) == 11 and all(line.count(" | ") == 5 for line in table)
+    assert "SMOKE" in text and "make_all.py --smoke" in text
+    f5 = everything["fig5"]
+    assert f"{f5['flat_over_drum_at_max_load']:.3f} at 11.5 kN" in text
+    assert f"{everything['fig3']['rolling']['peak_pressure_x2_mm']:.1f} mm rolling" in text
+    cal = everything["calibration"]
+    assert f"ε0 = {cal['fitted']['rubber.epsilon0']:.4g}" in text
+    fitted = load_scene(cal["scene_file"])
+    assert fitted["rubber"]["epsilon0"] == cal["fitted"]["rubber.epsilon0"]
+    # the figures ran on the calibrated scene
+    assert everything["fig3"]["scene"]["rubber"]["epsilon0"] == fitted["rubber"]["epsilon0"]
+    assert (path.parent / "summary.json").is_file()
+    for name in ("fig3", "fig4", "fig5", "drum_radius"):
+        assert Path(everything[name]["png"]).name in text
