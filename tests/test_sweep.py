@@ -3,6 +3,7 @@
 import csv
 import json
 import math
+import sys
 
 import pytest
 
@@ -108,14 +109,26 @@ def test_cli_errors(tmp_path, capsys):
     assert "unknown scene field" in capsys.readouterr().err
 
 
-def test_dask_local_cluster(coarse, tmp_path):
+def test_dask_local_cluster(coarse, tmp_path, capsys):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
-        rows = run_sweep(coarse, [("operation.load", [6000, 60000])], mode="static", out=tmp_path,
+        rows = run_sweep(coarse, [("operation.load", [6000, 60000])], mode="static", out=tmp_path / "api",
                          scheduler=cluster, progress=False)
+        argv = ["--vary", "operation.load=6000", "--mode", "static", "--out", str(tmp_path / "cli"),
+                "--scheduler", cluster.scheduler_address, "--no-fields"] + [a for s in COARSE for a in ("--set", s)]
+        assert main(argv) == 0
     assert [r["status"] for r in rows] == ["ok", "failed"]
     assert rows[0]["load_N"] == pytest.approx(6000, rel=1e-6) and "ScopeError" in rows[1]["error"]
-    assert (tmp_path / "sweep.csv").is_file()
+    assert (tmp_path / "api" / "sweep.csv").is_file()
+    assert read_csv(tmp_path / "cli" / "sweep.csv")[0]["load_N"] == pytest.approx(rows[0]["load_N"], rel=1e-12)
+
+
+def test_scheduler_without_dask(coarse, tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails as if dask were absent
+    with pytest.raises(SweepError, match=r"skroll\[dask\]"):
+        run_sweep(coarse, {"operation.load": [6000]}, out=tmp_path, scheduler="tcp://127.0.0.1:1", progress=False)
+    assert main(["--vary", "operation.load=6000", "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert "pip install 'skroll[dask]'" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- skroll calibrate (built on run_sweep)
