@@ -51,6 +51,9 @@ def _summary_lines(result):
             f"  slip               {r['slip_mm_per_rad']:.4g} mm/rad, omega {r['omega_rad_s']:.4g} rad/s, "
             f"power {r['dissipated_power_W']:.4g} W ({r['integrator']})",
         ]
+        if c.get("active_set_frozen"):
+            lines.append(f"  WARNING            the contact set cycled and was frozen: {c['inconsistent_points']} points "
+                         f"on the wrong side, pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there")
         if r["rk4_stability_exceeded"]:
             lines.append("  WARNING            rk4 steps exceeded their stability limit: the result may be wrong")
     return lines

@@ -32,8 +32,8 @@ Methods:
   aggregation; cheap setup, some 30-50 iterations per solve.
 - ``"superlu"``: SciPy's SuperLU, as a reference; it is far slower and needs
   far more memory on 3D meshes (130 s and 11 GB at 114k DOFs).
-- ``"auto"``: ``"pardiso"`` if pypardiso imports, else ``"cholmod"`` if cholespy
-  imports, else ``"amg"``: on the tire sector PARDISO factorizes 2.4× (30k DOFs) to
+- ``"auto"``: ``"pardiso"`` if pypardiso imports (``"cholmod"`` first below
+  ``AUTO_PARDISO_MIN_DOFS``), else ``"cholmod"`` if cholespy imports, else ``"amg"``: on the tire sector PARDISO factorizes 2.4× (30k DOFs) to
   9× (114k DOFs) faster than cholespy's simplicial CHOLMOD, and a direct factor
   beats AMG-CG as soon as one matrix serves several right-hand sides (the rolling
   solve uses one factor for 20–30); see ``benchmarks/linear_solvers.py``.
@@ -63,6 +63,8 @@ from pyamg import smoothed_aggregation_solver
 # modes halves it, and half a symmetric Gauss-Seidel sweep per side makes an
 # iteration 30% cheaper, which pays for the extra iterations.  On 30k DOFs
 # all but 'energy' and theta > 0 are within 5% of each other (0.8 s).
+AUTO_PARDISO_MIN_DOFS = 12_000
+
 AMG_OPTIONS = {
     "presmoother": ("block_gauss_seidel", {"sweep": "forward"}),
     "postsmoother": ("block_gauss_seidel", {"sweep": "backward"}),
@@ -321,7 +323,10 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
 
     """
     if method == "auto":
-        method = next(m for m in ("pardiso", "cholmod", "amg") if m in available_methods())
+        # PARDISO's setup carries ~0.15-0.25 s of fixed cost: below ~12k DOFs CHOLMOD is faster
+        # (2,940 DOFs: 0.02 s against 0.15-0.24 s; 15,309 DOFs: 0.47 s against 0.20-0.40 s).
+        order = ("pardiso", "cholmod") if A.shape[0] >= AUTO_PARDISO_MIN_DOFS else ("cholmod", "pardiso")
+        method = next(m for m in order + ("amg",) if m in available_methods())
     A = sp.csr_matrix(A, dtype=np.float64)
     start = time.perf_counter()
     if method == "cholmod":

@@ -65,6 +65,7 @@ def solve_rolling(scene, disc=None):
     anderson = _Anderson(opts["anderson_depth"])
     history = []
     thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
+    seen_sets = set()
     converged, reason = False, None
     out = None
     for it in range(1, opts["max_iterations"] + 1):
@@ -88,6 +89,14 @@ def solve_rolling(scene, disc=None):
         if rel < opts["tolerance"] and out["changes"] == 0 and balanced and x is not None:
             converged = True
             break
+        if out["changes"]:
+            key = out["active"].tobytes()
+            if key in seen_sets:
+                # a few points flip in and out for ever: freeze the set, report what that costs
+                state["frozen"] = True
+                log.warning("rolling %2d: the contact set cycles (%d points flip); frozen from here",
+                            it, out["changes"])
+            seen_sets.add(key)
         if out["changes"] or (x is not None and x.size != g.size):
             # the map changed (active set, or a tread line entered or left the patch): restart
             anderson.reset()
@@ -99,7 +108,7 @@ def solve_rolling(scene, disc=None):
                   f"(last relative displacement change {history[-1]['displacement_change']:.2e})")
     if not converged and opts["integrator"] == "rk4" and out["info"].get("rk4_stability_exceeded"):
         reason += (f"; rk4 steps exceeded their stability limit (max h·λ = {out['info']['max_step_stiffness']:.3g}"
-                   " > 2.785): use rolling.integrator = \"implicit\" or a finer φ mesh")
+                   " near or past 2.785): use rolling.integrator = \"implicit\" or a finer φ mesh")
     if not converged and not opts["keep_unconverged"]:
         raise RollingNotConverged(f"rolling solve failed: {reason}", history)
     timing["total_s"] = time.perf_counter() - t_start
@@ -132,7 +141,7 @@ def _setup(scene, disc):
         "g_shape": initial_penetration(surf.x[1].ravel(), 0.0, scene["tire"]["outer_radius"],
                                        scene["drum"]["radius"]),
         "axial_closure": not disc.sector.plane_strain,
-        "active": None, "solver": None, "columns": None,
+        "active": None, "solver": None, "columns": None, "frozen": False,
         "stats": {"linear_solves": 0, "factorizations": 0, "cg_iterations": []},
         "timing": {"assembly_s": t_asm - t, "strain_operator_s": time.perf_counter() - t_asm,
                    "setup_s": 0.0, "solve_s": 0.0, "row_integration_s": 0.0},
@@ -204,7 +213,7 @@ def _iterate(state, x):
     else:
         u, u0 = x[:ndof], x[ndof]
         e, ev, info = _viscous_strain(state, u)
-        active = g_shape + u0 - C @ u > 0
+        active = state["active"] if state["frozen"] else g_shape + u0 - C @ u > 0
     changes = int((active != state["active"]).sum()) if x is not None else 0
     overlap = g_shape + u0 - C @ u
     if x is None:
@@ -362,6 +371,11 @@ def _result(scene, disc, state, out, converged, reason, history, iterations):
     E_out = stored_out / travel
     F_stress = stress_power / travel
     contact, profile = contact_summary(disc, overlap, p_n)
+    wrong_side = (overlap > 0) != out["active"]
+    contact["active_set_frozen"] = bool(state["frozen"])
+    contact["inconsistent_points"] = int(wrong_side.sum())
+    contact["inconsistent_pressure_MPa"] = float(
+        scene["contact"]["normal_penalty"] * np.abs(overlap[wrong_side]).max()) if wrong_side.any() else 0.0
     contact["entry_x2_mm"] = contact["x2_start_mm"]
     contact["exit_x2_mm"] = contact["x2_end_mm"]
     profile["shear_MPa"] = central_line_values(disc, p_t2)[1].tolist()

@@ -81,6 +81,7 @@ log = logging.getLogger("skroll")
 
 # Root of z + z²/2 + z³/6 + z⁴/24 = 0: RK4 amplifies e^(−h λ) modes past h λ ≈ 2.7853.
 RK4_STABILITY_LIMIT = 2.7853
+RK4_FLAG_FRACTION = 0.8
 
 
 def _esdirk4_table():
@@ -274,8 +275,8 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     * integrator;
     * max_step_stiffness: max over steps and rows of h_k max(λ_(k−1), λ_k),
       λ the flow stiffness (``material.flow_stiffness``) at the points;
-    * rk4_stability_exceeded: max_step_stiffness > RK4_STABILITY_LIMIT, i.e.
-      an RK4 march on these steps is (or would be) unstable somewhere —
+    * rk4_stability_exceeded: max_step_stiffness > 0.8 · RK4_STABILITY_LIMIT, i.e.
+      an RK4 march on these steps is (or would be) unstable or near it somewhere —
       warned about through the "skroll" logger when integrator is "rk4";
     * rows_beyond_rk4_limit: how many rows have such a step;
     * newton_sweeps, max_newton_sweeps, newton_converged: Newton sweeps
@@ -321,7 +322,10 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
         dd, ee, ed = _norm2((dd, dD, DD), p, q), ee + 2.0 * eD + DD, p * (ed + dD) + q * (eD + DD)
         e_prev = e_i
     stiffness = np.maximum(stiffness, steps[-1] * _point_flow(dd, ee, ed, law, rubber)[1])
-    beyond = stiffness > RK4_STABILITY_LIMIT
+    # Flag from 80 % of the limit: measured on rk4's own states, h·λ understates the stiffness of
+    # an overshooting march (a step that lowers σ_v lowers λ), which can settle just below 2.785
+    # on a wrong answer (ε0 = 3e-4 at h·λ = 2.51: dissipation 50 % low).
+    beyond = stiffness > RK4_FLAG_FRACTION * RK4_STABILITY_LIMIT
     info = {
         "integrator": integrator,
         "max_step_stiffness": float(stiffness.max()),
@@ -334,7 +338,7 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     if not converged:
         log.warning("rows: implicit stage Newton iteration not converged in %d sweeps somewhere", max_newton)
     if integrator == "rk4" and info["rk4_stability_exceeded"]:
-        log.warning("rows: RK4 step stiffness h·λ up to %.3g exceeds the stability limit %.4g on %d of %d "
+        log.warning("rows: RK4 step stiffness h·λ up to %.3g is past 80 %% of the stability limit %.4g on %d of %d "
                     "rows; the viscous strain may be wrong (use integrator='implicit' or finer steps)",
                     info["max_step_stiffness"], RK4_STABILITY_LIMIT, info["rows_beyond_rk4_limit"], n_rows)
     return out, info

@@ -97,3 +97,14 @@ def test_energy_balance_residual_falls_under_refinement(paper):
 def test_energy_balance_below_one_percent_on_default_mesh():
     r = solve_rolling(load_scene())
     assert r["rolling"]["energy_balance_error"] < 0.01
+
+
+def test_cycling_contact_set_is_frozen_and_reported():
+    """Two tread points flip for ever here; the solve freezes the set and says what that costs."""
+    r = solve_rolling(load_scene(overrides=["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3",
+                                            "mesh.fine_half_angle=0.15", "drum.radius=inf",
+                                            "operation.load=17000"]))
+    c = r["contact"]
+    assert r["converged"] and c["active_set_frozen"]
+    assert 0 < c["inconsistent_points"] <= 4 and c["inconsistent_pressure_MPa"] > 0
+    assert r["load_N"] == pytest.approx(17000.0, rel=1e-6)
