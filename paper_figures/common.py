@@ -55,10 +55,18 @@ def clark_ratio(drum_radius, outer_radius):
     return math.sqrt(drum_radius / (drum_radius + outer_radius))
 
 
+#: running totals over the sweeps of this process (make_all resets and reports them)
+STATS = {"points": 0, "solved": 0, "rolling_solve_times_s": []}
+
+
 def sweep(base, variations, out_dir, name, jobs=None, mode="roll", quiet=False):
     """run_sweep into out_dir/runs/name; returns (ok rows, failed rows)."""
     rows = run_sweep(base, variations, mode=mode, jobs=jobs, out=Path(out_dir) / "runs" / name,
                      keep_fields=False, progress=not quiet)
+    STATS["points"] += len(rows)
+    STATS["solved"] += sum(r["solved"] for r in rows)
+    if mode == "roll":  # each point's own solve time, stored in its results.json (resume-independent)
+        STATS["rolling_solve_times_s"] += [r["wall_time_s"] for r in rows if r["status"] == "ok"]
     ok = [r for r in rows if r["status"] == "ok"]
     failed = [r for r in rows if r["status"] != "ok"]
     for r in failed:

@@ -73,16 +73,20 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, calibra
                            progress=not quiet)
         scene_file = write_outputs(report, cal_dir)
         data["calibration"] = {k: v for k, v in report.items() if k not in ("scene", "history")}
+        data["calibration"]["history_coefficients"] = [[f / load for f, load in zip(h["F_R_N"], loads)]
+                                                       for h in report["history"]]
         data["calibration"]["scene_file"] = str(scene_file)
         data["calibration"]["command"] = ("skroll calibrate --loads " + ",".join(f"{v:g}" for v in loads)
                                           + f" --out {_rel(cal_dir)}" + (_smoke_sets() if smoke else ""))
         base = report["scene"]
     timings = {}
+    common.STATS.update(points=0, solved=0, rolling_solve_times_s=[])
     for name, module in (("fig3", fig3), ("fig4", fig4), ("fig5", fig5), ("drum_radius", drum_radius)):
         t = time.perf_counter()
         data[name] = module.main(smoke=smoke, out_dir=out_dir, scene=base, jobs=jobs, quiet=quiet)
         timings[name] = time.perf_counter() - t
     data["timings_s"] = timings
+    data["points"] = {k: (list(v) if isinstance(v, list) else v) for k, v in common.STATS.items()}
     data["wall_time_s"] = time.perf_counter() - t0
     data["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version()}
     if reproduction is None:
@@ -142,16 +146,21 @@ def reproduction_markdown(data, where):
     # 2. adhesion at inlet and outlet
     ri = r.get("inlet_max_shear_MPa", math.nan) / max(r.get("inlet_max_pressure_MPa", math.nan), 1e-300)
     ro = r.get("outlet_max_shear_MPa", math.nan) / max(r.get("outlet_max_pressure_MPa", math.nan), 1e-300)
-    same_order = min(ri, ro) >= 0.1
+    if min(ri, ro) >= 0.1:
+        sentence = ("Agrees in order of magnitude at both ends; the exit value is a stick singularity of full "
+                    "adhesion that grows under mesh refinement, so it is no converged number.")
+    elif ro >= 0.1:
+        sentence = (f"Same order at the outlet ({ro:.2f}), an order smaller at the inlet ({ri:.2f}); the edge "
+                    "values of full adhesion depend on the mesh (the exit one is a stick singularity that grows "
+                    "under refinement), so neither is a converged number.")
+    else:
+        sentence = ("An order smaller than the pressure at both ends; the edge values of full adhesion depend on "
+                    "the mesh (stick singularity).")
     row("Circumferential adhesion stress at the inlet and outlet is of the same order as the pressure there "
         "(fig. 3)", "same order",
         f"max abs(p_t2)/max p_n in the inlet quarter of the patch {ri:.2f}, outlet quarter {ro:.2f} "
         f"(max abs(p_t2) {r.get('inlet_max_shear_MPa', math.nan):.3f} / {r.get('outlet_max_shear_MPa', math.nan):.3f} MPa)",
-        f"python paper_figures/fig3.py{flag}", mesh,
-        ("Agrees in order of magnitude; the exit value is a stick singularity of full adhesion that grows under "
-         "mesh refinement, so it is no converged number." if same_order else
-         "Smaller than the paper's (ratio below 0.1); full adhesion with the penalty kt smooths the edges, and "
-         "the exit value is a stick singularity that depends on the mesh."))
+        f"python paper_figures/fig3.py{flag}", mesh, sentence)
     # 3. static footprint vs pressure mat
     row("The computed static footprint (immovable tire, flat plate, 11.5 kN) matched a pressure-mat measurement",
         "matched the measurement (no numbers given)",
@@ -203,9 +212,10 @@ def reproduction_markdown(data, where):
         f"{q:.3f} at {loads5[-1] / 1000:g} kN ({min(ratios):.3f}–{max(ratios):.3f} over the loads)",
         f"python paper_figures/fig5.py{flag}", mesh,
         ("Agrees with the paper within 0.03." if abs(q - 0.75) <= 0.03 else
-         f"Between the paper's 0.75 and Clark's {f5['clark_ratio']:.2f}: the drum curvature shortens the patch "
-         "and raises the peak pressure; the remaining gap to the paper may come from its coarser mesh and "
-         "different ε0." if 0.75 < q < f5["clark_ratio"] else
+         f"Between the paper's 0.75 and Clark's {f5['clark_ratio']:.2f}: the drum's curvature (shorter patch, "
+         "higher pressure) raises F_R more than Clark's geometric correction predicts but less than the paper "
+         "reports; the cause of the gap is not identified (the paper's ε0 and mesh are not known)."
+         if 0.75 < q < f5["clark_ratio"] else
          "Differs from both the paper and Clark's correction."))
     # 8. drum radius
     frs = [x["F_R_N"] for x in fd["rows"]]
@@ -237,20 +247,24 @@ def reproduction_markdown(data, where):
             f"d ln F_R/d ln(B/ω) = {cal['sensitivity']['rubber.b_over_omega']:+.3f}",
             cal["command"], cal_mesh(cal),
             ("Met: the fitted scene reproduces the measured coefficient." if cal["residual_max"] < 0.01 else
-             "Not reachable: F_R has a maximum over ε0 (Maxwell-like dissipation peak) below 0.018 at the light "
-             "loads, and the fit ends near that maximum; B/ω and ε0 enter nearly only as their ratio, so fitting "
-             "B/ω does not help; G* or m would have to change."))
+             "Not reachable: F_R has a maximum over ε0 (a Maxwell-like dissipation peak, hence the near-zero "
+             "sensitivity at the fit); the largest F_R/F1 met during the fit was "
+             + ", ".join(f"{c:.4f}" for c in _best_coefficients(cal)) + " at those loads, below 0.018. "
+             "B/ω and ε0 enter nearly only as their ratio (sensitivities of opposite sign), so fitting B/ω too "
+             "does not help; G*, m or n would have to change."))
     # 11. accuracy and cost
     ebe = [x["energy_balance_error_drum"] for x in f5["rows"]] + [x["energy_balance_error_flat"] for x in f5["rows"]]
-    n_solves = len(f4["rows"]) + 2 * len(f5["rows"]) + len(fd["rows"]) + 2
+    times = data["points"]["rolling_solve_times_s"]
     row("Mesh, sector ±π/3 and kn = kt = 2000 MPa/mm are the paper's choices, not requirements; what matters is "
         "the converged answer and its cost", "8-node hex, ±π/3, kn = kt = 2000 MPa/mm",
-        f"energy-balance residual {_pct(min(ebe))}–{_pct(max(ebe))} (fig. 5 points); rolling solve "
-        f"{r['wall_time_s']:.1f} s at 11.5 kN; {n_solves} solves for the four figures in "
-        f"{sum(data['timings_s'].values()):.0f} s",
+        f"energy-balance residual {_pct(min(ebe))}–{_pct(max(ebe))} over the fig. 5 points; {len(times)} rolling "
+        f"solves for the figures, {np.mean(times):.1f} s each on average ({min(times):.1f}–{max(times):.1f} s, "
+        "one process each)",
         data["command"], mesh,
-        "The energy-balance residual is the solution's error indicator (MODEL §6); it falls under mesh "
-        "refinement (README ladder), so the coarse smoke mesh is only a check of the tooling.")
+        "The energy-balance residual is the solution's error indicator (MODEL §6) and falls under mesh refinement"
+        + (", so this coarse smoke mesh only checks the tooling." if smoke else
+           f"; here it is at most {_pct(max(ebe))}, against a {_pct(abs(q / 0.75 - 1))} gap between skroll's and "
+           "the paper's F_R∞/F_R and a coefficient below the band at the light loads."))
 
     figs = "\n".join(f"- `{_rel(d['png'], where)}` (data `{_rel(d['csv'], where)}`)" for d in (f3, f4, f5, fd))
     cal_line = ""
@@ -261,7 +275,9 @@ def reproduction_markdown(data, where):
 
 Generated by `{data['command']}` — do not edit: every number below comes from that run
 ({'SMOKE run on the coarse mesh: a check of the tooling, not a result' if smoke else 'full run'};
-{data['machine']['cpus']} cores, Python {data['machine']['python']}, {data['wall_time_s']:.0f} s in all).
+{data['machine']['cpus']} cores, Python {data['machine']['python']}; this invocation took {data['wall_time_s']:.0f} s and
+solved {data['points']['solved']} of the figures' {data['points']['points']} sweep points, the others were read back from
+earlier runs in `{_rel(Path(f3['csv']).parent / 'runs', where)}`).
 Scene: the paper's (MODEL.md §1) with ε0 = {scene['rubber']['epsilon0']:.4g}, B/ω = {scene['rubber']['b_over_omega']:.4g},
 {scene['operation']['speed_kmh']:g} km/h, drum {scene['drum']['radius']:g} mm unless stated; mesh {mesh}.
 {cal_line}
@@ -275,6 +291,15 @@ Figures:
 
 Fig. 4 caption: {f4['caption']}
 """
+
+
+def _best_coefficients(cal):
+    """Per load, the largest F_R/F1 over all evaluations of the calibration (from its history)."""
+    loads = cal["loads_N"]
+    best = [0.0] * len(loads)
+    for h in cal.get("history_coefficients", []):
+        best = [max(b, c) for b, c in zip(best, h)]
+    return best
 
 
 def cal_mesh(cal):
