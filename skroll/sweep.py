@@ -252,6 +252,20 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
     return row
 
 
+def _ensure_local_files(point_dir, row, scene):
+    """A remote Dask worker may not share our file system: write results.json (and scene.toml or
+    error.txt) here from the returned row if they are missing, so that resume works.  fields.vtu is
+    only where the worker wrote it."""
+    point_dir = Path(point_dir)
+    point_dir.mkdir(parents=True, exist_ok=True)
+    if not (point_dir / "scene.toml").exists():
+        (point_dir / "scene.toml").write_text(scene_to_toml(scene))
+    if row.get("summary") is not None and not (point_dir / "results.json").exists():
+        (point_dir / "results.json").write_text(json.dumps(row["summary"], indent=2) + "\n")
+    if row.get("summary") is None and not (point_dir / "error.txt").exists():
+        (point_dir / "error.txt").write_text(row.get("error", "") + "\n")
+
+
 def _reuse(point_dir, digest, mode):
     """The row of a point already solved for the identical scene, or None."""
     path = Path(point_dir) / "results.json"
@@ -376,6 +390,8 @@ def run_sweep(base_scene, variations, mode="roll", jobs=None, out=None, schedule
                     row = future.result()
                 except Exception as exc:  # noqa: BLE001 - a lost worker, say: record and go on
                     row = {"status": "failed", "error": f"{type(exc).__name__}: {exc}", "solved": 1, "summary": None}
+                if out is not None:
+                    _ensure_local_files(out / labels[i], row, scenes[i])
                 finish(i, row)
         finally:
             if owned:
