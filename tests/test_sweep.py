@@ -184,3 +184,16 @@ def test_calibrate_measured_csv_parsing(tmp_path):
     p.write_text("6000,-1\n")
     with pytest.raises(CalibrationError):
         read_measured(p)
+
+
+def test_remote_worker_files_written_locally(coarse, tmp_path):
+    """A Dask worker without our file system: the client writes results.json from the row, and resume works."""
+    from skroll.sweep import _ensure_local_files, solve_point
+
+    scene = load_scene(None, COARSE + ["operation.load=6000"])
+    row = solve_point(scene, "static")  # as a worker returns it, no files written
+    point = tmp_path / "operation.load=6000"
+    _ensure_local_files(point, row, scene)
+    assert (point / "scene.toml").is_file() and (point / "results.json").is_file()
+    reused = _reuse(point, scene_hash(scene, "static"), "static")
+    assert reused is not None and reused["load_N"] == row["load_N"]
