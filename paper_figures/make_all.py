@@ -32,26 +32,11 @@ except ImportError:  # run as a script
     import fig5
 
 from skroll.calibrate import calibrate, write_outputs  # noqa: E402  (common put the repo on sys.path)
+from skroll.results import jsonable  # noqa: E402
 
 COMMAND = "python paper_figures/make_all.py"
 CAL_LOADS = [6000.0, 8500.0, 11500.0]
 SMOKE_CAL_LOADS = [11500.0]  # one load: the smoke run checks the plumbing, not the fit
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.floating, np.integer)):
-        value = value.item()
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
 
 
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, calibrated=True, quiet=False,
@@ -97,7 +82,7 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, calibra
     slim = {k: v for k, v in data.items()}
     for name in ("fig3", "fig4", "fig5", "drum_radius"):
         slim[name] = {k: v for k, v in data[name].items() if k != "scene"}
-    (out_dir / "summary.json").write_text(json.dumps(_jsonable(slim), indent=1) + "\n")
+    (out_dir / "summary.json").write_text(json.dumps(jsonable(slim), indent=1) + "\n")
     return data
 
 

@@ -158,7 +158,7 @@ def write_results(result, out_dir):
     """Write ``results.json`` and ``fields.vtu`` into out_dir (created if needed)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(_jsonable(result.summary), indent=2) + "\n")
+    (out / "results.json").write_text(json.dumps(jsonable(result.summary), indent=2) + "\n")
     result.sector.mesh.save(
         str(out / "fields.vtu"),
         point_data=result.point_data,
@@ -167,16 +167,19 @@ def write_results(result, out_dir):
     return out
 
 
-def _jsonable(value):
-    """JSON-safe copy: inf/nan become strings "inf"/"nan" (JSON has no such numbers)."""
+def jsonable(value):
+    """JSON-safe copy: numpy scalars and arrays become Python numbers and lists, inf/nan the
+    strings "inf"/"nan" (JSON has no such numbers)."""
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
-        return str(float(value))
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, (np.floating, np.integer)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
     return value

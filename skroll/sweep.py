@@ -231,8 +231,8 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
             result = solve_static(scene)
         else:
             raise SweepError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
-        from .results import _jsonable, write_results
-        summary = _jsonable(result.summary)
+        from .results import jsonable, write_results
+        summary = jsonable(result.summary)
         if out is not None:
             write_results(result, out)
             if not keep_fields:
