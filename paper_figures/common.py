@@ -91,3 +91,18 @@ def fmt_radius(rd):
 
 def wall_time(rows):
     return sum(r.get("wall_time_s") or 0.0 for r in rows)
+
+
+def cli(main, name, doc, argv=None):
+    """The command line every figure script shares: --smoke, --out, --scene, --jobs."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    parser.add_argument("--smoke", action="store_true", help="coarse mesh, few points, for the tests")
+    parser.add_argument("--out", default=str(DEFAULT_OUT), help="output directory")
+    parser.add_argument("--scene", default=None, help="base scene TOML (default: the paper's scene)")
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes")
+    args = parser.parse_args(argv)
+    data = main(smoke=args.smoke, out_dir=args.out, scene=args.scene, jobs=args.jobs)
+    print(f"{name}: {data['png']}, {data['csv']}")
+    return 0

@@ -7,7 +7,6 @@ tire pressed on a flat plate by the same force.  Writes fig3.png and fig3.csv.
     python paper_figures/fig3.py [--smoke] [--out DIR] [--scene FILE]
 """
 
-import argparse
 import math
 from pathlib import Path
 
@@ -121,15 +120,7 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
 
 
 def cli(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--smoke", action="store_true", help="coarse mesh, for the tests")
-    parser.add_argument("--out", default=str(common.DEFAULT_OUT), help="output directory")
-    parser.add_argument("--scene", default=None, help="base scene TOML (default: the paper's scene)")
-    parser.add_argument("--jobs", type=int, default=None, help="worker processes")
-    args = parser.parse_args(argv)
-    data = main(smoke=args.smoke, out_dir=args.out, scene=args.scene, jobs=args.jobs)
-    print(f"fig3: {data['png']}, {data['csv']}")
-    return 0
+    return common.cli(main, "fig3", __doc__, argv)
 
 
 if __name__ == "__main__":
