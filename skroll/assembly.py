@@ -58,20 +58,21 @@ def _strain_rows(dN, dx, volumetric):
 
 
 def strain_operator(basis, volumetric="full"):
-    """Sparse B (6·n_points × n_dofs): strain components at the points from u."""
+    """Sparse B (6·n_points × n_dofs): strain components at the points from u.
+
+    Every row holds the 24 dofs of its element (some entries zero), so the CSR
+    arrays are written directly, without a COO sort.
+    """
     mesh = basis.mesh
     dN, dx = shape_gradients(basis), basis.dx
-    rows = _strain_rows(dN, dx, volumetric)
+    rows = _strain_rows(dN, dx, volumetric)  # (ne, nq, 6, 24)
     ne, nq = dx.shape
     npts = ne * nq
-    point = np.arange(npts).reshape(ne, nq)
-    row_index = np.arange(6)[None, None, :, None] * npts + point[:, :, None, None]
-    col_index = element_dofs(mesh)[:, None, None, :]
-    row_index, col_index = np.broadcast_arrays(row_index, col_index)
-    keep = rows != 0.0
-    return sp.csr_matrix(
-        (rows[keep], (row_index[keep], col_index[keep])), shape=(6 * npts, 3 * mesh.nvertices)
-    )
+    data = rows.transpose(2, 0, 1, 3).reshape(-1)  # row c·n_points + point
+    dofs = element_dofs(mesh).astype(np.int32)
+    indices = np.broadcast_to(dofs[None, :, None, :], (6, ne, nq, 24)).reshape(-1)
+    indptr = np.arange(0, 24 * 6 * npts + 1, 24, dtype=np.int32)
+    return sp.csr_matrix((data, indices, indptr), shape=(6 * npts, 3 * mesh.nvertices))
 
 
 def stiffness(basis, bulk_modulus, shear_modulus, volumetric="full"):

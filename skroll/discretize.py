@@ -56,7 +56,8 @@ class Discretization:
     def strain_operator(self):
         """Constrained B: u ↦ strain components at the quadrature points."""
         B = strain_operator(self.basis, self.scene["mesh"]["volumetric"])
-        return B @ sp.diags((~self.sector.fixed).astype(float))
+        B.data[self.sector.fixed[B.indices]] = 0.0
+        return B
 
 
 def constrain(A, fixed):
