@@ -72,7 +72,7 @@ def strain_operator(basis, volumetric="full"):
     dofs = element_dofs(mesh).astype(np.int32)
     indices = np.broadcast_to(dofs[None, :, None, :], (6, ne, nq, 24)).reshape(-1)
     indptr = np.arange(0, 24 * 6 * npts + 1, 24, dtype=np.int32)
-    return sp.csr_matrix((data, indices, indptr), shape=(6 * npts, 3 * mesh.nvertices))
+    return sp.csr_matrix((data, indices, indptr), shape=(6 * npts, 3 * mesh.p.shape[1]))
 
 
 def stiffness(basis, bulk_modulus, shear_modulus, volumetric="full"):
@@ -99,7 +99,7 @@ def stiffness(basis, bulk_modulus, shear_modulus, volumetric="full"):
     dofs = element_dofs(mesh)
     rows = np.broadcast_to(dofs[:, :, None], (ne, 24, 24))
     cols = np.broadcast_to(dofs[:, None, :], (ne, 24, 24))
-    n = 3 * mesh.nvertices
+    n = 3 * mesh.p.shape[1]
     return sp.csr_matrix((Ke.reshape(ne, 24, 24).ravel(), (rows.ravel(), cols.ravel())), shape=(n, n))
 
 

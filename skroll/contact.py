@@ -8,9 +8,14 @@ import numpy as np
 import scipy.sparse as sp
 
 
-def initial_penetration(x2, approach, outer_radius, drum_radius):
-    """g° = u0 − x2²/(2 R0) − x2²/(2 Rd): overlap of the undeformed tire and drum (mm)."""
-    return approach - 0.5 * x2**2 * (1.0 / outer_radius + 1.0 / drum_radius)
+def initial_penetration(x2, approach, outer_radius, drum_radius, x1=None):
+    """g° = u0 − x2²/(2 R0) − x2²/(2 Rd): overlap of the undeformed tire and drum (mm).
+
+    The paraboloids hold near the contact; given x1, points on the far half of a
+    whole ring (x1 ≤ 0, where x2 is small again) get g° = u0 − 2 R0, far open.
+    """
+    g = approach - 0.5 * x2**2 * (1.0 / outer_radius + 1.0 / drum_radius)
+    return g if x1 is None else np.where(x1 > 0, g, approach - 2.0 * outer_radius)
 
 
 def drum_normal(x2, drum_radius):

@@ -80,7 +80,7 @@ def discretize(scene, sector=None):
     mirror = 2.0 if m["half_model"] and not m["plane_strain"] else 1.0
     log.info(
         "mesh: %d elements, %d nodes, %d dofs (%d free), %d tread points [%.2f s]",
-        sector.mesh.nelements, sector.mesh.nvertices, sector.fixed.size,
+        sector.mesh.nelements, sector.mesh.p.shape[1], sector.fixed.size,
         int((~sector.fixed).sum()), surface.n_points, time.perf_counter() - t,
     )
     return Discretization(scene, sector, basis, surface, interpolation, normal, modes, mirror)

@@ -38,6 +38,7 @@ class SectorMesh:
     half_model: bool
     plane_strain: bool
     fixed: np.ndarray
+    periodic: bool = False
 
     @property
     def shape(self):
@@ -58,9 +59,15 @@ class SectorMesh:
         return np.arange(nr * nphi * nz).reshape(nz * nr, nphi)
 
     def node(self, ir, iphi, iz):
-        """Node index of tensor position (ir, iφ, iz); accepts arrays."""
+        """Node index of tensor position (ir, iφ, iz); accepts arrays.
+
+        On a closed ring (``periodic``) the layer φ = +π is the layer φ = −π.
+        """
         nphi, nr = len(self.phi), len(self.r)
-        return np.asarray(iphi) + nphi * np.asarray(ir) + nphi * nr * np.asarray(iz)
+        iphi = np.asarray(iphi)
+        if self.periodic:
+            iphi = iphi % (nphi - 1)
+        return iphi + nphi * np.asarray(ir) + nphi * nr * np.asarray(iz)
 
 
 def point_rows(element_rows, n_points):
@@ -116,21 +123,28 @@ def build_mesh(scene):
     tire, m = scene["tire"], scene["mesh"]
     R0, Ri = tire["outer_radius"], tire["inner_radius"]
     r = radial_nodes(Ri, R0, m["n_radial"], m["radial_ratio"])
-    phi = graded_angles(m["phi_minus"], m["phi_plus"], m["fine_half_angle"], m["n_fine"], m["growth"])
+    periodic = m["full_revolution"]
+    phi_minus, phi_plus = (-np.pi, np.pi) if periodic else (m["phi_minus"], m["phi_plus"])
+    phi = graded_angles(phi_minus, phi_plus, m["fine_half_angle"], m["n_fine"], m["growth"])
     if m["plane_strain"]:
         xi = np.array([-1.0, 1.0])
     elif m["half_model"]:
         xi = np.linspace(0.0, 1.0, m["n_axial"] + 1)
     else:
         xi = np.linspace(-1.0, 1.0, 2 * m["n_axial"] + 1)
-    return sector_mesh(r, phi, xi, tire, half_model=m["half_model"], plane_strain=m["plane_strain"])
+    return sector_mesh(r, phi, xi, tire, half_model=m["half_model"], plane_strain=m["plane_strain"],
+                       periodic=periodic)
 
 
-def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False):
+def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic=False):
     """Map the tensor grid (r, φ, ξ) to the trapezoid ring sector and mark constraints.
 
     Constrained: every component on the rim r = Ri and on the faces φ = φ±;
-    u3 on x3 = 0 in the half model; u3 everywhere in plane strain.
+    u3 on x3 = 0 in the half model; u3 everywhere in plane strain.  With
+    ``periodic`` (phi spanning [−π, π]) the ring is closed: the elements of the
+    last layer take the nodes of the layer φ = −π instead of their own, which
+    stay in the node array unused and constrained (so the node numbering keeps
+    its tensor structure).
     """
     R0, Ri = tire["outer_radius"], tire["inner_radius"]
     H0, Hi = tire["tread_width"], tire["base_width"]
@@ -147,10 +161,18 @@ def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False):
     iphi, ir, iz = np.meshgrid(np.arange(nphi), np.arange(nr), np.arange(nz), indexing="ij")
     iphi, ir, iz = iphi.ravel(), ir.ravel(), iz.ravel()
     node = iphi + nphi * ir + nphi * nr * iz
-    fixed = np.zeros((mesh.nvertices, 3), dtype=bool)
-    fixed[node[(ir == 0) | (iphi == 0) | (iphi == nphi - 1)]] = True
+    fixed = np.zeros((mesh.p.shape[1], 3), dtype=bool)
+    if periodic:
+        wrap = np.arange(mesh.p.shape[1])
+        last = iphi == nphi - 1
+        wrap[node[last]] = node[last] - (nphi - 1)
+        mesh = MeshHex(mesh.p, wrap[mesh.t])
+        fixed[node[(ir == 0) | last]] = True
+    else:
+        fixed[node[(ir == 0) | (iphi == 0) | (iphi == nphi - 1)]] = True
     if plane_strain:
         fixed[:, 2] = True
     elif half_model:
         fixed[node[iz == 0], 2] = True
-    return SectorMesh(mesh, np.asarray(r), np.asarray(phi), np.asarray(xi), half_model, plane_strain, fixed.ravel())
+    return SectorMesh(mesh, np.asarray(r), np.asarray(phi), np.asarray(xi), half_model, plane_strain, fixed.ravel(),
+                      periodic)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .assembly import shape_gradients
 from .contact import patch_extent
 from .scene import SceneError
 
@@ -43,7 +44,7 @@ class Result:
     def of(cls, scene, disc, summary, u, pressure, cell_data):
         mesh = disc.sector.mesh
         head = {"mode": summary.pop("mode"), "converged": summary.pop("converged"), "scene": scene,
-                "mesh": {"elements": int(mesh.nelements), "nodes": int(mesh.nvertices), "dofs": int(u.size),
+                "mesh": {"elements": int(mesh.nelements), "nodes": int(mesh.p.shape[1]), "dofs": int(u.size),
                          "free_dofs": int((~disc.sector.fixed).sum()), "tread_points": int(disc.surface.n_points),
                          "half_model": disc.mirror == 2.0}}
         point_data = {"displacement": u.reshape(-1, 3), "contact_pressure": nodal_pressure(disc, pressure)}
@@ -129,7 +130,8 @@ def check_scope(scene, approach, overlap, disc):
 def elastic_stress_fields(disc, u, shear_modulus, viscous_stress=None):
     """Element-mean Cauchy stress (MPa) of σ = K Θ I + 2 G e (+ viscous stress)."""
     basis = disc.basis
-    grad = np.stack([basis.interpolate(u[c::3]).grad for c in range(3)])  # (3, 3, ne, nq)
+    ue = u.reshape(-1, 3)[basis.mesh.t]  # (8, ne, 3) element nodal displacements
+    grad = np.einsum("eqaj,aei->ijeq", shape_gradients(basis), ue)  # (3, 3, ne, nq): ∂u_i/∂x_j
     eps = 0.5 * (grad + grad.transpose(1, 0, 2, 3))
     dx = basis.dx
     theta = np.trace(eps)

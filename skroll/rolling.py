@@ -44,6 +44,7 @@ from .rows import march, to_cartesian, to_cylindrical
 log = logging.getLogger("skroll")
 
 KMH = 1e6 / 3600.0  # mm/s per km/h
+PERIODIC_PASSES = 3  # marches per outer iteration on a closed ring
 
 
 class RollingNotConverged(RuntimeError):
@@ -85,7 +86,8 @@ def solve_rolling(scene, disc=None):
             break
         target = scene["operation"]["load"]
         balanced = (abs(out["load_error"]) < 1e-6 * target
-                    and abs(out["torque"]) < 1e-6 * target * scene["tire"]["outer_radius"])
+                    and abs(out["torque"]) < 1e-6 * target * scene["tire"]["outer_radius"]
+                    and out["info"].get("periodicity_error", 0.0) < opts["tolerance"])
         if rel < opts["tolerance"] and out["changes"] == 0 and balanced and x is not None:
             converged = True
             break
@@ -139,7 +141,7 @@ def _setup(scene, disc):
         "line": np.repeat(np.arange(lines_shape[0]), lines_shape[1]),
         "T2": interp[n:2 * n], "T3": interp[2 * n:],
         "g_shape": initial_penetration(surf.x[1].ravel(), 0.0, scene["tire"]["outer_radius"],
-                                       scene["drum"]["radius"]),
+                                       scene["drum"]["radius"], surf.x[0].ravel()),
         "axial_closure": not disc.sector.plane_strain,
         "active": None, "solver": None, "columns": None, "frozen": False,
         "stats": {"linear_solves": 0, "factorizations": 0, "cg_iterations": []},
@@ -158,11 +160,30 @@ def _viscous_strain(state, u):
     eps = (state["B"] @ u).reshape(6, -1)
     e = to_cylindrical(deviator(eps), state["point_phi"])
     rows = state["rows"]
-    ev_rows, info = march(e[:, rows], state["point_phi"][rows], scene["rubber"], scene["rolling"]["integrator"])
+    e_rows, phi_rows = e[:, rows], state["point_phi"][rows]
+    if not _periodic(state):
+        ev_rows, info = march(e_rows, phi_rows, scene["rubber"], scene["rolling"]["integrator"])
+    else:
+        # closed ring: enter each row with the state it leaves with; a few passes per outer
+        # iteration, the remaining mismatch carried to the next one and checked at convergence
+        ev_last = state.get("ev_last", np.zeros((6, rows.shape[0])))
+        for _ in range(PERIODIC_PASSES):
+            ev_rows, info = march(e_rows, phi_rows, scene["rubber"], scene["rolling"]["integrator"],
+                                  start=(e_rows[:, :, -1], ev_last))
+            mismatch = np.abs(ev_rows[:, :, -1] - ev_last).max() / max(np.abs(ev_rows).max(), 1e-300)
+            ev_last = np.array(ev_rows[:, :, -1])
+            if mismatch < 1e-10:
+                break
+        state["ev_last"] = ev_last
+        info["periodicity_error"] = float(mismatch)
     ev = np.empty_like(e)
     ev[:, rows] = ev_rows
     state["timing"]["row_integration_s"] += time.perf_counter() - t
     return e, ev, info
+
+
+def _periodic(state):
+    return state["disc"].sector.periodic
 
 
 def _entry(state, overlap):
@@ -362,7 +383,7 @@ def _result(scene, disc, state, out, converged, reason, history, iterations):
     omega = speed / travel
     w = state["w"]
     p_n, p_t2 = out["p_n"], out["p_t2"]
-    overlap = initial_penetration(state["x2"], approach, R0, Rd) - disc.normal @ u
+    overlap = initial_penetration(state["x2"], approach, R0, Rd, state["x1"]) - disc.normal @ u
     check_scope(scene, approach, overlap, disc)
     e, ev = out["e"], out["ev"]
     F_R = out["rolling_resistance"]
@@ -397,6 +418,8 @@ def _result(scene, disc, state, out, converged, reason, history, iterations):
         "rk4_stability_exceeded": scene["rolling"]["integrator"] == "rk4"
         and bool(info.get("rk4_stability_exceeded", False)),
         "max_step_stiffness": float(info.get("max_step_stiffness", float("nan"))),
+        "full_revolution": disc.sector.periodic,
+        "periodicity_error": float(info.get("periodicity_error", 0.0)),
     }
     stats = dict(state["stats"])
     stats.update(iterations=iterations, wall_time_s=state["timing"]["total_s"], peak_memory_mb=peak_memory_mb(),
@@ -428,7 +451,8 @@ def _energy_terms(state, u, e, ev):
     pts_last = (last[:, None] * nq + np.arange(nq)).ravel()
     W_pts = np.empty_like(dx)
     W_pts[rows] = W
-    stored = disc.mirror * float(W_pts[pts_last] @ dx[pts_last]) / dphi_last
+    # on a closed ring nothing leaves: the energy goes round and is dissipated
+    stored = 0.0 if disc.sector.periodic else disc.mirror * float(W_pts[pts_last] @ dx[pts_last]) / dphi_last
     de = _row_derivative(e_r, phi)
     dth = _row_derivative(th_r, phi)
     density = K * th_r * dth + double_dot(2.0 * G * e_r + S, de)

@@ -254,7 +254,7 @@ def _point_flow(dd, ee, ed, law, rubber):
     return g2 * f, material.flow_stiffness(f, excess, g2 * (ed - dd), rubber)
 
 
-def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_newton=50):
+def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_newton=50, start=None):
     """Viscous strain e^v at the points of each row by an upwind march in φ.
 
     e: (6, n_rows, n_phi) deviatoric strain, cylindrical components; phi:
@@ -264,7 +264,10 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     is an optional (6, n_rows, n_phi) array to write e^v into, typically the
     ev of the previous call: a fresh result costs the page faults of
     48·n_rows·n_phi bytes.  The Newton iteration of the implicit stages stops
-    at a relative step below ``newton_tol``.
+    at a relative step below ``newton_tol``.  ``start = (e, e^v)`` at the last
+    point of every row (each (6, n_rows)) marches a closed ring: the first step
+    comes from that point, 2π − (φ_last − φ_0) back, instead of from a fictitious
+    zero point; iterating the march on its own end state makes it periodic.
 
     The march reads e[:, :, k] and writes ev[:, :, k] once per step, so a
     φ-major memory layout (that of the returned ev) makes both contiguous.
@@ -293,6 +296,8 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     steps = np.empty((n_phi, n_rows))
     steps[1:] = (phi[:, 1:] - phi[:, :-1]).T
     steps[0] = steps[1]
+    if start is not None:  # a closed ring: the march enters from the row's last point, 2π back
+        steps[0] = phi[:, 0] + 2.0 * np.pi - phi[:, -1]
     if not np.all(steps > 0):
         raise ValueError("phi must be strictly increasing along each row")
     if out is None:
@@ -300,8 +305,12 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     step, law, newton = _STEPS[integrator], _constants(rubber), (newton_tol, max_newton)
     dot = material.double_dot
     # state: d = e_(k−1) − e^v_(k−1), e_(k−1), and their products d:d, e:e, e:d
-    d, e_prev = np.zeros((6, n_rows)), np.zeros((6, n_rows))
-    dd, ee, ed = np.zeros(n_rows), np.zeros(n_rows), np.zeros(n_rows)
+    if start is None:
+        d, e_prev = np.zeros((6, n_rows)), np.zeros((6, n_rows))
+    else:
+        e_prev = np.ascontiguousarray(start[0], dtype=float)
+        d = e_prev - start[1]
+    dd, ee, ed = dot(d, d), dot(e_prev, e_prev), dot(e_prev, d)
     stiffness = np.zeros(n_rows)
     sweeps, max_sweeps, converged = 0, 0, True
     for i in range(n_phi):

@@ -79,6 +79,8 @@ SCHEMA = {
                          "doc": "innermost over outermost radial element thickness"
                                 " (1 = uniform, > 1 grades toward the tread), 1"},
         "n_axial": {"default": 6, "type": "int", "ge": 1, "doc": "elements across HALF the width"},
+        "full_revolution": {"default": False, "type": "bool",
+                            "doc": "the whole 360 deg ring, viscous strain periodic (mesh.phi_minus/phi_plus unused)"},
         "half_model": {"default": True, "type": "bool", "doc": "model x3 >= 0 only, with u3 = 0 on x3 = 0"},
         "plane_strain": {"default": False, "type": "bool", "doc": "one element layer, u3 = 0 everywhere"},
         "quadrature": {"default": 2, "type": "int", "ge": 2, "le": 3,

@@ -70,7 +70,7 @@ def solve_static(scene, disc=None):
             log.warning("static solve not converged: %s", reason)
             break
     overlap = initial_penetration(disc.surface.x[1].ravel(), approach, scene["tire"]["outer_radius"],
-                                  scene["drum"]["radius"]) - disc.normal @ u
+                                  scene["drum"]["radius"], disc.surface.x[0].ravel()) - disc.normal @ u
     pressure = normal_pressure(overlap, contact["normal_penalty"])
     check_scope(scene, approach, overlap, disc)
     stats["wall_time_s"] = time.perf_counter() - t_start
@@ -95,7 +95,7 @@ def _active_set_loop(disc, K, target, anchor, stick, stats):
     w = disc.surface.weight.ravel()
     n = w.size
     g_shape = initial_penetration(disc.surface.x[1].ravel(), 0.0, scene["tire"]["outer_radius"],
-                                  scene["drum"]["radius"])
+                                  scene["drum"]["radius"], disc.surface.x[0].ravel())
     C = disc.normal
     T = [disc.interpolation[c * n:(c + 1) * n] for c in (1, 2)]
     # Start from the points that a rigid approach of 1 % of the thickness would close.

@@ -80,14 +80,15 @@ def tread_surface(sector, points_per_direction=2, rule="gauss"):
     rows = np.concatenate([c * npts + point.ravel() for c in range(3)])
     cols = np.concatenate([3 * node.ravel() + c for c in range(3)])
     vals = np.tile(shape.ravel(), 3)
-    interpolation = sp.csr_matrix((vals, (rows, cols)), shape=(3 * npts, 3 * sector.mesh.nvertices))
+    interpolation = sp.csr_matrix((vals, (rows, cols)), shape=(3 * npts, 3 * sector.mesh.p.shape[1]))
     return TreadSurface(x, weight, interpolation)
 
 
 def _nodal_surface(sector, gauss):
     """Tread nodes as quadrature points, weights lumped from a Gauss rule."""
     nr, nphi, nz = sector.shape
-    ip, iz = np.meshgrid(np.arange(nphi + 1), np.arange(nz + 1), indexing="ij")
+    # on a closed ring the node layer φ = +π is the layer φ = −π: take it once
+    ip, iz = np.meshgrid(np.arange(nphi + (0 if sector.periodic else 1)), np.arange(nz + 1), indexing="ij")
     node = sector.node(nr, ip, iz).T  # (lines = iz, along = iφ)
     n = gauss.n_points
     lumped = gauss.interpolation[:n, 0::3].T @ gauss.weight.ravel()
@@ -95,5 +96,5 @@ def _nodal_surface(sector, gauss):
     npts = node.size
     rows = np.concatenate([c * npts + np.arange(npts) for c in range(3)])
     cols = np.concatenate([3 * node.ravel() + c for c in range(3)])
-    interpolation = sp.csr_matrix((np.ones(3 * npts), (rows, cols)), shape=(3 * npts, 3 * sector.mesh.nvertices))
+    interpolation = sp.csr_matrix((np.ones(3 * npts), (rows, cols)), shape=(3 * npts, 3 * sector.mesh.p.shape[1]))
     return TreadSurface(sector.mesh.p[:, node], weight, interpolation)

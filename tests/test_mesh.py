@@ -82,3 +82,18 @@ def test_point_rows_hold_same_name_points():
     assert np.allclose(xr[2][:, inner], xr[2][:, inner][:, :1], atol=1e-12)
     dphi = np.diff(phi[:, inner], axis=1)
     assert np.allclose(dphi, dphi[0, 0])
+
+
+def test_full_revolution_closes_the_ring():
+    sm = build_mesh(small_scene("mesh.full_revolution=true"))
+    nr, nphi, nz = sm.shape
+    assert sm.phi[0] == pytest.approx(-np.pi) and sm.phi[-1] == pytest.approx(np.pi)
+    used = np.unique(sm.mesh.t)
+    # every node layer but the duplicate at +π is used; the duplicate is unused and constrained
+    assert used.size == nphi * (nr + 1) * (nz + 1)
+    last = sm.node(np.arange(nr + 1)[:, None], np.full((nr + 1, 1), nphi), np.arange(nz + 1)[None, :])
+    assert np.array_equal(last, sm.node(np.arange(nr + 1)[:, None], np.zeros((nr + 1, 1), int),
+                                        np.arange(nz + 1)[None, :]))
+    fixed = sm.fixed.reshape(-1, 3)
+    r = np.hypot(sm.mesh.p[0], sm.mesh.p[1])
+    assert not fixed[used, :2][~np.isclose(r[used], 272.8)].any()  # no φ faces: only the rim holds u1, u2

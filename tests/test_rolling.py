@@ -108,3 +108,14 @@ def test_cycling_contact_set_is_frozen_and_reported():
     assert r["converged"] and c["active_set_frozen"]
     assert 0 < c["inconsistent_points"] <= 4 and c["inconsistent_pressure_MPa"] > 0
     assert r["load_N"] == pytest.approx(17000.0, rel=1e-6)
+
+
+def test_full_revolution_agrees_with_sector_when_the_flow_relaxes_in_it(paper):
+    """At ε0 = 0.01 almost no stored energy leaves the ±π/3 sector (E_out ≪ F_R): the closed
+    ring must give the same F_R; nothing leaves it, and its viscous strain is periodic."""
+    ring = solve_rolling(coarse("mesh.full_revolution=true"))
+    r = ring["rolling"]
+    assert ring["converged"] and r["full_revolution"]
+    assert r["energy_out_N"] == 0.0 and r["periodicity_error"] < 1e-8
+    assert paper["rolling"]["energy_out_N"] < 0.01 * paper["rolling"]["rolling_resistance_N"]
+    assert r["rolling_resistance_N"] == pytest.approx(paper["rolling"]["rolling_resistance_N"], rel=5e-3)

@@ -323,3 +323,23 @@ def benchmark(n_rows=50_000, n_phi=200):
 
 if __name__ == "__main__":
     benchmark()
+
+
+def test_periodic_start_gives_the_long_time_limit():
+    """A closed ring marched from its own end state equals many revolutions marched from rest."""
+    from skroll.rows import march
+    rubber = {"bulk_modulus": 108.0, "shear_modulus": 3.9, "viscous_shear_modulus": 3.2, "flow_exponent_m": 1.0,
+              "flow_exponent_n": 1.0, "b_over_omega": 0.147, "epsilon0": 0.1}
+    n = 120
+    phi = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n
+    bump = np.exp(-(phi / 0.15) ** 2)
+    e = np.array([0.02, -0.01, -0.01, 0.0, 0.0, 0.015])[:, None, None] * bump[None, None, :]
+    revolutions = 12
+    long_phi = (phi[None, :] + 2 * np.pi * np.arange(revolutions)[:, None]).reshape(1, -1)
+    long_e = np.tile(e, (1, 1, revolutions))
+    reference = march(long_e, long_phi, rubber)[0][:, :, -n:]
+    ev_last = np.zeros((6, 1))
+    for _ in range(40):
+        ev = march(e, phi[None, :], rubber, start=(e[:, :, -1], ev_last))[0]
+        ev_last = np.array(ev[:, :, -1])
+    assert np.abs(ev - reference).max() < 1e-6 * np.abs(reference).max()
