@@ -119,3 +119,12 @@ def test_full_revolution_agrees_with_sector_when_the_flow_relaxes_in_it(paper):
     assert r["energy_out_N"] == 0.0 and r["periodicity_error"] < 1e-8
     assert paper["rolling"]["energy_out_N"] < 0.01 * paper["rolling"]["rolling_resistance_N"]
     assert r["rolling_resistance_N"] == pytest.approx(paper["rolling"]["rolling_resistance_N"], rel=5e-3)
+
+
+def test_unconverged_solve_stops_or_is_marked():
+    from skroll.rolling import RollingNotConverged
+    with pytest.raises(RollingNotConverged, match="max_iterations") as err:
+        solve_rolling(coarse("rolling.max_iterations=3"))
+    assert len(err.value.history) == 3
+    kept = solve_rolling(coarse("rolling.max_iterations=3", "rolling.keep_unconverged=true"))
+    assert kept["converged"] is False and "max_iterations" in kept["reason"]
