@@ -253,6 +253,7 @@ def _iterate(state, x):
         state["solver"] = linear_solver(A.tocsr(), opts["linear"], rtol=opts["rtol"],
                                         maxiter=opts["max_cg_iterations"], near_nullspace=disc.rigid_modes)
         state["stats"]["factorizations"] += 1
+        state["stats"]["linear_method"] = state["solver"].method
         state["timing"]["setup_s"] += time.perf_counter() - t
         cols = [C.T @ Wn] + [T2.T @ (Wt * (line == l)) for l in lines]
         if state["axial_closure"]:

@@ -142,6 +142,7 @@ def _active_set_loop(disc, K, target, anchor, stick, stats):
 def _account(stats, solve):
     stats["linear_solves"] += solve.solves
     stats["factorizations"] += 1
+    stats["linear_method"] = solve.method
     stats["cg_iterations"] += list(solve.iterations)
     stats["setup_time_s"] += solve.setup_time_s
     stats["solve_time_s"] += solve.solve_time_s
