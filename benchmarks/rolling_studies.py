@@ -16,6 +16,7 @@ benchmarks/results/rolling_studies.md.
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -42,6 +43,10 @@ EPSILON0 = [0.1, 0.03, 0.01, 0.003, 0.001]
 # worker: one solve in this (fresh) process, a JSON line on stdout
 # ---------------------------------------------------------------------------
 
+# the workers import benchmarks/unit_cost.py
+WORKER_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    [os.path.dirname(os.path.abspath(__file__))] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
+
 _WORKER = r"""
 import json, logging, math, sys, time
 logging.getLogger("skroll").addHandler(logging.NullHandler())  # the caller reads flags, not warnings
@@ -61,32 +66,8 @@ try:
         out = {"ok": True, "converged": r["converged"], "mesh": r["mesh"], "approach_mm": r["approach_mm"],
                "load_N": r["load_N"], "rolling": r["rolling"], "solver": s}
     else:  # "base": one assembly + one factorization + one solve of the rolling matrix
-        import numpy as np
-        import scipy.sparse as sp
-        from skroll.contact import initial_penetration
-        from skroll.discretize import discretize
-        from skroll.linsolve import linear_solver
-        t = time.perf_counter(); disc = discretize(scene); t_disc = time.perf_counter() - t
-        rub, con = scene["rubber"], scene["contact"]
-        t = time.perf_counter()
-        K = disc.stiffness(rub["shear_modulus"] + rub["viscous_shear_modulus"])
-        t_asm = time.perf_counter() - t
-        x2 = disc.surface.x[1].ravel()
-        g = initial_penetration(x2, 0.0, scene["tire"]["outer_radius"], scene["drum"]["radius"])
-        w = disc.surface.weight.ravel() * (g + 2.4 > 0)  # about the converged patch of the paper's scene (u0 ≈ 2.4 mm)
-        n = disc.surface.n_points
-        T2 = disc.interpolation[n:2 * n]
-        C = disc.normal
-        A = (K + C.T @ sp.diags(con["normal_penalty"] * w) @ C
-             + T2.T @ sp.diags(con["tangential_penalty"] * w) @ T2).tocsr()
-        t = time.perf_counter()
-        solve = linear_solver(A, scene["solver"]["linear"], rtol=scene["solver"]["rtol"],
-                              maxiter=scene["solver"]["max_cg_iterations"], near_nullspace=disc.rigid_modes)
-        t_fact = time.perf_counter() - t
-        b = C.T @ (con["normal_penalty"] * w * (g + 2.4))
-        t = time.perf_counter(); solve(b); t_solve = time.perf_counter() - t
-        out = {"ok": True, "dofs": int(disc.n_dofs), "discretize_s": t_disc, "assembly_s": t_asm,
-               "factorization_s": t_fact, "solve_s": t_solve, "method": solve.method}
+        from unit_cost import unit_cost
+        out = unit_cost(scene)
 except Exception as exc:
     out = {"ok": False, "error_type": type(exc).__name__, "error": str(exc),
            "history_tail": [h for h in getattr(exc, "history", [])[-3:]]}
@@ -101,7 +82,7 @@ def run(overrides, mode="roll", timeout=None):
     """One solve in a fresh interpreter; returns the worker's dict (never raises)."""
     start = time.perf_counter()
     try:
-        proc = subprocess.run([sys.executable, "-c", _WORKER, mode, *overrides], capture_output=True,
+        proc = subprocess.run(env=WORKER_ENV, args=[sys.executable, "-c", _WORKER, mode, *overrides], capture_output=True,
                               text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return {"ok": False, "error_type": "Timeout", "error": f"killed after {timeout:.0f} s",

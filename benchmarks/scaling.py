@@ -25,6 +25,7 @@ the rungs that do not are listed as dropped, with the prediction.
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -56,6 +57,10 @@ RUN_CAP_S = 600.0
 MEMORY_CAP_MB = 24 * 1024.0
 DEFAULT_BUDGET_S = 1500.0
 
+# the workers import benchmarks/unit_cost.py
+WORKER_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    [os.path.dirname(os.path.abspath(__file__))] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
+
 _WORKER = r"""
 import json, logging, sys, time
 logging.getLogger("skroll").addHandler(logging.NullHandler())
@@ -82,31 +87,8 @@ if not out["ok"]:
     sys.exit(0)
 del r
 try:
-    import scipy.sparse as sp
-    from skroll.contact import initial_penetration
-    from skroll.discretize import discretize
-    from skroll.linsolve import linear_solver
-    t = time.perf_counter(); disc = discretize(scene); t_disc = time.perf_counter() - t
-    rub, con = scene["rubber"], scene["contact"]
-    t = time.perf_counter()
-    K = disc.stiffness(rub["shear_modulus"] + rub["viscous_shear_modulus"])
-    t_asm = time.perf_counter() - t
-    x2 = disc.surface.x[1].ravel()
-    g = initial_penetration(x2, 0.0, scene["tire"]["outer_radius"], scene["drum"]["radius"])
-    w = disc.surface.weight.ravel() * (g + 2.4 > 0)  # about the converged patch (u0 = 2.4 mm)
-    n = disc.surface.n_points
-    T2 = disc.interpolation[n:2 * n]
-    C = disc.normal
-    A = (K + C.T @ sp.diags(con["normal_penalty"] * w) @ C
-         + T2.T @ sp.diags(con["tangential_penalty"] * w) @ T2).tocsr()
-    t = time.perf_counter()
-    solve = linear_solver(A, scene["solver"]["linear"], rtol=scene["solver"]["rtol"],
-                          maxiter=scene["solver"]["max_cg_iterations"], near_nullspace=disc.rigid_modes)
-    t_fact = time.perf_counter() - t
-    b = C.T @ (con["normal_penalty"] * w * (g + 2.4))
-    t = time.perf_counter(); solve(b); t_solve = time.perf_counter() - t
-    base = {"ok": True, "discretize_s": t_disc, "assembly_s": t_asm, "factorization_s": t_fact,
-            "solve_s": t_solve, "method": solve.method, "nnz": int(A.nnz)}
+    from unit_cost import unit_cost
+    base = unit_cost(scene)
 except Exception as exc:
     base = {"ok": False, "error_type": type(exc).__name__, "error": str(exc)}
 base["peak_memory_mb"] = peak_memory_mb()
@@ -118,7 +100,7 @@ def run_rung(mesh, extra, timeout):
     start = time.perf_counter()
     timed_out = False
     try:
-        proc = subprocess.run([sys.executable, "-c", _WORKER, *mesh_overrides(mesh), *extra],
+        proc = subprocess.run(env=WORKER_ENV, args=[sys.executable, "-c", _WORKER, *mesh_overrides(mesh), *extra],
                               capture_output=True, text=True, timeout=timeout)
         stdout, stderr = proc.stdout, proc.stderr
     except subprocess.TimeoutExpired as exc:
@@ -165,7 +147,7 @@ def dofs_of(mesh, extra):
     """DOFs of a rung without solving (mesh only; cheap)."""
     code = ("import sys; from skroll.scene import load_scene; from skroll.mesh import build_mesh; "
             "print(build_mesh(load_scene(overrides=sys.argv[1:])).fixed.size)")
-    proc = subprocess.run([sys.executable, "-c", code, *mesh_overrides(mesh), *extra], capture_output=True,
+    proc = subprocess.run(env=WORKER_ENV, args=[sys.executable, "-c", code, *mesh_overrides(mesh), *extra], capture_output=True,
                           text=True)
     try:
         return int(proc.stdout.strip().splitlines()[-1])
