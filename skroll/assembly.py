@@ -114,3 +114,50 @@ def to_tensor(v):
 def to_voigt(t):
     """(3, 3, ...) symmetric tensor → (6, ...) Voigt components."""
     return np.stack([t[i, j] for i, j in VOIGT])
+
+
+def weighted_gram(K, operators):
+    """Assemble A(w) = K + Σ_k X_kᵀ diag(w_k) X_k on one fixed sparsity pattern.
+
+    ``operators`` are sparse matrices X_k (n_k × n).  Returns ``assemble(*w)``
+    giving the CSR matrix A for weights w_k of length n_k.  The pattern is that
+    of |K| + Σ |X_k|ᵀ|X_k| whatever the weights, zeros included, so that a
+    solver can keep its symbolic factorization while a penalty set switches
+    points on and off (SciPy's sparse products and sums drop zeros, which
+    would change the pattern with the set).
+    """
+    structure = abs(K).tocsr()
+    for X in operators:
+        structure = structure + abs(X).T @ abs(X)
+    structure = structure.tocsr()
+    structure.sort_indices()
+    n = K.shape[0]
+    keys = np.repeat(np.arange(n, dtype=np.int64), np.diff(structure.indptr)) * n + structure.indices
+
+    def position(rows, cols):
+        return np.searchsorted(keys, rows.astype(np.int64) * n + cols)
+
+    Kc = K.tocoo()
+    base = np.bincount(position(Kc.row, Kc.col), weights=Kc.data, minlength=keys.size)
+    maps = []
+    for X in operators:
+        X = sp.csr_matrix(X)
+        X.sort_indices()
+        count, start = np.diff(X.indptr), X.indptr[:-1]
+        at, point, value = [], [], []
+        # X_kᵀ diag(w) X_k = Σ_i w_i x_iᵀ x_i over every pair (a, b) of the few entries of row i
+        for a in range(count.max(initial=0)):
+            for b in range(count.max(initial=0)):
+                i = np.flatnonzero(count > max(a, b))
+                ja, jb = start[i] + a, start[i] + b
+                at.append(position(X.indices[ja], X.indices[jb]))
+                point.append(i)
+                value.append(X.data[ja] * X.data[jb])
+        maps.append(sp.csr_matrix((np.concatenate(value), (np.concatenate(at), np.concatenate(point))),
+                                  shape=(keys.size, X.shape[0])))
+
+    def assemble(*weights):
+        data = base + sum(M @ w for M, w in zip(maps, weights))
+        return sp.csr_matrix((data, structure.indices, structure.indptr), shape=K.shape)
+
+    return assemble

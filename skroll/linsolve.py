@@ -40,6 +40,7 @@ Methods:
 
 """
 import importlib
+import os
 import time
 import weakref
 
@@ -164,7 +165,21 @@ def _setup_direct(A):
     return apply
 
 
-def _setup_pardiso(A):
+def _pardiso_solver(pypardiso):
+    """A fresh PARDISO handle (mtype=2: real symmetric positive definite).
+
+    pypardiso looks for MKL's ``mkl_rt`` on every construction, with
+    ``ctypes.util.find_library`` and then a recursive glob over ``sys.prefix``
+    (0.15-0.19 s each time, measured); it skips the search when the
+    environment variable ``PYPARDISO_MKL_RT`` names the library, so the path
+    found the first time is put there for every later handle.
+    """
+    solver = pypardiso.PyPardisoSolver(mtype=2)
+    os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
+    return solver
+
+
+def _setup_pardiso(A, previous=None):
     pypardiso = _import("pypardiso")
     if pypardiso is None:
         raise LinearSolveError("method 'pardiso' needs pypardiso, which is not installed")
@@ -173,15 +188,25 @@ def _setup_pardiso(A):
     # (mtype=11) that pypardiso uses by default.
     U = sp.triu(A, format="csr")
     U.sort_indices()
-    solver = pypardiso.PyPardisoSolver(mtype=2)
     try:
-        solver.factorize(U)
+        if previous is not None and _same_pattern(previous.matrix, U):
+            # Same sparsity: keep the fill-reducing ordering and symbolic factor
+            # (phase 11, ~60 % of a factorization at 15k DOFs) and redo only the
+            # numerical factorization (phase 22) in the previous handle.
+            solver = previous.handle
+            solver.factorized_A = U.copy()
+            solver.set_phase(22)
+            solver._call_pardiso(U, np.zeros((U.shape[0], 1)))
+        else:
+            solver = _pardiso_solver(pypardiso)
+            solver.factorize(U)
     except pypardiso.pardiso_wrapper.PyPardisoError as err:
         raise LinearSolveError(f"pardiso: factorization failed: {err}") from err
 
     def apply(b, x0):
         return solver.solve(U, np.asarray(b, dtype=np.float64)), None
 
+    apply.handle, apply.matrix = solver, U
     # PARDISO keeps its factor in MKL's memory until told to free it; tie
     # that to the lifetime of the solver so that rebuilding per Newton step
     # does not leak a factorization each time.  Phase -1 (everything=True)
@@ -189,6 +214,11 @@ def _setup_pardiso(A):
     # third of the factor size per solver.
     apply.finalize = lambda: solver.free_memory(everything=True)
     return apply
+
+
+def _same_pattern(a, b):
+    return (a.shape == b.shape and np.array_equal(a.indptr, b.indptr)
+            and np.array_equal(a.indices, b.indices))
 
 
 def _setup_superlu(A):
@@ -268,6 +298,18 @@ class _Solve:
         self.solves = 0
         self.iterations = []
         self.solve_time_s = 0.0
+        self._finalizer = None
+
+    def _supersede(self):
+        """Give up the backend state to a successor (``linear_solver(..., reuse=self)``)."""
+        if self._finalizer is not None:
+            self._finalizer.detach()
+
+        def superseded(b, x0):
+            raise LinearSolveError(f"{self.method}: this factorization was replaced by a later "
+                                   "linear_solver(..., reuse=...)")
+
+        self._apply = superseded
 
     def __call__(self, b, x0=None):
         """Solve ``A x = b`` for b of shape (n,) or (n, k); x0 warm-starts CG."""
@@ -287,7 +329,7 @@ class _Solve:
         return x
 
 
-def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=None):
+def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=None, reuse=None):
     """Set up the solution of ``A x = b`` for a sparse SPD matrix.
 
     Parameters
@@ -306,6 +348,12 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
     near_nullspace
         Near-null-space vectors for the AMG aggregation, (n, m), normally
         :func:`rigid_body_modes`; None uses pyamg's constant vectors.
+    reuse
+        A solver returned earlier that is no longer needed.  If both are
+        PARDISO and the matrices have the same sparsity pattern, its handle
+        is taken over and only the numerical factorization is redone; the
+        earlier solver then raises ``LinearSolveError`` when called.
+        Otherwise it is left alone.
 
     Returns
     -------
@@ -332,7 +380,10 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
     if method == "cholmod":
         apply = _setup_direct(A)
     elif method == "pardiso":
-        apply = _setup_pardiso(A)
+        previous = reuse._apply if reuse is not None and reuse.method == "pardiso" else None
+        apply = _setup_pardiso(A, previous)
+        if previous is not None and apply.handle is previous.handle:
+            reuse._supersede()
     elif method == "superlu":
         apply = _setup_superlu(A)
     elif method == "amg":
@@ -342,5 +393,5 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
                          f"expected 'auto' or one of {available_methods()}")
     solve = _Solve(A, method, apply, rtol, time.perf_counter() - start)
     if hasattr(apply, "finalize"):
-        weakref.finalize(solve, apply.finalize)
+        solve._finalizer = weakref.finalize(solve, apply.finalize)
     return solve

@@ -18,8 +18,10 @@ One outer iteration, for the state (u, u0, s) of the previous one:
    so u = u_a + U z, and z solves the small dense system of the load
    condition F1 = target, the torque condition M_t = 0 (lever arms y = x + u
    of the previous iterate) and the closures c_l = u2(φ0_l), d_l = u3(φ0_l).
-   The matrix changes only with Ω_c; while Ω_c holds, the columns u_u0, u_c,
-   u_d are reused and an iteration costs two solves.
+   The matrix changes only with Ω_c (same sparsity pattern, so a new set costs
+   a numerical refactorization only); while Ω_c holds, the columns u_u0, u_c,
+   u_d and A⁻¹ T2ᵀ Wt φ are reused (u_s = A⁻¹ T2ᵀ Wt φ − Σ_l φ0_l u_c_l) and an
+   iteration costs one solve.
 
 The fixed point u → e^v(u) → u contracts at about G*/(G + G*); Anderson
 acceleration on x = (u, z) makes it converge in a few tens of iterations.
@@ -31,7 +33,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from .assembly import VOIGT_WEIGHT
+from .assembly import VOIGT_WEIGHT, weighted_gram
 from .contact import initial_penetration, normal_pressure
 from .discretize import discretize
 from .linsolve import linear_solver
@@ -143,6 +145,8 @@ def _setup(scene, disc):
         "g_shape": initial_penetration(surf.x[1].ravel(), 0.0, scene["tire"]["outer_radius"],
                                        scene["drum"]["radius"], surf.x[0].ravel()),
         "axial_closure": not disc.sector.plane_strain,
+        "assemble": weighted_gram(K, [disc.normal, interp[n:2 * n]] + ([] if disc.sector.plane_strain
+                                                                       else [interp[2 * n:]])),
         "active": None, "solver": None, "columns": None, "frozen": False,
         "stats": {"linear_solves": 0, "factorizations": 0, "cg_iterations": []},
         "timing": {"assembly_s": t_asm - t, "strain_operator_s": time.perf_counter() - t_asm,
@@ -245,17 +249,16 @@ def _iterate(state, x):
     Wn, Wt = kn * w * active, kt * w * active
     if state["solver"] is None or changes:
         t = time.perf_counter()
-        A = state["K"] + C.T @ sp.diags(Wn) @ C + T2.T @ sp.diags(Wt) @ T2
-        if state["axial_closure"]:
-            A = A + T3.T @ sp.diags(Wt) @ T3
+        A = state["assemble"](Wn, Wt, Wt) if state["axial_closure"] else state["assemble"](Wn, Wt)
         opts = scene["solver"]
         _retire(state)
-        state["solver"] = linear_solver(A.tocsr(), opts["linear"], rtol=opts["rtol"],
-                                        maxiter=opts["max_cg_iterations"], near_nullspace=disc.rigid_modes)
+        state["solver"] = linear_solver(A, opts["linear"], rtol=opts["rtol"], maxiter=opts["max_cg_iterations"],
+                                        near_nullspace=disc.rigid_modes, reuse=state["solver"])
         state["stats"]["factorizations"] += 1
         state["stats"]["linear_method"] = state["solver"].method
         state["timing"]["setup_s"] += time.perf_counter() - t
-        cols = [C.T @ Wn] + [T2.T @ (Wt * (line == l)) for l in lines]
+        # u_s = A⁻¹ T2ᵀ Wt (φ − φ0) = A⁻¹ T2ᵀ Wt φ − Σ_l φ0_l u_c_l: one column per set, not per iteration
+        cols = [C.T @ Wn, T2.T @ (Wt * state["phi_s"].ravel())] + [T2.T @ (Wt * (line == l)) for l in lines]
         if state["axial_closure"]:
             cols += [T3.T @ (Wt * (line == l)) for l in lines]
         state["columns"] = _solve(state, np.column_stack(cols))
@@ -269,10 +272,11 @@ def _iterate(state, x):
         ev_cartesian = to_cartesian(ev, state["point_phi"])
         r_a = r_a + state["Bt"] @ (2.0 * rubber["viscous_shear_modulus"] * ev_cartesian * VOIGT_WEIGHT[:, None]
                                    * state["dx"]).ravel()
-    ua_us = _solve(state, np.column_stack([r_a, T2.T @ (Wt * phi_rel)]))
-    ua = ua_us[:, 0]
-    U = np.column_stack([state["columns"][:, :1], ua_us[:, 1:], state["columns"][:, 1:]])
+    ua = _solve(state, r_a)
     nl = len(lines)
+    columns = state["columns"]
+    us = columns[:, 1] - columns[:, 2:2 + nl] @ phi0[lines]
+    U = np.column_stack([columns[:, 0], us, columns[:, 2:]])
     # unknown order: u0, s, c_1..c_nl, (d_1..d_nl)
     y = np.vstack([state["x1"], state["x2"]]) + (disc.interpolation @ u).reshape(3, -1)[:2]
     lever_n, lever_t = y[1] * (y[0] / Rd + 1.0), y[0]  # deformed arms, n_d at y2 (MODEL §5)
@@ -322,7 +326,7 @@ def _iterate(state, x):
 def _solve(state, rhs):
     t = time.perf_counter()
     X = state["solver"](rhs)
-    state["stats"]["linear_solves"] += rhs.shape[1]
+    state["stats"]["linear_solves"] += 1 if rhs.ndim == 1 else rhs.shape[1]
     state["timing"]["solve_s"] += time.perf_counter() - t
     return X
 

@@ -105,7 +105,8 @@ SCHEMA = {
     "rolling": {
         "integrator": {"default": "implicit", "type": ("implicit", "rk4"),
                        "doc": "row integrator of the viscous strain (rk4 = the paper's scheme)"},
-        "tolerance": {"default": 1e-8, "type": "float", "gt": 0, "lt": 1e-2,
+        # 1e-6 ends the paper's scene after 13 iterations instead of 16 at 1e-8, with F_R 2.8e-8 apart
+        "tolerance": {"default": 1e-6, "type": "float", "gt": 0, "lt": 1e-2,
                       "doc": "convergence: relative displacement change per iteration, 1"},
         "max_iterations": {"default": 80, "type": "int", "ge": 1, "doc": "outer fixed-point iterations"},
         "anderson_depth": {"default": 6, "type": "int", "ge": 0,

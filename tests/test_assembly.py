@@ -2,9 +2,11 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from skfem import MeshHex
 
-from skroll.assembly import VOIGT, VOIGT_WEIGHT, quadrature_basis, stiffness, strain_operator, to_tensor, to_voigt
+from skroll.assembly import (VOIGT, VOIGT_WEIGHT, quadrature_basis, stiffness, strain_operator, to_tensor, to_voigt,
+                             weighted_gram)
 from skroll.mesh import build_mesh
 from skroll.scene import load_scene
 
@@ -63,3 +65,19 @@ def test_voigt_round_trip():
     t = t + t.transpose(1, 0, 2)
     assert np.allclose(to_tensor(to_voigt(t)), t)
     assert [VOIGT[c] for c in range(3)] == [(0, 0), (1, 1), (2, 2)]
+
+
+def test_weighted_gram_keeps_its_pattern_and_equals_the_sparse_products():
+    rng = np.random.default_rng(3)
+    n = 40
+    K = sp.random(n, n, 0.1, random_state=4)
+    K = (K + K.T + 10 * sp.eye(n)).tocsr()
+    X1, X2 = sp.random(15, n, 0.1, random_state=5).tocsr(), sp.random(9, n, 0.2, random_state=6).tocsr()
+    assemble = weighted_gram(K, [X1, X2])
+    w1, w2 = rng.random(15) * (rng.random(15) > 0.5), rng.random(9)
+    A = assemble(w1, w2)
+    reference = K + X1.T @ sp.diags(w1) @ X1 + X2.T @ sp.diags(w2) @ X2
+    assert abs(A - reference).max() < 1e-13
+    empty = assemble(0 * w1, 0 * w2)
+    assert np.array_equal(empty.indptr, A.indptr) and np.array_equal(empty.indices, A.indices)
+    assert abs(empty - K).max() < 1e-13

@@ -149,3 +149,23 @@ def test_auto_falls_back_to_amg_without_cholespy(problem, monkeypatch):
     assert relerr(solve(problem["b"][:, 0]), problem["x"][:, 0]) < 1e-8
     with pytest.raises(LinearSolveError, match="cholespy"):
         linear_solver(problem["A"], "cholmod")
+
+
+@pytest.mark.skipif("pardiso" not in available_methods(), reason="pypardiso not installed")
+def test_pardiso_reuse_refactors_a_new_matrix_of_the_same_pattern(problem):
+    A = problem["A"]
+    first = linear_solver(A, "pardiso")
+    x_first = first(problem["b"])
+    # a changed penalty on the same pattern: the factor must be the new matrix's, not the old one's
+    B = A.copy()
+    B.data = B.data * (1.0 + 0.5 * (B.indices == np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))))
+    second = linear_solver(B, "pardiso", reuse=first)
+    assert relerr(second(problem["b"]), spla.spsolve(B.tocsc(), problem["b"])) < 1e-10
+    assert relerr(x_first, problem["x"]) < 1e-10
+    with pytest.raises(LinearSolveError, match="replaced"):
+        first(problem["b"])
+    # a different pattern: a fresh factorization, the earlier solver stays usable
+    C = (B + sp.diags(np.ones(A.shape[0] - 1), 1) * 1e-3 + sp.diags(np.ones(A.shape[0] - 1), -1) * 1e-3).tocsr()
+    third = linear_solver(C, "pardiso", reuse=second)
+    assert relerr(third(problem["b"]), spla.spsolve(C.tocsc(), problem["b"])) < 1e-10
+    assert relerr(second(problem["b"]), spla.spsolve(B.tocsc(), problem["b"])) < 1e-10
