@@ -18,8 +18,7 @@ import logging
 import time
 
 import numpy as np
-import scipy.sparse as sp
-
+from .assembly import weighted_gram
 from .contact import initial_penetration, normal_pressure
 from .linsolve import linear_solver
 from .results import Result, ScopeError, check_scope, contact_summary, elastic_stress_fields, peak_memory_mb
@@ -56,10 +55,12 @@ def solve_static(scene, disc=None):
     anchor = np.full((2, n), np.nan)  # tangential displacement (u2, u3) at first touch
     u = np.zeros(disc.n_dofs)
     approach = 0.0
+    tangential = [disc.interpolation[c * n:(c + 1) * n] for c in (1, 2)] if stick else []
+    assemble = weighted_gram(K, [disc.normal] + tangential)
     converged, reason = False, None
     for step in range(1, steps + 1):
         u_prev = u
-        u, approach, active, reason = _active_set_loop(disc, K, target * step / steps, anchor, stick, stats)
+        u, approach, active, reason = _active_set_loop(disc, assemble, target * step / steps, anchor, stick, stats)
         if stick:
             touched = active & np.isnan(anchor[0])
             tangential = (disc.interpolation @ u_prev).reshape(3, n)[1:]
@@ -89,7 +90,7 @@ def solve_static(scene, disc=None):
     return Result.of(scene, disc, summary, u, pressure, elastic_stress_fields(disc, u, G))
 
 
-def _active_set_loop(disc, K, target, anchor, stick, stats):
+def _active_set_loop(disc, assemble, target, anchor, stick, stats):
     scene = disc.scene
     kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
     w = disc.surface.weight.ravel()
@@ -103,18 +104,22 @@ def _active_set_loop(disc, K, target, anchor, stick, stats):
     active = g_shape + 0.01 * thickness > 0
     history = set()
     solver_opts = scene["solver"]
+    solve = None
     for it in range(1, solver_opts["max_iterations"] + 1):
         Wn = kn * w * active
-        A = K + C.T @ sp.diags(Wn) @ C
         rhs = np.column_stack([C.T @ (Wn * g_shape), C.T @ Wn])
         if stick:
             held = active & ~np.isnan(anchor[0])
             Wt = kt * w * held
+            A = assemble(Wn, Wt, Wt)
             for Tc, a in zip(T, anchor):
-                A = A + Tc.T @ sp.diags(Wt) @ Tc
                 rhs[:, 0] += Tc.T @ (Wt * np.nan_to_num(a))
-        solve = linear_solver(A.tocsr(), solver_opts["linear"], rtol=solver_opts["rtol"],
-                              maxiter=solver_opts["max_cg_iterations"], near_nullspace=disc.rigid_modes)
+        else:
+            A = assemble(Wn)
+        # same pattern for every set: PARDISO redoes only the numerical factorization
+        solve = linear_solver(A, solver_opts["linear"], rtol=solver_opts["rtol"],
+                              maxiter=solver_opts["max_cg_iterations"], near_nullspace=disc.rigid_modes,
+                              reuse=solve)
         X = solve(rhs)
         _account(stats, solve)
         ua, ub = X[:, 0], X[:, 1]
