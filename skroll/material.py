@@ -72,6 +72,9 @@ def flow_law(sigma_v, excess, b_over_omega, m, n, epsilon0):
     At σ_v = 0 the power is 0 for m > 0 and 1 for m = 0 (linear Maxwell flow);
     ε0 > 0 keeps the denominator positive.
     """
+    # m = n = 1, the paper's law: two power calls fewer in every Newton sweep of the implicit march
+    if m == 1 and n == 1:
+        return b_over_omega * sigma_v / (excess + epsilon0)
     return b_over_omega * np.power(sigma_v, m) / np.power(excess + epsilon0, n)
 
 

@@ -165,15 +165,15 @@ def _viscous_strain(state, u):
     e = to_cylindrical(deviator(eps), state["point_phi"])
     rows = state["rows"]
     e_rows, phi_rows = e[:, rows], state["point_phi"][rows]
+    integrator = scene["rolling"]["integrator"]
     if not _periodic(state):
-        ev_rows, info = march(e_rows, phi_rows, scene["rubber"], scene["rolling"]["integrator"])
+        ev_rows, info = march(e_rows, phi_rows, scene["rubber"], integrator)
     else:
         # closed ring: enter each row with the state it leaves with; a few passes per outer
         # iteration, the remaining mismatch carried to the next one and checked at convergence
         ev_last = state.get("ev_last", np.zeros((6, rows.shape[0])))
         for _ in range(PERIODIC_PASSES):
-            ev_rows, info = march(e_rows, phi_rows, scene["rubber"], scene["rolling"]["integrator"],
-                                  start=(e_rows[:, :, -1], ev_last))
+            ev_rows, info = march(e_rows, phi_rows, scene["rubber"], integrator, start=(e_rows[:, :, -1], ev_last))
             mismatch = np.abs(ev_rows[:, :, -1] - ev_last).max() / max(np.abs(ev_rows).max(), 1e-300)
             ev_last = np.array(ev_rows[:, :, -1])
             if mismatch < 1e-10:
