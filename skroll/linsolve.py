@@ -39,8 +39,10 @@ Methods:
   solve uses one factor for 20–30); see ``benchmarks/linear_solvers.py``.
 
 """
+import glob
 import importlib
 import os
+import sys
 import time
 import weakref
 
@@ -171,9 +173,15 @@ def _pardiso_solver(pypardiso):
     pypardiso looks for MKL's ``mkl_rt`` on every construction, with
     ``ctypes.util.find_library`` and then a recursive glob over ``sys.prefix``
     (0.15-0.19 s each time, measured); it skips the search when the
-    environment variable ``PYPARDISO_MKL_RT`` names the library, so the path
-    found the first time is put there for every later handle.
+    environment variable ``PYPARDISO_MKL_RT`` names the library.  So the
+    library is looked up once, first where the MKL wheel puts it
+    (``sys.prefix/lib``, a 1 ms listing), else by pypardiso's own search, and
+    the path is put there for every later handle.
     """
+    if "PYPARDISO_MKL_RT" not in os.environ:
+        wheel = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")), key=len)
+        if wheel:
+            os.environ["PYPARDISO_MKL_RT"] = wheel[0]
     solver = pypardiso.PyPardisoSolver(mtype=2)
     os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
     return solver
