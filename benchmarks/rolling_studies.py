@@ -56,6 +56,8 @@ t0 = time.perf_counter()
 out = {"ok": False}
 try:
     from skroll.scene import load_scene
+    from skroll.linsolve import available_methods
+    available_methods()  # import the solver backends (pypardiso: ~0.14 s) before anything is timed
     scene = load_scene(overrides=overrides)
     if mode == "roll":
         from skroll.rolling import solve_rolling

@@ -153,11 +153,16 @@ def weighted_gram(K, operators):
                 at.append(position(X.indices[ja], X.indices[jb]))
                 point.append(i)
                 value.append(X.data[ja] * X.data[jb])
-        maps.append(sp.csr_matrix((np.concatenate(value), (np.concatenate(at), np.concatenate(point))),
-                                  shape=(keys.size, X.shape[0])))
+        maps.append((np.concatenate(at), np.concatenate(point), np.concatenate(value)))
+    # compact maps over the few touched entries: an assembly costs a copy of K's data, not a pass over it
+    touched, where = np.unique(np.concatenate([m[0] for m in maps]), return_inverse=True)
+    offsets = np.cumsum([0] + [m[0].size for m in maps])
+    maps = [sp.csr_matrix((v, (where[offsets[k]:offsets[k + 1]], i)), shape=(touched.size, X.shape[0]))
+            for k, ((_, i, v), X) in enumerate(zip(maps, operators))]
 
     def assemble(*weights):
-        data = base + sum(M @ w for M, w in zip(maps, weights))
+        data = base.copy()
+        data[touched] += sum(M @ w for M, w in zip(maps, weights))
         return sp.csr_matrix((data, structure.indices, structure.indptr), shape=K.shape)
 
     return assemble
