@@ -1,0 +1,86 @@
+"""skroll calibrate with a chosen set of fitted parameters and the band objective (tiny mesh)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from skroll import calibrate
+from skroll.calibrate import CalibrationError, fit_names, residuals
+from skroll.scene import load_scene
+from skroll.sweep import run_sweep
+
+TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
+LOADS = [6000.0, 11500.0]
+
+
+def test_fit_names_and_bad_name(tmp_path, capsys):
+    assert fit_names() == ["rubber.epsilon0"]
+    assert fit_names("epsilon0,rubber.viscous_shear_modulus") == ["rubber.epsilon0", "rubber.viscous_shear_modulus"]
+    assert fit_names(["epsilon0"], fit_b_over_omega=True) == ["rubber.epsilon0", "rubber.b_over_omega"]
+    with pytest.raises(CalibrationError, match="cannot fit 'bulk_modulus'.*epsilon0.*viscous_shear_modulus"):
+        fit_names("epsilon0,bulk_modulus")
+    # the command line stops before any solve, naming the allowed parameters
+    assert calibrate.main(["--fit", "epsilon0,G_star", "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot fit 'G_star'" in err and "flow_exponent_m" in err and "viscous_shear_modulus" in err
+    assert calibrate.main(["--bounds", "G_star=1:2", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "cannot fit 'G_star'" in capsys.readouterr().err
+    assert not (tmp_path / "evaluations").exists()
+
+
+def test_band_residual_is_zero_inside_and_ln_distance_outside():
+    loads = np.array([1000.0, 1000.0, 1000.0])
+    r = residuals([14.0, 16.0, 20.0], loads, ("band", (0.015, 0.018)))
+    assert r == pytest.approx([np.log(14 / 15), 0.0, np.log(20 / 18)])
+    assert residuals([18.0], [1000.0], ("coefficient", 0.018)) == pytest.approx([0.0])
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    """F_R at two loads from an independent run at G* = 4.0 MPa (ε0 = 0.01), as measured pairs."""
+    truth = load_scene(None, TINY + ["rubber.viscous_shear_modulus=4.0"])
+    rows = run_sweep(truth, {"operation.load": LOADS}, jobs=1, progress=False)
+    return [r["load_N"] for r in rows], [r["F_R"] for r in rows]
+
+
+def test_fit_recovers_viscous_shear_modulus(synthetic, tmp_path, capsys):
+    """--fit viscous_shear_modulus from G* = 3.2 finds the G* = 4.0 that generated the data; the written
+    TOML round-trips through load_scene; sensitivities reported for the fitted and the flow-law values."""
+    path = tmp_path / "measured.csv"
+    path.write_text("load_N,rolling_resistance_N\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(*synthetic)))
+    out = tmp_path / "cal"
+    argv = ["--measured", str(path), "--fit", "viscous_shear_modulus", "--bounds", "viscous_shear_modulus=2:8",
+            "--jobs", "1", "--out", str(out), "--quiet"] + [a for s in TINY for a in ("--set", s)]
+    assert calibrate.main(argv) == 0
+    assert "calibrated rubber.viscous_shear_modulus = 4" in capsys.readouterr().out
+    report = json.loads((out / "calibration.json").read_text())
+    assert report["fitted"]["rubber.viscous_shear_modulus"] == pytest.approx(4.0, rel=0.01)
+    assert report["initial"]["rubber.viscous_shear_modulus"] == 3.2
+    assert report["residual_max"] < 0.005
+    assert set(report["sensitivity"]) == {"rubber.viscous_shear_modulus", "rubber.epsilon0", "rubber.b_over_omega"}
+    assert report["sensitivity"]["rubber.viscous_shear_modulus"] > 0.3  # a stiffer viscous branch dissipates more
+    assert "dlnFR_dln_viscous_shear_modulus" in report["rows"][0]
+    fitted = load_scene(out / "calibrated.toml")
+    assert fitted["rubber"]["viscous_shear_modulus"] == report["fitted"]["rubber.viscous_shear_modulus"]
+    assert fitted["rubber"]["epsilon0"] == 0.01 and fitted["mesh"]["n_fine"] == 16
+
+
+def test_two_parameter_fit_on_a_band(tmp_path):
+    """--fit epsilon0,viscous_shear_modulus on a band: from a start outside it the fit reaches the band
+    (the Gauss-Newton steps aim at its edge, so it ends on the edge, within the tolerance), reports a
+    Jacobian condition number for the two columns, and a start inside the band is kept as it is."""
+    base = load_scene(None, TINY)
+    band = (0.0138, 0.019)  # the tiny mesh gives 0.0130, 0.0174 at the paper's values
+    report = calibrate.calibrate(base, loads=LOADS, band=band, fit="epsilon0,viscous_shear_modulus", jobs=1,
+                                 work_dir=tmp_path, max_evaluations=6, progress=False)
+    c = [r["coefficient"] for r in report["rows"]]
+    assert report["history"][0]["rms"] > 0.02  # the start was outside the band
+    assert report["residual_max"] < 2e-3 and all(0.998 * band[0] <= x <= 1.002 * band[1] for x in c)
+    assert report["target"] == {"kind": "band", "band": list(band), "measured_band": [0.017, 0.019]}
+    assert report["jacobian_condition"] > 1 and set(report["fitted"]) == {"rubber.epsilon0",
+                                                                       "rubber.viscous_shear_modulus"}
+    wider = (0.99 * band[0], band[1])
+    again = calibrate.calibrate(report["scene"], loads=LOADS, band=wider, fit="epsilon0,viscous_shear_modulus",
+                                jobs=1, work_dir=tmp_path, progress=False)
+    assert again["fitted"] == report["fitted"] and again["solves"] == 0
