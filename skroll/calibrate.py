@@ -33,8 +33,12 @@ centre over-constrains the fit.  The centre 0.018 gave F_R/F1 = 0.0172, 0.0179, 
 (G* = 4.51 MPa): every load inside the computed band, the calibration loads also inside the
 measured one.  A band fit stops at the first parameters that put every load inside, i.e. on the
 edge it approaches (from the paper's values, the lower edge): loads outside the fit (here 5 kN)
-may then lie just outside the band — include them in ``--loads``.  Fitting the computed band
-0.015–0.018 itself hugs its lower edge at 6 kN and leaves 5 kN at 0.0136.
+may then lie just outside the band.  Fitting the computed band 0.015–0.018 itself hugs its lower
+edge at 6 kN and leaves 5 kN at 0.0136; adding 5 kN to the loads of the measured-band fit led it to
+a steeper solution (0.0170–0.0190, above 0.018).  At the default mesh 48×8×6,
+``skroll calibrate --fit epsilon0,viscous_shear_modulus`` gives ε0 = 0.00322, G* = 4.85 MPa and
+F_R/F1 = 0.0170, 0.0176, 0.0179 at 6, 8.5, 11.5 kN (0.0169 at 5 kN): zero residual, inside the
+computed band at every load of fig. 5 and inside the measured band at the calibration loads.
 
 F_R is NOT monotone in ε0: ε0 sets the relaxation rate of the viscous branch (f ∝ (B/ω)/(λ_ch − 1
 + ε0)), and the dissipation peaks where the relaxation time matches the time a particle takes to
