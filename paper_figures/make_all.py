@@ -3,9 +3,12 @@
     python paper_figures/make_all.py            # full: default mesh, about 5-10 min on 2 cores
     python paper_figures/make_all.py --smoke    # coarse mesh, few points (what the tests run)
 
-Steps: (1) ``skroll calibrate`` of ε0 against the paper's measured coefficient F_R/F1 = 0.018
-(band 0.017–0.019) at 6, 8.5 and 11.5 kN; (2) fig3, fig4, fig5 and drum_radius on the calibrated
-scene (``--uncalibrated``: on the paper's scene as given, ε0 = 0.01); (3) paper_figures/REPRODUCTION.md,
+Steps: (1) ``skroll calibrate --fit epsilon0,viscous_shear_modulus`` of ε0 and G* against the
+paper's measured coefficient band F_R/F1 = 0.017–0.019 at 6, 8.5 and 11.5 kN (ε0 alone cannot reach
+it at the light loads, and the paper calls its material values approximate, to be refined when
+tuning: benchmarks/results/calibration_parameters.md); (2) fig3, fig4, fig5 and drum_radius on the
+calibrated scene (``--uncalibrated``: on the paper's scene as given, ε0 = 0.01, G* = 3.2 MPa);
+(3) paper_figures/REPRODUCTION.md,
 a table with one row per result of MODEL §7 whose numbers all come from this run, and
 summary.json.  Outputs go to paper_figures/output/ (``--out DIR``); the per-point sweep
 directories under OUT/runs/ make a rerun solve only what changed.
@@ -37,6 +40,7 @@ from skroll.results import jsonable  # noqa: E402
 COMMAND = "python paper_figures/make_all.py"
 CAL_LOADS = [6000.0, 8500.0, 11500.0]
 SMOKE_CAL_LOADS = [11500.0]  # one load: the smoke run checks the plumbing, not the fit
+CAL_FIT = ("epsilon0", "viscous_shear_modulus")
 
 
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, calibrated=True, quiet=False,
@@ -54,14 +58,16 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, calibra
     if calibrated:
         loads = SMOKE_CAL_LOADS if smoke else CAL_LOADS
         cal_dir = out_dir / "calibration"
-        report = calibrate(base, loads=loads, jobs=jobs, work_dir=cal_dir, max_evaluations=3 if smoke else 20,
+        report = calibrate(base, loads=loads, fit=CAL_FIT, jobs=jobs, work_dir=cal_dir,
+                           max_evaluations=3 if smoke else 20,
                            progress=not quiet)
         scene_file = write_outputs(report, cal_dir)
         data["calibration"] = {k: v for k, v in report.items() if k not in ("scene", "history")}
         data["calibration"]["history_coefficients"] = [[f / load for f, load in zip(h["F_R_N"], loads)]
                                                        for h in report["history"]]
         data["calibration"]["scene_file"] = str(scene_file)
-        data["calibration"]["command"] = ("skroll calibrate --loads " + ",".join(f"{v:g}" for v in loads)
+        data["calibration"]["command"] = ("skroll calibrate --fit " + ",".join(CAL_FIT) + " --loads "
+                                          + ",".join(f"{v:g}" for v in loads)
                                           + f" --out {_rel(cal_dir)}" + (_smoke_sets() if smoke else ""))
         base = report["scene"]
     timings = {}
@@ -187,8 +193,9 @@ def reproduction_markdown(data, where):
         f"{inside} of {len(coeffs)} loads inside 0.015–0.018",
         f"python paper_figures/fig5.py{flag}", mesh,
         ("Inside the paper's computed band at every load." if inside == len(coeffs) else
-         "Below the band at the light loads: with the paper's moduli and m = n = 1 the coefficient grows with the "
-         "load, and ε0 alone cannot lift it (F_R has a maximum over ε0, see the calibration row)."))
+         "Outside the band at some loads: the coefficient changes with the load more than the band allows "
+         "(with the paper's G* it grows with the load and ε0 alone cannot lift the light loads, see the "
+         "calibration row)."))
     # 7. flat road ratio
     ratios = [x["flat_over_drum"] for x in f5["rows"]]
     q = f5["flat_over_drum_at_max_load"]
@@ -222,21 +229,27 @@ def reproduction_markdown(data, where):
     # 10. calibration
     cal = data.get("calibration")
     if cal:
-        (name, value), = list(cal["fitted"].items())[:1]
-        row("Calibration of ε0 (not given by the paper) to the measured F_R/F1 = 0.018",
-            "ε0 not given; measured F_R/F1 0.017–0.019",
-            f"ε0 = {value:.4g} (start {cal['initial'][name]:.3g}); F_R/F1 = "
-            + ", ".join(f"{x['coefficient']:.4f}" for x in cal["rows"])
+        symbol = {"rubber.epsilon0": "ε0", "rubber.viscous_shear_modulus": "G*", "rubber.b_over_omega": "B/ω",
+                  "rubber.shear_modulus": "G", "rubber.flow_exponent_m": "m", "rubber.flow_exponent_n": "n"}
+        fitted = ", ".join(f"{symbol[k]} = {v:.4g} (start {cal['initial'][k]:.3g})" for k, v in cal["fitted"].items())
+        band = cal["target"].get("band")
+        goal = f"the measured band {band[0]:g}–{band[1]:g}" if band else "the measured coefficient"
+        row(f"Calibration of {' and '.join(symbol[k] for k in cal['fitted'])} to {goal} (ε0 is not given by the "
+            "paper; its material values are approximate, to be refined when tuning)",
+            "ε0 not given; G* = 3.2 MPa approximate; measured F_R/F1 0.017–0.019",
+            f"{fitted}; F_R/F1 = " + ", ".join(f"{x['coefficient']:.4f}" for x in cal["rows"])
             + " at " + ", ".join(f"{x['load_N'] / 1000:g}" for x in cal["rows"]) + " kN; rms ln residual "
-            f"{cal['residual_rms']:.3f}; d ln F_R/d ln ε0 = {cal['sensitivity']['rubber.epsilon0']:+.3f}, "
-            f"d ln F_R/d ln(B/ω) = {cal['sensitivity']['rubber.b_over_omega']:+.3f}",
+            f"{cal['residual_rms']:.3f}; " + ", ".join(f"d ln F_R/d ln {symbol[k]} = {v:+.3f}"
+                                                       for k, v in cal["sensitivity"].items())
+            + (f"; Jacobian condition {cal['jacobian_condition']:.3g}" if len(cal["fitted"]) > 1 else ""),
             cal["command"], cal_mesh(cal),
-            ("Met: the fitted scene reproduces the measured coefficient." if cal["residual_max"] < 0.01 else
-             "Not reachable: F_R has a maximum over ε0 (a Maxwell-like dissipation peak, hence the near-zero "
-             "sensitivity at the fit); the largest F_R/F1 met during the fit was "
-             + ", ".join(f"{c:.4f}" for c in _best_coefficients(cal)) + " at those loads, below 0.018. "
-             "B/ω and ε0 enter nearly only as their ratio (sensitivities of opposite sign), so fitting B/ω too "
-             "does not help; G*, m or n would have to change."))
+            ("Met at every calibration load. With the paper's G* = 3.2 MPa ε0 alone cannot reach the light loads: "
+             "F_R has a maximum over ε0 (the study `python benchmarks/calibration_parameters.py`); a larger G* "
+             "lifts the level and, with ε0 on the fast-flow side of the peak, flattens the rise with the load. "
+             "ε0 and B/ω enter nearly only as their ratio (sensitivities of opposite sign)."
+             if cal["residual_max"] < 0.01 else
+             "Not met: the largest F_R/F1 met during the fit was "
+             + ", ".join(f"{c:.4f}" for c in _best_coefficients(cal)) + " at those loads."))
     # 11. accuracy and cost
     ebe = [x["energy_balance_error_drum"] for x in f5["rows"]] + [x["energy_balance_error_flat"] for x in f5["rows"]]
     times = data["points"]["rolling_solve_times_s"]
@@ -249,7 +262,8 @@ def reproduction_markdown(data, where):
         "The energy-balance residual is the solution's error indicator (MODEL §6) and falls under mesh refinement"
         + (", so this coarse smoke mesh only checks the tooling." if smoke else
            f"; here it is at most {_pct(max(ebe))}, against a {_pct(abs(q / 0.75 - 1))} gap between skroll's and "
-           "the paper's F_R∞/F_R and a coefficient below the band at the light loads."))
+           "the paper's F_R∞/F_R" + ("." if inside == len(coeffs) else " and a coefficient outside the band "
+                                     "at some loads.")))
 
     figs = "\n".join(f"- `{_rel(d['png'], where)}` (data `{_rel(d['csv'], where)}`)" for d in (f3, f4, f5, fd))
     cal_line = ""
@@ -263,7 +277,7 @@ Generated by `{data['command']}` — do not edit: every number below comes from 
 {data['machine']['cpus']} cores, Python {data['machine']['python']}; this invocation took {data['wall_time_s']:.0f} s and
 solved {data['points']['solved']} of the figures' {data['points']['points']} sweep points, the others were read back from
 earlier runs in `{_rel(Path(f3['csv']).parent / 'runs', where)}`).
-Scene: the paper's (MODEL.md §1) with ε0 = {scene['rubber']['epsilon0']:.4g}, B/ω = {scene['rubber']['b_over_omega']:.4g},
+Scene: the paper's (MODEL.md §1) with ε0 = {scene['rubber']['epsilon0']:.4g}, G* = {scene['rubber']['viscous_shear_modulus']:.4g} MPa, B/ω = {scene['rubber']['b_over_omega']:.4g},
 {scene['operation']['speed_kmh']:g} km/h, drum {scene['drum']['radius']:g} mm unless stated; mesh {mesh}.
 {cal_line}
 Figures:
