@@ -25,6 +25,7 @@ DEFAULT_MESH = (48, 8, 6)
 COARSE_MESH = (24, 4, 3)
 LADDER = [(24, 4, 3), (36, 6, 4), (48, 8, 6), (72, 12, 9), (96, 16, 12)]
 LADDER_TIME_LIMIT_S = 600.0  # a rung that takes longer is reported as skipped
+TIMING_REPEATS = 3
 
 HARD_CASES = [
     ("ε0 = 1e-3", ["rubber.epsilon0=1e-3"]),
@@ -299,9 +300,12 @@ def study_integrators(quick, extra):
 def study_timing(quick, extra):
     """Split of the default solve and its cost in units of one assembly + factorization + solve."""
     mesh = COARSE_MESH if quick else DEFAULT_MESH
-    r = run(mesh_overrides(mesh) + extra)
-    b = run(mesh_overrides(mesh) + extra, mode="base")
-    emit(f"### timing: the rolling solve on mesh {mesh}\n")
+    # the fastest of three fresh processes each: single runs vary by up to 2x on a shared machine
+    rs = [run(mesh_overrides(mesh) + extra) for _ in range(TIMING_REPEATS)]
+    bs = [run(mesh_overrides(mesh) + extra, mode="base") for _ in range(TIMING_REPEATS)]
+    r = min(rs, key=lambda x: x["solver"]["timing"]["total_s"] if x["ok"] else math.inf)
+    b = min(bs, key=lambda x: x["assembly_s"] + x["factorization_s"] + x["solve_s"] if x["ok"] else math.inf)
+    emit(f"### timing: the rolling solve on mesh {mesh} (fastest of {TIMING_REPEATS} runs each)\n")
     if not (r["ok"] and b["ok"]):
         emit(f"failed: {short_error(r) if not r['ok'] else short_error(b)}")
         return
