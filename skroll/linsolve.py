@@ -66,7 +66,7 @@ from pyamg import smoothed_aggregation_solver
 # modes halves it, and half a symmetric Gauss-Seidel sweep per side makes an
 # iteration 30% cheaper, which pays for the extra iterations.  On 30k DOFs
 # all but 'energy' and theta > 0 are within 5% of each other (0.8 s).
-AUTO_PARDISO_MIN_DOFS = 12_000
+AUTO_PARDISO_MIN_DOFS = 4_000
 
 AMG_OPTIONS = {
     "presmoother": ("block_gauss_seidel", {"sweep": "forward"}),
@@ -379,8 +379,8 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
 
     """
     if method == "auto":
-        # PARDISO's setup carries ~0.15-0.25 s of fixed cost: below ~12k DOFs CHOLMOD is faster
-        # (2,940 DOFs: 0.02 s against 0.15-0.24 s; 15,309 DOFs: 0.47 s against 0.20-0.40 s).
+        # setup + one solve of the rolling matrix, fastest of 10: 1,332 DOFs CHOLMOD 3.3 ms, PARDISO
+        # 3.2-4.0; 2,940: 14.1 against 13.5-17.4; 6,825: 67 against 46; 15,309: 356 against 88.
         order = ("pardiso", "cholmod") if A.shape[0] >= AUTO_PARDISO_MIN_DOFS else ("cholmod", "pardiso")
         method = next(m for m in order + ("amg",) if m in available_methods())
     A = sp.csr_matrix(A, dtype=np.float64)
