@@ -24,19 +24,21 @@ Methods:
 - ``"cholmod"``: sparse Cholesky of CHOLMOD (simplicial) through the optional package
   cholespy.  cholespy runs CHOLMOD's simplicial (single-threaded, no BLAS)
   factorization: fast solves, but the setup grows steeply with the mesh
-  (about 1 s at 30k DOFs, 17 s at 114k on the benchmark).
+  (about 1 s at 30k DOFs, 14 s at 114k on the benchmark).
 - ``"pardiso"``: MKL PARDISO in its symmetric positive definite mode through
-  the optional package pypardiso (which brings MKL, some 700 MB); about 2 s
-  of setup at 114k DOFs.
+  the optional package pypardiso (which brings MKL, some 700 MB); 1.2 s of
+  setup at 114k DOFs; a later matrix of the same pattern (``reuse=``) costs
+  only the numerical factorization.
 - ``"amg"``: conjugate gradients preconditioned by pyamg smoothed
   aggregation; cheap setup, some 30-50 iterations per solve.
 - ``"superlu"``: SciPy's SuperLU, as a reference; it is far slower and needs
-  far more memory on 3D meshes (130 s and 11 GB at 114k DOFs).
+  far more memory on 3D meshes (122 s and 11 GB at 114k DOFs).
 - ``"auto"``: ``"pardiso"`` if pypardiso imports (``"cholmod"`` first below
-  ``AUTO_PARDISO_MIN_DOFS``), else ``"cholmod"`` if cholespy imports, else ``"amg"``: on the tire sector PARDISO factorizes 2.4× (30k DOFs) to
-  9× (114k DOFs) faster than cholespy's simplicial CHOLMOD, and a direct factor
-  beats AMG-CG as soon as one matrix serves several right-hand sides (the rolling
-  solve uses one factor for 20–30); see ``benchmarks/linear_solvers.py``.
+  ``AUTO_PARDISO_MIN_DOFS``), else ``"cholmod"`` if cholespy imports, else
+  ``"amg"``: on the tire sector PARDISO factorizes 5× (30k DOFs) to 12× (114k
+  DOFs) faster than cholespy's simplicial CHOLMOD, and a direct factor beats
+  AMG-CG as soon as one matrix serves several right-hand sides (the rolling
+  solve uses one factor for 16–50); see ``benchmarks/linear_solvers.py``.
 
 """
 import glob
