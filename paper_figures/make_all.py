@@ -1,6 +1,6 @@
 """Regenerate every result of the paper (MODEL.md §7) with one command:
 
-    python paper_figures/make_all.py            # full: default mesh, about 5-10 min on 2 cores
+    python paper_figures/make_all.py            # full: default mesh, about 4 min on 2 cores
     python paper_figures/make_all.py --smoke    # coarse mesh, few points (what the tests run)
 
 Steps: (1) ``skroll calibrate --fit epsilon0,viscous_shear_modulus`` of ε0 and G* against the
