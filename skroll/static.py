@@ -60,11 +60,11 @@ def solve_static(scene, disc=None):
     converged, reason = False, None
     for step in range(1, steps + 1):
         u_prev = u
-        u, approach, active, reason = _active_set_loop(disc, assemble, target * step / steps, anchor, stick, stats)
+        u, approach, active, reason = _active_set_loop(disc, assemble, tangential, target * step / steps, anchor, stats)
         if stick:
             touched = active & np.isnan(anchor[0])
-            tangential = (disc.interpolation @ u_prev).reshape(3, n)[1:]
-            anchor[:, touched] = tangential[:, touched]
+            moved = (disc.interpolation @ u_prev).reshape(3, n)[1:]
+            anchor[:, touched] = moved[:, touched]
             anchor[:, ~active] = np.nan
         converged = reason is None
         if not converged:
@@ -90,15 +90,14 @@ def solve_static(scene, disc=None):
     return Result.of(scene, disc, summary, u, pressure, elastic_stress_fields(disc, u, G))
 
 
-def _active_set_loop(disc, assemble, target, anchor, stick, stats):
+def _active_set_loop(disc, assemble, tangential, target, anchor, stats):
+    """Active-set iteration at one load; ``tangential`` = [T2, T3] under "stick", else []."""
     scene = disc.scene
     kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
     w = disc.surface.weight.ravel()
-    n = w.size
     g_shape = initial_penetration(disc.surface.x[1].ravel(), 0.0, scene["tire"]["outer_radius"],
                                   scene["drum"]["radius"], disc.surface.x[0].ravel())
     C = disc.normal
-    T = [disc.interpolation[c * n:(c + 1) * n] for c in (1, 2)]
     # Start from the points that a rigid approach of 1 % of the thickness would close.
     thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
     active = g_shape + 0.01 * thickness > 0
@@ -108,11 +107,11 @@ def _active_set_loop(disc, assemble, target, anchor, stick, stats):
     for it in range(1, solver_opts["max_iterations"] + 1):
         Wn = kn * w * active
         rhs = np.column_stack([C.T @ (Wn * g_shape), C.T @ Wn])
-        if stick:
+        if tangential:
             held = active & ~np.isnan(anchor[0])
             Wt = kt * w * held
             A = assemble(Wn, Wt, Wt)
-            for Tc, a in zip(T, anchor):
+            for Tc, a in zip(tangential, anchor):
                 rhs[:, 0] += Tc.T @ (Wt * np.nan_to_num(a))
         else:
             A = assemble(Wn)
