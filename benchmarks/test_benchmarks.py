@@ -12,7 +12,8 @@ import scipy.sparse as sp
 from skroll.assembly import stiffness
 from skroll.discretize import discretize
 from skroll.linsolve import available_methods, linear_solver
-from skroll.mesh import build_mesh, point_rows
+from skroll.material import Rubber
+from skroll.mesh import build_mesh
 from skroll.rolling import solve_rolling
 from skroll.rows import march
 from skroll.scene import load_scene
@@ -71,13 +72,10 @@ def test_linear_setup_and_solve(benchmark, disc, method):
 
 @pytest.mark.parametrize("integrator", ["implicit", "rk4"])
 def test_row_integration(benchmark, disc, scene, integrator):
-    nq = disc.basis.dx.shape[1]
-    rows = point_rows(disc.sector.element_rows, nq)
-    x = disc.basis.mapping.F(disc.basis.X).reshape(3, -1)
-    phi = np.arctan2(x[1], x[0])[rows]
+    phi = disc.points.phi[disc.points.rows]
     amplitude = np.array([0.01, -0.02, 0.01, 0.0, 0.005, 0.02])[:, None, None]
     e = amplitude * np.exp(-(phi / 0.15) ** 2)[None]
-    benchmark(march, e, phi, scene["rubber"], integrator)
+    benchmark(march, e, phi, Rubber.from_scene(scene), integrator)
 
 
 def test_static_solve(benchmark, scene):

@@ -76,13 +76,15 @@ is a cheap consistency check that catches the silent failure.
 
 import numpy as np
 
+from dataclasses import replace
+
 from skroll import material, rows
 from skroll.scene import load_scene
 
-RUBBER = load_scene()["rubber"]  # the paper's rubber: K, G, G*, m = n = 1, B/omega = 0.147, eps0 = 0.01
+RUBBER = material.Rubber.from_scene(load_scene())  # the paper's rubber: K, G, G*, m = n = 1, B/omega = 0.147, eps0 = 0.01
 
 
-def shear_cycles(amplitudes, epsilon0=RUBBER["epsilon0"], steps_per_cycle=200, cycles=6, integrator="implicit",
+def shear_cycles(amplitudes, epsilon0=RUBBER.epsilon0, steps_per_cycle=200, cycles=6, integrator="implicit",
                  rubber=RUBBER):
     """March e^v through ``cycles`` periods of γ = γa sin φ, one point row per amplitude.
 
@@ -93,15 +95,15 @@ def shear_cycles(amplitudes, epsilon0=RUBBER["epsilon0"], steps_per_cycle=200, c
     (n_amp, n + 1) over the last cycle including its starting point, n the
     steps per cycle; and the march's ``info`` dict.
     """
-    rubber = dict(rubber, epsilon0=epsilon0)
+    rubber = replace(rubber, epsilon0=epsilon0)
     amplitudes = np.atleast_1d(np.asarray(amplitudes, dtype=float))
     n = steps_per_cycle
     phi = 2 * np.pi * np.arange(1, n * cycles + 1) / n  # the march starts from e = e^v = 0 at phi = 0
     e = np.zeros((6, amplitudes.size, phi.size))
     e[5] = 0.5 * amplitudes[:, None] * np.sin(phi)  # tensor component e12 = γ/2
     ev, info = rows.march(e, np.broadcast_to(phi, e.shape[1:]), rubber, integrator)
-    S = material.viscous_stress(e, ev, rubber["viscous_shear_modulus"])
-    tau = 2 * rubber["shear_modulus"] * e[5] + S[5]
+    S = material.viscous_stress(e, ev, rubber)
+    tau = 2 * rubber.shear_modulus * e[5] + S[5]
     rate = material.dissipation_per_radian(e, ev, rubber)
     # the last cycle, points n*(cycles-1)+1 ... n*cycles: over a whole period the
     # rectangle rule is the trapezoid rule; dγ/dφ is taken exact
@@ -110,7 +112,7 @@ def shear_cycles(amplitudes, epsilon0=RUBBER["epsilon0"], steps_per_cycle=200, c
     dgamma = amplitudes[:, None] * np.cos(phi[last])
     loop = h * (tau[:, last] * dgamma).sum(-1)
     dissipation = h * rate[:, last].sum(-1)
-    SS = material.double_dot(S, S) / (4 * rubber["viscous_shear_modulus"])
+    SS = material.double_dot(S, S) / (4 * rubber.viscous_shear_modulus)
     stored = SS[:, -1] - SS[:, -n - 1]
     closed = slice(-n - 1, None)  # the last cycle with its starting point, for plotting closed loops
     return {"phi": phi[closed], "gamma": 2 * e[5][:, closed], "tau": tau[:, closed], "S12": S[5][:, closed],
@@ -164,7 +166,7 @@ def main(fast=False):
         "stiff_reference_loop_MPa": float(reference),
         "stiff": stiff,
     }
-    print(f"paper's rubber, eps0 = {RUBBER['epsilon0']}: energy lost per cycle (MPa = N mm/mm^3)")
+    print(f"paper's rubber, eps0 = {RUBBER.epsilon0}: energy lost per cycle (MPa = N mm/mm^3)")
     for g, w, d in zip(amplitudes, base["loop"], base["dissipation"]):
         print(f"  gamma_a = {g:5.3f}: loop area {w:.5e}, dissipation {d:.5e}, rel. diff {abs(w - d) / d:.1e}")
     print(f"  identity loop = dissipation + stored change: max rel. error {identity.max():.1e}")
@@ -200,7 +202,7 @@ if __name__ == "__main__":
     loss = np.array(out["loss_vs_epsilon0_MPa"])
     for k, g in enumerate(out["amplitudes"]):
         ax[0, 1].loglog(out["epsilon0"], loss[:, k], "o-", ms=3, label=rf"$\gamma_a$ = {g}")
-    ax[0, 1].axvline(RUBBER["epsilon0"], color="0.6", ls=":")
+    ax[0, 1].axvline(RUBBER.epsilon0, color="0.6", ls=":")
     ax[0, 1].set(xlabel=r"$\varepsilon_0$", ylabel="energy lost per cycle (MPa)",
                  title=r"loss against $\varepsilon_0$ ($B/\omega$ = 0.147)")
     ax[0, 1].legend()

@@ -50,12 +50,12 @@ import numpy as np
 
 from skroll.discretize import discretize
 from skroll.linsolve import available_methods
-from skroll.material import deviator
-from skroll.mesh import point_rows
+from skroll.material import Rubber
 from skroll.rolling import solve_rolling
-from skroll.rows import march, to_cartesian, to_cylindrical
+from skroll.rows import march
 from skroll.scene import load_scene
 from skroll.static import solve_static
+from skroll.tensor import deviator, element_mean, to_cartesian, to_cylindrical
 
 # The meshes of the examples are small (a few thousand dofs): there CHOLMOD's setup is
 # the cheapest; solver.linear = "auto" prefers PARDISO, which wins on large 3D meshes.
@@ -85,27 +85,23 @@ def central_row(scene, result):
     disc = discretize(scene)
     sector = disc.sector
     u = result.point_data["displacement"].ravel()
-    eps = disc.strain(u)
-    x = disc.basis.mapping.F(disc.basis.X).reshape(3, -1)
-    phi = np.arctan2(x[1], x[0])
-    e = to_cylindrical(deviator(eps), phi)
+    phi, rows = disc.points.phi, disc.points.rows
+    e = to_cylindrical(deviator(disc.strain(u)), phi)
     nq = disc.basis.dx.shape[1]
-    rows = point_rows(sector.element_rows, nq)
-    ev, info = march(e[:, rows], phi[rows], scene["rubber"], scene["rolling"]["integrator"])
+    ev, info = march(e[:, rows], phi[rows], Rubber.from_scene(scene), scene["rolling"]["integrator"])
     # the element row under the tread at the mid-plane: radial index nr - 1, axial index 0
     n_radial = sector.shape[0]
     element_row = n_radial - 1
     first = sector.element_rows[element_row, 0]
     pts = first * nq + np.arange(nq)
+    x = disc.basis.mapping.F(disc.basis.X).reshape(3, -1)
     radius, width = np.hypot(x[0, pts], x[1, pts]), np.abs(x[2, pts])
     q = int(np.lexsort((width, -radius))[0])  # outermost, then nearest x3 = 0
     k = element_row * nq + q
     # check: element means of the recomputed e^v (Cartesian) against the solver's field
     ev_all = np.empty_like(e)
     ev_all[:, rows] = ev
-    ev_cart = to_cartesian(ev_all, phi).reshape(6, -1, nq)
-    dx = disc.basis.dx
-    mean = (ev_cart * dx).sum(-1) / dx.sum(-1)
+    mean = element_mean(to_cartesian(ev_all, phi).reshape(6, -1, nq), disc.basis.dx)
     elements = sector.element_rows[element_row]
     solver = result.cell_data["viscous_strain"].reshape(-1, 3, 3)[elements]
     diff = max(np.abs(mean[c, elements] - solver[:, i, j]).max() for c, (i, j) in enumerate(TENSOR_6))

@@ -22,10 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import CellBasis, ElementHex1
 
-# Voigt order of symmetric tensor components and the factor that turns
-# σ:δε into a dot product of the 6-vectors.
-VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
-VOIGT_WEIGHT = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
+from .tensor import VOIGT, element_mean
 
 
 def quadrature_basis(mesh, points_per_direction=2):
@@ -74,7 +71,7 @@ def strain(grad, dx, dofs, u, volumetric="full"):
         eps[c] = g[:, :, i, i] if i == j else 0.5 * (g[:, :, i, j] + g[:, :, j, i])
     if volumetric == "bbar":
         theta = eps[0] + eps[1] + eps[2]
-        eps[:3] += (_element_mean(theta, dx)[:, None] - theta) / 3.0
+        eps[:3] += (element_mean(theta, dx)[:, None] - theta) / 3.0
     return eps.reshape(6, -1)
 
 
@@ -94,10 +91,6 @@ def internal_force(grad, dx, dofs, stress, n_dofs, volumetric="full"):
     sigma = s[_SYMMETRIC.ravel()].reshape(3, 3, ne, nq).transpose(2, 3, 0, 1).reshape(ne, 3 * nq, 3)
     fe = np.matmul(grad, sigma)
     return np.bincount(dofs.ravel(), weights=fe.ravel(), minlength=n_dofs)
-
-
-def _element_mean(values, dx):
-    return (values * dx).sum(axis=1) / dx.sum(axis=1)
 
 
 def stiffness(basis, bulk_modulus, shear_modulus, volumetric="full"):
@@ -126,19 +119,6 @@ def stiffness(basis, bulk_modulus, shear_modulus, volumetric="full"):
     cols = np.broadcast_to(dofs[:, None, :], (ne, 24, 24))
     n = 3 * mesh.p.shape[1]
     return sp.csr_matrix((Ke.reshape(ne, 24, 24).ravel(), (rows.ravel(), cols.ravel())), shape=(n, n))
-
-
-def to_tensor(v):
-    """(6, ...) Voigt components → (3, 3, ...) symmetric tensor."""
-    t = np.empty((3, 3) + v.shape[1:])
-    for c, (i, j) in enumerate(VOIGT):
-        t[i, j] = t[j, i] = v[c]
-    return t
-
-
-def to_voigt(t):
-    """(3, 3, ...) symmetric tensor → (6, ...) Voigt components."""
-    return np.stack([t[i, j] for i, j in VOIGT])
 
 
 def weighted_gram(K, operators):

@@ -16,12 +16,50 @@ import numpy as np
 import scipy.sparse as sp
 
 from .assembly import element_dofs, element_gradients, internal_force, quadrature_basis, stiffness, strain
-from .contact import normal_operator
+from .contact import initial_penetration, normal_operator
 from .linsolve import rigid_body_modes
-from .mesh import SectorMesh, build_mesh
+from .mesh import SectorMesh, build_mesh, point_rows
 from .surface import TreadSurface, tread_surface
 
-log = logging.getLogger("skroll")
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PointGeometry:
+    """The quadrature points as the viscous march sees them.
+
+    phi: (n_points,) angle of each point (rad; point = element·n_q + q); dx:
+    (n_points,) volume weights (mm³); rows: (n_rows, n_phi) point indices of
+    every point row, by φ (``mesh.point_rows``); outlet: the points of the last
+    element of every row, and outlet_step its angular size (rad), where the
+    stored energy leaves the sector.
+    """
+
+    phi: np.ndarray
+    dx: np.ndarray
+    rows: np.ndarray
+    outlet: np.ndarray
+    outlet_step: float
+
+
+@dataclass(frozen=True)
+class TreadLines:
+    """The tread points flattened line-major, with the line structure the rolling solve needs.
+
+    x1, x2: (n,) reference coordinates (mm); w: (n,) area weights (mm²); phi:
+    (n_lines, n_along) angles (rad); line: (n,) the line of each point;
+    gap_shape: (n,) g° at zero approach (mm, ``contact.initial_penetration``);
+    T2, T3: sparse (n × n_dofs) maps u ↦ u2, u3 at the points.
+    """
+
+    x1: np.ndarray
+    x2: np.ndarray
+    w: np.ndarray
+    phi: np.ndarray
+    line: np.ndarray
+    gap_shape: np.ndarray
+    T2: sp.csr_matrix
+    T3: sp.csr_matrix
 
 
 @dataclass(frozen=True)
@@ -62,6 +100,30 @@ class Discretization:
     def strain(self, u):
         """Strain (6, n_points) at the quadrature points from u, constrained dofs taken as 0."""
         return strain(*self._points, np.where(self.sector.fixed, 0.0, u), self.scene["mesh"]["volumetric"])
+
+    @cached_property
+    def points(self):
+        """The ``PointGeometry`` of the quadrature points."""
+        basis = self.basis
+        ne, nq = basis.dx.shape
+        x = basis.mapping.F(basis.X).reshape(3, -1)
+        last = self.sector.element_rows[:, -1]
+        return PointGeometry(phi=np.arctan2(x[1], x[0]), dx=basis.dx.ravel(),
+                             rows=point_rows(self.sector.element_rows, nq),
+                             outlet=(last[:, None] * nq + np.arange(nq)).ravel(),
+                             outlet_step=float(np.diff(self.sector.phi)[-1]))
+
+    @cached_property
+    def tread(self):
+        """The ``TreadLines`` of the tread points."""
+        surf, n, tire = self.surface, self.surface.n_points, self.scene["tire"]
+        shape = surf.weight.shape
+        x1, x2 = surf.x[0].ravel(), surf.x[1].ravel()
+        return TreadLines(x1=x1, x2=x2, w=surf.weight.ravel(), phi=np.arctan2(surf.x[1], surf.x[0]),
+                          line=np.repeat(np.arange(shape[0]), shape[1]),
+                          gap_shape=initial_penetration(x2, 0.0, tire["outer_radius"], self.scene["drum"]["radius"],
+                                                        x1),
+                          T2=self.interpolation[n:2 * n], T3=self.interpolation[2 * n:])
 
     def internal_force(self, stress):
         """Constrained nodal forces ∫ Bᵀ σ dV (N) of a stress (6, n_points) at the points (MPa)."""

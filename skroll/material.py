@@ -1,48 +1,74 @@
-"""Small-strain Bergström–Boyce rubber: pure functions on quadrature-point arrays.
+"""Small-strain Bergström–Boyce rubber: a frozen parameter object and pure functions.
 
-Symmetric tensors are 6-vectors of tensor components [11, 22, 33, 23, 13, 12]
-along axis 0 (see ``skroll.assembly``).  Stresses and moduli in MPa, strains
-dimensionless, angles in rad.  With the flow written per radian of rotation
-(MODEL §3, steady rolling: ė^v = ω de^v/dφ)
+Arrays are quadrature-point arrays, symmetric tensors (6, ...) Voigt vectors
+(``skroll.tensor``).  Stresses and moduli in MPa, strains dimensionless, angles
+in rad.  With the flow written per radian of rotation (docs/model.md §3, steady
+rolling: ė^v = ω de^v/dφ)
 
     σ      = K Θ I + 2 G e + S^v,       S^v = 2 G* (e − e^v)
     de^v/dφ = f̃ S^v,                    f̃ = (B/ω) σ_v^m / (λ_ch − 1 + ε0)^n
     σ_v    = sqrt(3/2 S^v:S^v),         λ_ch = sqrt(1 + e^v:e^v / 3)
+    W      = ½ K Θ² + G e:e + G* (e − e^v):(e − e^v)   (stored energy density)
 
-``rubber`` is the scene's rubber table: bulk_modulus, shear_modulus,
-viscous_shear_modulus, flow_exponent_m, flow_exponent_n, b_over_omega, epsilon0.
+The immovable tire is the limit of either branch: relaxed (e^v = e, σ = K Θ I +
+2 G e) or instantaneous (e^v = 0, shear modulus G + G*).
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 
-from skroll.assembly import VOIGT_WEIGHT
-
-_IDENTITY = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+from .tensor import double_dot, identity, trace, deviator
 
 
-def _identity(ndim):
-    """I as a 6-vector shaped to broadcast against (6, ...) arrays of ``ndim`` dimensions."""
-    return _IDENTITY.reshape((6,) + (1,) * (ndim - 1))
+@dataclass(frozen=True)
+class Rubber:
+    """The parameters of the law, as the scene's ``[rubber]`` table names them.
 
+    bulk_modulus K, shear_modulus G, viscous_shear_modulus G* (MPa);
+    flow_exponent_m m, flow_exponent_n n (1); b_over_omega B/ω (MPa^-(m+1));
+    epsilon0 ε0 (1).
+    """
 
-def double_dot(a, b):
-    """A:B = Σ_c w_c A_c B_c of (6, ...) arrays, w = VOIGT_WEIGHT (shear entries count twice)."""
-    return np.einsum("c,c...,c...->...", VOIGT_WEIGHT, a, b)
+    bulk_modulus: float
+    shear_modulus: float
+    viscous_shear_modulus: float
+    flow_exponent_m: float
+    flow_exponent_n: float
+    b_over_omega: float
+    epsilon0: float
 
+    @classmethod
+    def from_scene(cls, scene):
+        """The rubber of a validated scene."""
+        return cls(**scene["rubber"])
 
-def trace(eps):
-    """tr ε = ε11 + ε22 + ε33 of a (6, ...) array."""
-    return eps[0] + eps[1] + eps[2]
-
-
-def deviator(eps):
-    """dev ε = ε − (tr ε / 3) I, a (6, ...) array."""
-    return eps - trace(eps) / 3.0 * _identity(np.ndim(eps))
-
-
-def viscous_stress(e, ev, viscous_shear_modulus):
+def viscous_stress(e, ev, rubber):
     """S^v = 2 G* (e − e^v) (MPa), the deviatoric stress of the viscous branch."""
-    return 2.0 * viscous_shear_modulus * (e - ev)
+    return 2.0 * rubber.viscous_shear_modulus * (e - ev)
+
+
+def deviatoric_stress(e, ev, rubber):
+    """dev σ = 2 G e + S^v (MPa) of the deviatoric strain e and viscous strain e^v."""
+    return 2.0 * rubber.shear_modulus * e + viscous_stress(e, ev, rubber)
+
+
+def stress(eps, ev, rubber, volumetric_strain=None):
+    """σ = K Θ I + 2 G e + 2 G* (e − e^v) (MPa), a (6, ...) array.
+
+    eps is the total strain, e = dev ε; Θ = tr ε unless ``volumetric_strain``
+    gives it.  (With the discretization's B̄ strain, tr ε already is the
+    element-mean dilatation.)
+    """
+    theta = trace(eps) if volumetric_strain is None else volumetric_strain
+    return rubber.bulk_modulus * theta * identity(np.ndim(eps)) + deviatoric_stress(deviator(eps), ev, rubber)
+
+
+def strain_energy(theta, e, ev, rubber):
+    """W = ½ K Θ² + G e:e + G* (e − e^v):(e − e^v) (MPa = N·mm/mm³), stored in both branches."""
+    d = e - ev
+    return (0.5 * rubber.bulk_modulus * theta**2 + rubber.shear_modulus * double_dot(e, e)
+            + rubber.viscous_shear_modulus * double_dot(d, d))
 
 
 def stress_intensity(S):
@@ -78,20 +104,19 @@ def flow_law(sigma_v, excess, b_over_omega, m, n, epsilon0):
     return b_over_omega * np.power(sigma_v, m) / np.power(excess + epsilon0, n)
 
 
-def flow_coefficient(S, ev, b_over_omega, m, n, epsilon0):
+def flow_coefficient(S, ev, rubber):
     """f̃ = (B/ω) σ_v^m / (λ_ch − 1 + ε0)^n, per radian of rotation (MPa^-1 rad^-1).
 
-    B/ω is in MPa^-(m+1); de^v/dφ = f̃ S^v with S = S^v (6, ...) and ev = e^v (6, ...).
+    de^v/dφ = f̃ S^v with S = S^v (6, ...) and ev = e^v (6, ...).
     """
-    return flow_law(stress_intensity(S), stretch_excess(double_dot(ev, ev)), b_over_omega, m, n, epsilon0)
+    return flow_law(stress_intensity(S), stretch_excess(double_dot(ev, ev)), rubber.b_over_omega,
+                    rubber.flow_exponent_m, rubber.flow_exponent_n, rubber.epsilon0)
 
 
 def _flow(e, ev, rubber):
     """(S^v, f̃) at the points."""
-    S = viscous_stress(e, ev, rubber["viscous_shear_modulus"])
-    f = flow_coefficient(S, ev, rubber["b_over_omega"], rubber["flow_exponent_m"],
-                         rubber["flow_exponent_n"], rubber["epsilon0"])
-    return S, f
+    S = viscous_stress(e, ev, rubber)
+    return S, flow_coefficient(S, ev, rubber)
 
 
 def viscous_rate(e, ev, rubber):
@@ -113,16 +138,14 @@ def flow_stiffness(f, excess, ev_dot_S, rubber):
 
         −λ_S,   λ_S = f̃ [(m + 1) 2 G* + n e^v:S^v / (3 λ_ch (λ_ch − 1 + ε0))],
 
-    and the stiffness is λ = max(|λ_S|, 2 G* f̃).  MODEL §3 keeps the first term
-    of λ_S.  The λ_ch term grows as ε0 shrinks (λ_ch − 1 ≈ e^v:e^v/6 against
-    ε0); along the representative rolling history (bump of norm 0.03) it moves
-    λ by < 0.4 % at ε0 = 0.01 and < 5 % at ε0 = 1e-4, and it is kept because
-    it is exact and cheap.  An explicit step h is stable on the flow when h λ
+    and the stiffness is λ = max(|λ_S|, 2 G* f̃).  docs/model.md §3 keeps the first
+    term of λ_S; the λ_ch term, exact and cheap, is kept here (its size:
+    docs/numerics.md#row-integrator).  An explicit step h is stable on the flow when h λ
     lies in the method's real stability interval.
     """
-    g2 = 2.0 * rubber["viscous_shear_modulus"]
-    stretch_term = rubber["flow_exponent_n"] * ev_dot_S / (3.0 * (1.0 + excess) * (excess + rubber["epsilon0"]))
-    along_S = f * ((rubber["flow_exponent_m"] + 1.0) * g2 + stretch_term)
+    g2 = 2.0 * rubber.viscous_shear_modulus
+    stretch_term = rubber.flow_exponent_n * ev_dot_S / (3.0 * (1.0 + excess) * (excess + rubber.epsilon0))
+    along_S = f * ((rubber.flow_exponent_m + 1.0) * g2 + stretch_term)
     return np.maximum(np.abs(along_S), g2 * f)
 
 
@@ -139,16 +162,3 @@ def dissipation_per_radian(e, ev, rubber):
     """
     S, f = _flow(e, ev, rubber)
     return f * double_dot(S, S)
-
-
-def stress(eps, ev, rubber, volumetric_strain=None):
-    """σ = K Θ I + 2 G e + 2 G* (e − e^v) (MPa), a (6, ...) array.
-
-    eps is the total strain, e = dev ε; Θ = tr ε unless ``volumetric_strain``
-    gives it (e.g. the element-mean dilatation of B̄).
-    """
-    theta = trace(eps) if volumetric_strain is None else volumetric_strain
-    e = deviator(eps)
-    return (rubber["bulk_modulus"] * theta * _identity(np.ndim(eps))
-            + 2.0 * rubber["shear_modulus"] * e
-            + viscous_stress(e, ev, rubber["viscous_shear_modulus"]))

@@ -17,16 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .assembly import to_tensor
+from . import energy, material
 from .contact import patch_extent
-from .scene import SceneError
+from .scope import check_scope
+from .tensor import element_mean, to_cartesian, to_tensor, trace
 
-SMALL_STRAIN_LIMIT = 0.15  # largest approach u0 accepted, as a fraction of the rubber thickness
-
-
-class ScopeError(SceneError):
-    """The scene solved, but lies outside what the model can represent."""
-
+KMH = 1e6 / 3600.0  # mm/s per km/h
 
 @dataclass
 class Result:
@@ -109,41 +105,82 @@ def contact_summary(disc, overlap, pressure):
     return contact, profile
 
 
-def check_scope(scene, approach, overlap, disc):
-    """Refuse results outside the small-strain range or cut by the sector edge."""
-    thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
-    if approach > SMALL_STRAIN_LIMIT * thickness:
-        raise ScopeError(
-            f"operation.load = {scene['operation']['load']:g} N compresses the rubber by u0 = {approach:.3g} mm, "
-            f"{100 * approach / thickness:.1f} % of its thickness {thickness:g} mm: beyond the small-strain "
-            f"range of the model ({100 * SMALL_STRAIN_LIMIT:.0f} %); lower the load or use a thicker tire"
-        )
-    closed = (overlap > 0).reshape(disc.surface.weight.shape).any(axis=0)
-    q = scene["mesh"]["quadrature"]
-    if closed[:q].any() or closed[-q:].any():
-        raise ScopeError(
-            f"the contact patch reaches the sector edge (mesh.phi_minus = {scene['mesh']['phi_minus']:g}, "
-            f"mesh.phi_plus = {scene['mesh']['phi_plus']:g} rad): widen the sector"
-        )
+def stress_fields(disc, sigma):
+    """Element-mean Cauchy stress (MPa), its von Mises stress and the hydrostatic pressure of point stresses.
 
-
-def elastic_stress_fields(disc, u, shear_modulus, viscous_stress=None):
-    """Element-mean Cauchy stress (MPa) of σ = K Θ I + 2 G e (+ viscous stress)."""
-    dx = disc.basis.dx
-    # the discretization's strain: with B̄ its trace is the element-mean dilatation, its deviator dev ε
-    eps = to_tensor(disc.strain(u).reshape((6,) + dx.shape))  # (3, 3, ne, nq)
-    theta = np.trace(eps)
-    dev = eps - np.eye(3)[:, :, None, None] * theta / 3.0
-    sigma = disc.scene["rubber"]["bulk_modulus"] * theta * np.eye(3)[:, :, None, None] + 2.0 * shear_modulus * dev
-    if viscous_stress is not None:
-        sigma = sigma + viscous_stress
-    mean = (sigma * dx).sum(-1) / dx.sum(-1)  # (3, 3, ne)
+    sigma: (6, n_points) Cartesian stress at the quadrature points (``material.stress``).
+    """
+    mean = to_tensor(element_mean(sigma.reshape((6,) + disc.basis.dx.shape), disc.basis.dx))  # (3, 3, ne)
     s = mean - np.eye(3)[:, :, None] * np.trace(mean) / 3.0
     return {
         "stress": mean.transpose(2, 0, 1).reshape(-1, 9),
         "mises_stress": np.sqrt(1.5 * np.einsum("ije,ije->e", s, s)),
         "hydrostatic_pressure": -np.trace(mean) / 3.0,
     }
+
+
+def rolling_result(ops, state, out, converged, reason, history, iterations):
+    """The ``Result`` of a rolling solve from its operators, final state and last iterate."""
+    scene, disc, rubber = ops.scene, ops.disc, ops.rubber
+    tread, mirror = disc.tread, disc.mirror
+    R0, Rd = scene["tire"]["outer_radius"], scene["drum"]["radius"]
+    u, approach, slip = out.u, float(out.z[0]), float(out.z[1])
+    speed = scene["operation"]["speed_kmh"] * KMH
+    travel = R0 + slip  # mm of drum surface per radian of tire rotation
+    omega = speed / travel
+    overlap = tread.gap_shape + approach - disc.normal @ u
+    check_scope(scene, approach, overlap, disc)
+    eps = disc.strain(u)
+    theta = trace(eps)
+    F_R = out.rolling_resistance
+    forces = energy.contact_forces(disc, out.p_n, out.p_t2, u)
+    E_out = energy.stored_energy_out(disc, rubber, theta, out.e, out.ev) / travel
+    contact, profile = contact_summary(disc, overlap, out.p_n)
+    wrong_side = (overlap > 0) != out.active
+    contact["active_set_frozen"] = bool(state.frozen)
+    contact["inconsistent_points"] = int(wrong_side.sum())
+    contact["inconsistent_pressure_MPa"] = float(
+        scene["contact"]["normal_penalty"] * np.abs(overlap[wrong_side]).max()) if wrong_side.any() else 0.0
+    contact["entry_x2_mm"] = contact["x2_start_mm"]
+    contact["exit_x2_mm"] = contact["x2_end_mm"]
+    profile["shear_MPa"] = central_line_values(disc, out.p_t2)[1].tolist()
+    info, rk4 = out.info, scene["rolling"]["integrator"] == "rk4"
+    rolling = {
+        "rolling_resistance_N": F_R,
+        "rolling_resistance_drum_N": forces["drum_force"],
+        "rolling_resistance_stress_power_N": energy.stress_power(disc, rubber, theta, out.e, out.ev) / travel,
+        "energy_out_N": E_out,
+        "energy_balance_error": abs(F_R + E_out - forces["drum_force"]) / F_R if F_R > 0 else float("nan"),
+        "coefficient": F_R / scene["operation"]["load"],
+        "omega_rad_s": omega,
+        "omega_drum_rad_s": speed / Rd,
+        "slip_mm_per_rad": slip,
+        "axle_torque_Nmm": out.torque,
+        "axle_force_x2_N": forces["axle_force_x2"],
+        "dissipated_power_W": F_R * speed * 1e-3,
+        "integrator": scene["rolling"]["integrator"],
+        "rk4_stability_exceeded": rk4 and bool(info.get("rk4_stability_exceeded", False)),
+        "max_step_stiffness": float(info.get("max_step_stiffness", float("nan"))),
+        "full_revolution": disc.sector.periodic,
+        "periodicity_error": float(info.get("periodicity_error", 0.0)),
+    }
+    stats = {**state.system.stats, **state.marches}
+    stats.update(iterations=iterations, wall_time_s=state.timing["total_s"], peak_memory_mb=peak_memory_mb(),
+                 timing=state.timing, history=history)
+    summary = {"mode": "rolling", "converged": converged, **({} if converged else {"reason": reason}),
+               "load_N": mirror * float(tread.w @ out.p_n), "approach_mm": approach, "contact": contact,
+               "profile": profile, "rolling": rolling, "solver": stats}
+    return Result.of(scene, disc, summary, u, out.p_n, _rolling_cell_fields(disc, rubber, eps, out.e, out.ev, omega))
+
+
+def _rolling_cell_fields(disc, rubber, eps, e, ev, omega):
+    """Stress (with the viscous branch), viscous strain and heat source, element means."""
+    ev_cartesian = to_cartesian(ev, disc.points.phi)
+    cell = stress_fields(disc, material.stress(eps, ev_cartesian, rubber))
+    cell["heat_source_W_m3"] = energy.heat_source(disc, rubber, e, ev, omega)
+    mean_ev = to_tensor(element_mean(ev_cartesian.reshape((6,) + disc.basis.dx.shape), disc.basis.dx))
+    cell["viscous_strain"] = mean_ev.transpose(2, 0, 1).reshape(-1, 9)
+    return cell
 
 
 def peak_memory_mb():

@@ -1,4 +1,4 @@
-"""Upwind march of the viscous strain along point rows (MODEL §4).
+"""Upwind march of the viscous strain along point rows (docs/model.md §4).
 
 Along a point row with angles φ_k (rad), deviatoric strains e_k (cylindrical
 components) and steps h_k = φ_k − φ_(k−1), the viscous strain obeys
@@ -75,9 +75,10 @@ import logging
 
 import numpy as np
 
-from skroll import material
+from . import material
+from .tensor import double_dot
 
-log = logging.getLogger("skroll")
+log = logging.getLogger(__name__)
 
 # Root of z + z²/2 + z³/6 + z⁴/24 = 0: RK4 amplifies e^(−h λ) modes past h λ ≈ 2.7853.
 RK4_STABILITY_LIMIT = 2.7853
@@ -106,38 +107,10 @@ def _esdirk4_table():
 ESDIRK4_A, ESDIRK4_C = _esdirk4_table()
 
 
-def _rotate(v, angle):
-    """Components Qᵀ T Q of the (6, ...) tensor T in the basis turned by ``angle`` about x3."""
-    c, s = np.cos(angle), np.sin(angle)
-    t11, t22, t33, t23, t13, t12 = v
-    return np.stack([
-        c * c * t11 + 2 * c * s * t12 + s * s * t22,
-        s * s * t11 - 2 * c * s * t12 + c * c * t22,
-        t33 + 0.0 * c,  # broadcast like the other components
-        c * t23 - s * t13,
-        c * t13 + s * t23,
-        c * s * (t22 - t11) + (c * c - s * s) * t12,
-    ])
-
-
-def to_cylindrical(v, phi):
-    """Cartesian → cylindrical (r, φ, 3) components of (6, ...) tensors at angles ``phi``: Qᵀ T Q.
-
-    Q = [e_r e_φ e_3], e_r = (cos φ, sin φ, 0), e_φ = (−sin φ, cos φ, 0); ``phi``
-    broadcasts against v[0].
-    """
-    return _rotate(v, phi)
-
-
-def to_cartesian(v, phi):
-    """Cylindrical (r, φ, 3) → Cartesian components of (6, ...) tensors at angles ``phi``: Q T Qᵀ."""
-    return _rotate(v, -np.asarray(phi))
-
-
 def _constants(rubber):
     """(2G*, B/ω, m, n, ε0) of the flow law."""
-    return (2.0 * rubber["viscous_shear_modulus"], rubber["b_over_omega"], rubber["flow_exponent_m"],
-            rubber["flow_exponent_n"], rubber["epsilon0"])
+    return (2.0 * rubber.viscous_shear_modulus, rubber.b_over_omega, rubber.flow_exponent_m,
+            rubber.flow_exponent_n, rubber.epsilon0)
 
 
 def _norm2(frame, p, q):
@@ -264,7 +237,7 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
 
     e: (6, n_rows, n_phi) deviatoric strain, cylindrical components; phi:
     (n_rows, n_phi) the points' angles (rad), strictly increasing along each
-    row, n_phi ≥ 2; rubber: the scene's rubber table.  ``integrator`` is
+    row, n_phi ≥ 2; rubber: a ``material.Rubber``.  ``integrator`` is
     "implicit" (ESDIRK4, the default) or "rk4" (the paper's scheme).  ``out``
     is an optional (6, n_rows, n_phi) array to write e^v into, typically the
     ev of the previous call: a fresh result costs the page faults of
@@ -312,7 +285,7 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     if out is None:
         out = np.moveaxis(np.empty((n_phi, 6, n_rows)), 0, 2)
     step, law, newton = _STEPS[integrator], _constants(rubber), (newton_tol, max_newton)
-    dot = material.double_dot
+    dot = double_dot
     # state: d = e_(k−1) − e^v_(k−1), e_(k−1), and their products d:d, e:e, e:d
     if start is None:
         d, e_prev = np.zeros((6, n_rows)), np.zeros((6, n_rows))
@@ -366,3 +339,24 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
                     "rows; the viscous strain may be wrong (use integrator='implicit' or finer steps)",
                     info["max_step_stiffness"], RK4_STABILITY_LIMIT, info["rows_beyond_rk4_limit"], n_rows)
     return out, info
+
+
+def march_ring(e, phi, rubber, integrator, ev_last, passes, warn=True, dissipation=None):
+    """The march on closed rings: each row entered with the state it leaves with.
+
+    ``ev_last`` (6, n_rows) is the guess of e^v at the rows' last points (the
+    previous call's, or zeros).  Marches at most ``passes`` times, each entering
+    from the previous pass's end state, and stops early once the end state
+    repeats to 1e-10; the mismatch left is reported as info["periodicity_error"]
+    for the caller to carry into its next iteration and check at convergence.
+    Returns (ev, info, ev_last) with the new end state.
+    """
+    for _ in range(passes):
+        ev, info = march(e, phi, rubber, integrator, start=(e[:, :, -1], ev_last), warn=warn,
+                         dissipation=dissipation)
+        mismatch = np.abs(ev[:, :, -1] - ev_last).max() / max(np.abs(ev).max(), 1e-300)
+        ev_last = np.array(ev[:, :, -1])
+        if mismatch < 1e-10:
+            break
+    info["periodicity_error"] = float(mismatch)
+    return ev, info, ev_last

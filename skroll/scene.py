@@ -93,6 +93,8 @@ SCHEMA = {
                     "doc": "shear modulus of the immovable tire: G (relaxed) or G + G* (instantaneous)"},
         "load_steps": {"default": 4, "type": "int", "ge": 1,
                        "doc": "load increments for the stick tangential law"},
+        "keep_unconverged": {"default": False, "type": "bool",
+                             "doc": "write results marked converged = false instead of stopping with an error"},
     },
     "solver": {
         "linear": {"default": "auto", "type": ("auto", "pardiso", "cholmod", "amg", "superlu"), "doc": "linear solver"},

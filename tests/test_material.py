@@ -1,13 +1,15 @@
 """Bergström–Boyce rubber: invariants by hand, flow law, dissipation, stiffness, stress."""
 
+from dataclasses import replace
 import numpy as np
 import pytest
 
 from skroll import material
-from skroll.assembly import to_tensor
+from skroll.tensor import to_tensor
+from skroll.material import Rubber
 
-RUBBER = {"bulk_modulus": 108.0, "shear_modulus": 3.9, "viscous_shear_modulus": 3.2, "flow_exponent_m": 1.0,
-          "flow_exponent_n": 1.0, "b_over_omega": 0.147, "epsilon0": 0.01}
+RUBBER = Rubber(bulk_modulus=108.0, shear_modulus=3.9, viscous_shear_modulus=3.2, flow_exponent_m=1.0,
+                flow_exponent_n=1.0, b_over_omega=0.147, epsilon0=0.01)
 
 
 def random_deviators(rng, n, size):
@@ -51,16 +53,16 @@ def test_flow_coefficient_by_hand():
     ev = np.array([0, 0, 0, 0.02, 0, 0])          # λ_ch − 1 = sqrt(1 + 2·0.02²/3) − 1
     excess = np.sqrt(1 + 2 * 0.02**2 / 3) - 1
     expected = 0.147 * (0.1 * np.sqrt(3)) ** 1.5 / (excess + 0.01) ** 2
-    assert np.isclose(material.flow_coefficient(S, ev, 0.147, 1.5, 2.0, 0.01), expected)
+    assert np.isclose(material.flow_coefficient(S, ev, replace(RUBBER, flow_exponent_m=1.5, flow_exponent_n=2.0)), expected)
 
 
 @pytest.mark.parametrize("m", [0.0, 0.5, 1.0, 2.0])
 def test_flow_at_zero_stress_is_finite_and_zero(m):
-    rubber = dict(RUBBER, flow_exponent_m=m)
+    rubber = replace(RUBBER, flow_exponent_m=m)
     e = random_deviators(np.random.default_rng(1), 4, 0.03)
     with np.errstate(all="raise"):
         rate = material.viscous_rate(e, e, rubber)
-        f = material.flow_coefficient(np.zeros((6, 4)), e, 0.147, m, 1.0, 0.01)
+        f = material.flow_coefficient(np.zeros((6, 4)), e, rubber)
         lam = material.relaxation_rate(e, e, rubber)
     assert np.all(rate == 0.0)
     if m > 0:
@@ -73,9 +75,9 @@ def test_flow_at_zero_stress_is_finite_and_zero(m):
 def test_dissipation_nonnegative_and_equal_to_stress_power():
     rng = np.random.default_rng(2)
     e, ev = random_deviators(rng, 200, 0.05), random_deviators(rng, 200, 0.05) * rng.random(200)
-    for rubber in (RUBBER, dict(RUBBER, flow_exponent_m=0.0, flow_exponent_n=0.0), dict(RUBBER, epsilon0=1e-4)):
+    for rubber in (RUBBER, replace(RUBBER, flow_exponent_m=0.0, flow_exponent_n=0.0), replace(RUBBER, epsilon0=1e-4)):
         w = material.dissipation_per_radian(e, ev, rubber)
-        S = material.viscous_stress(e, ev, rubber["viscous_shear_modulus"])
+        S = material.viscous_stress(e, ev, rubber)
         assert np.all(w >= 0)
         assert np.allclose(w, material.double_dot(S, material.viscous_rate(e, ev, rubber)))
 
@@ -93,7 +95,7 @@ def jacobian_fd(e, ev, rubber, delta=1e-7):
 
 @pytest.mark.parametrize("epsilon0", [0.01, 1e-4])
 def test_relaxation_rate_is_the_spectral_radius_of_the_flow_jacobian(epsilon0):
-    rubber = dict(RUBBER, epsilon0=epsilon0)
+    rubber = replace(RUBBER, epsilon0=epsilon0)
     rng = np.random.default_rng(3)
     for _ in range(20):
         e = random_deviators(rng, 1, rng.uniform(0.01, 0.05))[:, 0]
@@ -105,9 +107,9 @@ def test_relaxation_rate_is_the_spectral_radius_of_the_flow_jacobian(epsilon0):
 @pytest.mark.parametrize("m, n", [(1.0, 1.0), (0.0, 0.0), (2.0, 1.0)])
 def test_relaxation_rate_along_S_and_the_m_plus_1_factor(m, n):
     """The rate's derivative along S is −λ S; at e^v = 0 λ = (m + 1) 2G* f̃ (MODEL §3)."""
-    rubber = dict(RUBBER, flow_exponent_m=m, flow_exponent_n=n, epsilon0=1e-3)
+    rubber = replace(RUBBER, flow_exponent_m=m, flow_exponent_n=n, epsilon0=1e-3)
     e = np.array([0.01, -0.02, 0.01, 0.005, -0.004, 0.012])
-    G2 = 2 * rubber["viscous_shear_modulus"]
+    G2 = 2 * rubber.viscous_shear_modulus
     for ev in (np.zeros(6), 0.4 * e):  # loading: e^v:S ≥ 0, the λ_ch term adds to λ
         S = G2 * (e - ev)
         delta = 1e-6
@@ -115,7 +117,7 @@ def test_relaxation_rate_along_S_and_the_m_plus_1_factor(m, n):
                  - material.viscous_rate(e, ev - delta * S, rubber)) / (2 * delta)
         lam = material.relaxation_rate(e, ev, rubber)
         assert np.allclose(along, -lam * S, rtol=1e-6, atol=1e-12)
-    f0 = material.flow_coefficient(G2 * e, np.zeros(6), rubber["b_over_omega"], m, n, rubber["epsilon0"])
+    f0 = material.flow_coefficient(G2 * e, np.zeros(6), rubber)
     assert np.isclose(material.relaxation_rate(e, np.zeros(6), rubber), (m + 1) * G2 * f0)
 
 
@@ -124,9 +126,9 @@ def test_chain_stretch_term_of_the_stiffness_grows_as_epsilon0_shrinks():
     ev = 0.7 * e
     ratios = []
     for eps0 in (0.01, 1e-4):
-        rubber = dict(RUBBER, epsilon0=eps0)
-        S = material.viscous_stress(e, ev, 3.2)
-        f = material.flow_coefficient(S, ev, 0.147, 1.0, 1.0, eps0)
+        rubber = replace(RUBBER, epsilon0=eps0)
+        S = material.viscous_stress(e, ev, rubber)
+        f = material.flow_coefficient(S, ev, rubber)
         ratios.append(material.relaxation_rate(e, ev, rubber) / (2 * 2 * 3.2 * f))
     assert 1.0 < ratios[0] < 1.05
     assert ratios[1] > 1.15

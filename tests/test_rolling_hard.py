@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from skroll.linsolve import LinearSolveError
-from skroll.results import ScopeError
+from skroll.scope import ScopeError
 from skroll.rolling import RollingNotConverged, solve_rolling
 from skroll.scene import load_scene
 

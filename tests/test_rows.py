@@ -4,6 +4,7 @@ Timing (not a test): ``python tests/test_rows.py`` marches 50 000 rows × 200
 steps of the default scene with both integrators and prints the times.
 """
 
+from dataclasses import replace
 import logging
 import time
 
@@ -12,10 +13,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from skroll import material, rows
-from skroll.assembly import to_tensor, to_voigt
+from skroll.tensor import to_cartesian, to_cylindrical, to_tensor, to_voigt
+from skroll.material import Rubber
 
-RUBBER = {"bulk_modulus": 108.0, "shear_modulus": 3.9, "viscous_shear_modulus": 3.2, "flow_exponent_m": 1.0,
-          "flow_exponent_n": 1.0, "b_over_omega": 0.147, "epsilon0": 0.01}
+RUBBER = Rubber(bulk_modulus=108.0, shear_modulus=3.9, viscous_shear_modulus=3.2, flow_exponent_m=1.0,
+                flow_exponent_n=1.0, b_over_omega=0.147, epsilon0=0.01)
 # a deviatoric strain amplitude of norm 0.03 (shear and normal components)
 A1 = np.array([0.0068, -0.0161, 0.0093, 0.0039, 0.0023, 0.0116])
 A1 = 0.03 * A1 / np.sqrt(material.double_dot(A1, A1))
@@ -111,14 +113,14 @@ def test_rk4_is_the_paper_scheme_on_six_components():
     rng = np.random.default_rng(0)
     phi = np.cumsum(rng.uniform(0.005, 0.02, 80)) - 0.6
     e = bump(phi) + bump(phi, A2, 0.08)
-    for rubber in (RUBBER, dict(RUBBER, epsilon0=1e-4), dict(RUBBER, flow_exponent_m=2.0, flow_exponent_n=0.5)):
+    for rubber in (RUBBER, replace(RUBBER, epsilon0=1e-4), replace(RUBBER, flow_exponent_m=2.0, flow_exponent_n=0.5)):
         ev, _ = march_row(e, phi, rubber, "rk4")
         assert np.abs(ev - rk4_six_components(e, phi, rubber)).max() < 1e-15
 
 
 # --- linear Maxwell flow: m = n = 0, de^v/dφ = λ (e − e^v), λ = 2 G* B/ω ---------------------------
 
-MAXWELL = dict(RUBBER, flow_exponent_m=0.0, flow_exponent_n=0.0, b_over_omega=5.0)  # λ = 32 rad⁻¹
+MAXWELL = replace(RUBBER, flow_exponent_m=0.0, flow_exponent_n=0.0, b_over_omega=5.0)  # λ = 32 rad⁻¹
 
 
 def maxwell_exact(phi, e, lam):
@@ -207,7 +209,7 @@ def test_default_bump_implicit_agrees_with_rk4_and_reference(h, tolerance):
 # --- stiff flow --------------------------------------------------------------------------------
 
 def test_stiff_implicit_accurate_and_rk4_flagged(caplog):
-    stiff = dict(RUBBER, epsilon0=1e-4)
+    stiff = replace(RUBBER, epsilon0=1e-4)
     phi = sector(0.02)
     e = bump(phi)
     ref = reference(phi, e, stiff)
@@ -222,7 +224,7 @@ def test_stiff_implicit_accurate_and_rk4_flagged(caplog):
 
 def test_very_stiff_implicit_stays_bounded():
     """h λ in the hundreds: L-stability keeps e^v on the strain and the Newton iteration converges."""
-    stiff = dict(RUBBER, epsilon0=1e-6, b_over_omega=5.0)
+    stiff = replace(RUBBER, epsilon0=1e-6, b_over_omega=5.0)
     phi = sector(0.03)
     e = bump(phi, 3 * A1)
     ev, info = march_row(e, phi, stiff, "implicit")
@@ -234,7 +236,7 @@ def test_very_stiff_implicit_stays_bounded():
 def test_rk4_overflow_is_flagged():
     """B/ω = 1e4 on element-sized steps: rk4 overflows to NaN, and that counts as past the limit."""
     with np.errstate(all="ignore"):
-        ev, info = march_row(bump(sector(0.02)), sector(0.02), dict(RUBBER, b_over_omega=1e4), "rk4")
+        ev, info = march_row(bump(sector(0.02)), sector(0.02), replace(RUBBER, b_over_omega=1e4), "rk4")
     assert not np.all(np.isfinite(ev))
     assert info["rk4_stability_exceeded"] and info["rows_beyond_rk4_limit"] == 1
 
@@ -255,10 +257,10 @@ def test_to_cylindrical_is_q_transpose_t_q_and_inverts():
     c, s = np.cos(phi), np.sin(phi)
     Q = np.array([[c, -s, 0 * c], [s, c, 0 * c], [0 * c, 0 * c, 1 + 0 * c]])  # columns e_r, e_φ, e_3
     QtTQ = np.einsum("ki...,kl...,lj...->ij...", Q, to_tensor(v), Q)
-    assert np.allclose(rows.to_cylindrical(v, phi), to_voigt(QtTQ))
-    assert np.allclose(rows.to_cartesian(rows.to_cylindrical(v, phi), phi), v)
+    assert np.allclose(to_cylindrical(v, phi), to_voigt(QtTQ))
+    assert np.allclose(to_cartesian(to_cylindrical(v, phi), phi), v)
     # a radial unit stretch at φ = π/2 is ε22 in Cartesian components
-    assert np.allclose(rows.to_cartesian(np.array([1.0, 0, 0, 0, 0, 0]), np.pi / 2), [0, 1, 0, 0, 0, 0])
+    assert np.allclose(to_cartesian(np.array([1.0, 0, 0, 0, 0, 0]), np.pi / 2), [0, 1, 0, 0, 0, 0])
 
 
 @pytest.mark.parametrize("integrator", ["rk4", "implicit"])
@@ -268,8 +270,8 @@ def test_axisymmetric_history_is_independent_of_the_row_offset(integrator):
     base = sector(0.01)
     phi = base[None] + offsets[:, None]
     e_cyl = bump(base) + bump(base, A2, 0.08)
-    cartesian = rows.to_cartesian(e_cyl[:, None, :], phi)
-    ev, _ = rows.march(rows.to_cylindrical(cartesian, phi), phi, RUBBER, integrator)
+    cartesian = to_cartesian(e_cyl[:, None, :], phi)
+    ev, _ = rows.march(to_cylindrical(cartesian, phi), phi, RUBBER, integrator)
     assert np.abs(ev - ev[:, :1]).max() < 1e-13 * np.abs(ev).max()
     # the Cartesian components of the same field would not be objective
     ev_cart, _ = rows.march(cartesian, phi, RUBBER, integrator)
@@ -283,7 +285,7 @@ def test_many_rows_equal_each_row_alone(integrator):
     phi = np.cumsum(rng.uniform(0.006, 0.02, (n_rows, n_phi)), axis=1) - 0.8
     e = np.stack([rng.uniform(0.3, 1.5) * bump(p, A1 if i % 2 else A2, rng.uniform(-0.1, 0.1))
                   for i, p in enumerate(phi)], axis=1)
-    rubber = dict(RUBBER, epsilon0=1e-3)
+    rubber = replace(RUBBER, epsilon0=1e-3)
     ev, info = rows.march(e, phi, rubber, integrator, newton_tol=1e-10)
     for i in range(n_rows):
         alone, _ = rows.march(e[:, i:i + 1], phi[i:i + 1], rubber, integrator, newton_tol=1e-10)
@@ -298,7 +300,7 @@ def test_march_dissipation_equals_the_flow_law_at_the_points(integrator):
     """The dissipation the march returns, from its own recurrences, against material's from e and e^v."""
     phi = np.tile(sector(0.01), (2, 1))
     e = np.stack([bump(phi[0]), 0.5 * bump(phi[1], A2, 0.05)], axis=1)
-    for rubber in (RUBBER, dict(RUBBER, flow_exponent_m=2.0, flow_exponent_n=2.0, epsilon0=1e-3)):
+    for rubber in (RUBBER, replace(RUBBER, flow_exponent_m=2.0, flow_exponent_n=2.0, epsilon0=1e-3)):
         density = np.empty(phi.shape)
         ev, _ = rows.march(e, phi, rubber, integrator, dissipation=density)
         expected = material.dissipation_per_radian(e, ev, rubber)
@@ -349,8 +351,7 @@ if __name__ == "__main__":
 def test_periodic_start_gives_the_long_time_limit():
     """A closed ring marched from its own end state equals many revolutions marched from rest."""
     from skroll.rows import march
-    rubber = {"bulk_modulus": 108.0, "shear_modulus": 3.9, "viscous_shear_modulus": 3.2, "flow_exponent_m": 1.0,
-              "flow_exponent_n": 1.0, "b_over_omega": 0.147, "epsilon0": 0.1}
+    rubber = replace(RUBBER, epsilon0=0.1)
     n = 120
     phi = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n
     bump = np.exp(-(phi / 0.15) ** 2)

@@ -1,0 +1,116 @@
+"""The contact loop that the static and the rolling solve share (docs/model.md §5, §8).
+
+Both iterate on the active set Ω_c = {g° − u_n > 0} of the tread points; for a frozen
+set the penalty problem is linear, its matrix K + Cᵀ Wn C (+ tangential terms) has
+one sparsity pattern for every set, and the load condition is one row of a small
+dense system (``closure.bordered_solve``).  Here: the initial set, the detection of
+a set that cycles, the load row, the factorization of the current set with its
+statistics, and the one non-convergence policy: a solve that does not converge
+raises its ``NotConverged`` error with the iteration history, unless the scene asks
+to keep it (``static.keep_unconverged``, ``rolling.keep_unconverged``); then the
+result is returned marked ``converged = false`` with the reason.
+"""
+
+import logging
+import time
+
+import numpy as np
+
+from .linsolve import linear_solver
+
+log = logging.getLogger(__name__)
+
+
+class NotConverged(RuntimeError):
+    """A solve did not converge; ``history`` holds its iterations (dicts)."""
+
+    def __init__(self, message, history=()):
+        super().__init__(message)
+        self.history = list(history)
+
+
+class ContactNotConverged(NotConverged):
+    """The static active set did not settle within solver.max_iterations, or cycled."""
+
+
+def not_converged(error, reason, history, keep):
+    """The policy: raise ``error(reason, history)``, or, when ``keep``, warn and go on."""
+    if not keep:
+        raise error(reason, history)
+    log.warning("not converged (result kept and marked): %s", reason)
+
+
+def initial_active_set(disc):
+    """The tread points that a rigid approach of 1 % of the rubber thickness would close."""
+    tire = disc.scene["tire"]
+    return disc.tread.gap_shape + 0.01 * (tire["outer_radius"] - tire["inner_radius"]) > 0
+
+
+class SetHistory:
+    """The active sets met so far: a set met again means the iteration cycles."""
+
+    def __init__(self):
+        self._seen = set()
+
+    def repeats(self, active):
+        """Record ``active``; True if it was met before."""
+        key = np.asarray(active).tobytes()
+        seen = key in self._seen
+        self._seen.add(key)
+        return seen
+
+
+def load_row(disc, Wn, target):
+    """The load condition mirror Σ Wn (g_shape + u0 − C u) = F1 as (a, b_u0, c): a·u + b_u0 u0 = c.
+
+    Wn: penalty weights kn·w on the active points (N/mm); target: F1 (N).
+    """
+    mirror = disc.mirror
+    return -mirror * (disc.normal.T @ Wn), mirror * Wn.sum(), target - mirror * (Wn @ disc.tread.gap_shape)
+
+
+class ContactSystem:
+    """The factorization of the matrix of the current contact set, and what it cost.
+
+    ``factorize(A)`` replaces it (on the same sparsity pattern PARDISO redoes only
+    the numerical factorization); calling the object solves for one or more
+    right-hand sides.  ``stats`` has linear_solves, factorizations, cg_iterations
+    and linear_method; ``setup_s`` and ``solve_s`` the time spent (s).
+    """
+
+    def __init__(self, disc):
+        opts = disc.scene["solver"]
+        self._options = dict(method=opts["linear"], rtol=opts["rtol"], maxiter=opts["max_cg_iterations"],
+                             near_nullspace=disc.rigid_modes)
+        self._solver = None
+        self.stats = {"linear_solves": 0, "factorizations": 0, "cg_iterations": []}
+        self.setup_s = self.solve_s = 0.0
+
+    def factorize(self, A):
+        t = time.perf_counter()
+        self._retire()
+        options = dict(self._options)
+        self._solver = linear_solver(A, options.pop("method"), reuse=self._solver, **options)
+        self.stats["factorizations"] += 1
+        self.stats["linear_method"] = self._solver.method
+        self.setup_s += time.perf_counter() - t
+
+    def __call__(self, rhs):
+        t = time.perf_counter()
+        x = self._solver(rhs)
+        self.stats["linear_solves"] += 1 if rhs.ndim == 1 else rhs.shape[1]
+        self.solve_s += time.perf_counter() - t
+        return x
+
+    @property
+    def factorized(self):
+        return self._solver is not None
+
+    def close(self):
+        """Free the factorization, keeping its statistics."""
+        self._retire()
+        self._solver = None
+
+    def _retire(self):
+        if self._solver is not None:
+            self.stats["cg_iterations"] += list(self._solver.iterations)

@@ -1,0 +1,67 @@
+"""Entry points of the tread lines and the bordered system of the scalar unknowns (docs/model.md §5, §8).
+
+For a frozen active set and frozen viscous strain the displacement is affine in a
+few scalars z (the approach u0, the slip s and, per tread line in contact, the
+closure unknowns c_l = u2(φ0_l), d_l = u3(φ0_l)):
+
+    u = u_a + U z,
+
+u_a and the columns of U being solves with the one matrix of the set.  The
+conditions on z — the load, the axle torque, the closures — are affine in (u, z),
+
+    a_i · u + b_i · z = c_i,
+
+so z solves the small dense system (a_i · U + b_i) z = c_i − a_i · u_a: the Schur
+complement of the bordered system [[A, −R], [a, b]] [u; z] = [r_a; c] on its scalar
+block.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+
+from .scope import ScopeError
+
+
+def entry_points(overlap, phi):
+    """Per tread line, the entry angle φ0 and the sparse rows E that interpolate at φ0.
+
+    overlap: (n_lines · n_along,) g° − u_n at the points, line-major (mm); phi:
+    (n_lines, n_along) their angles (rad), increasing along each line.  φ0 is the
+    zero crossing of the overlap, interpolated linearly between the last open and
+    the first closed point; E (n_lines × n_points) gives (1 − α) v(open) + α v(closed)
+    of point values v.  Lines without contact get φ0 = nan and an empty row.
+    Raises ``ScopeError`` when a line is closed at its first point (the entry
+    lies outside the sector).
+    """
+    n_lines, n_along = phi.shape
+    d = overlap.reshape(n_lines, n_along)
+    closed = d > 0
+    has = closed.any(axis=1)
+    first = np.argmax(closed, axis=1)
+    if np.any(has & (first == 0)):
+        raise ScopeError("the contact patch reaches the inlet end of the sector: decrease mesh.phi_minus")
+    idx = np.flatnonzero(has)
+    k = first[idx]
+    before, after = d[idx, k - 1], d[idx, k]
+    alpha = before / (before - after)
+    phi0 = np.full(n_lines, np.nan)
+    phi0[idx] = phi[idx, k - 1] + alpha * (phi[idx, k] - phi[idx, k - 1])
+    open_pt = idx * n_along + k - 1
+    E = sp.csr_matrix(
+        (np.concatenate([1 - alpha, alpha]), (np.concatenate([idx, idx]), np.concatenate([open_pt, open_pt + 1]))),
+        shape=(n_lines, n_lines * n_along),
+    )
+    return phi0, E
+
+
+def bordered_solve(ua, U, conditions):
+    """z of u = u_a + U z that meets the conditions a_i · u + b_i · z = c_i.
+
+    ua: (n,); U: (n, n_z); conditions: a list of (a, b, c) blocks, ``a`` a dense
+    (n,) row or a sparse (k × n) block, ``b`` the matching (n_z,) or (k × n_z)
+    coefficients of z, ``c`` a scalar or (k,).  Together the blocks must give n_z
+    conditions.  Returns z (n_z,).
+    """
+    M = np.vstack([np.atleast_2d(a @ U) + b for a, b, _ in conditions])
+    rhs = np.concatenate([np.atleast_1d(c - a @ ua) for a, _, c in conditions])
+    return np.linalg.solve(M, rhs)
