@@ -24,22 +24,20 @@ Methods:
 
 - ``"cholmod"``: sparse Cholesky of CHOLMOD (simplicial) through the optional package
   cholespy.  cholespy runs CHOLMOD's simplicial (single-threaded, no BLAS)
-  factorization: fast solves, but the setup grows steeply with the mesh
-  (about 1 s at 30k DOFs, 14 s at 114k on the benchmark).
+  factorization: fast solves, but the setup grows steeply with the mesh.
 - ``"pardiso"``: MKL PARDISO in its symmetric positive definite mode through
-  the optional package pypardiso (which brings MKL, some 700 MB); 1.2 s of
-  setup at 114k DOFs; a later matrix of the same pattern (``reuse=``) costs
-  only the numerical factorization.
+  the optional package pypardiso (which brings MKL, some 700 MB); a later
+  matrix of the same pattern (``reuse=``) costs only the numerical
+  factorization.
 - ``"amg"``: conjugate gradients preconditioned by pyamg smoothed
   aggregation; cheap setup, some 30-50 iterations per solve.
-- ``"superlu"``: SciPy's SuperLU, as a reference; it is far slower and needs
-  far more memory on 3D meshes (122 s and 11 GB at 114k DOFs).
+- ``"superlu"``: SciPy's SuperLU, as a reference; far slower and far more
+  memory on 3D meshes.
 - ``"auto"``: ``"pardiso"`` if pypardiso imports (``"cholmod"`` first below
   ``AUTO_PARDISO_MIN_DOFS``), else ``"cholmod"`` if cholespy imports, else
-  ``"amg"``: on the tire sector PARDISO factorizes 5× (30k DOFs) to 12× (114k
-  DOFs) faster than cholespy's simplicial CHOLMOD, and a direct factor beats
-  AMG-CG as soon as one matrix serves several right-hand sides (the rolling
-  solve uses one factor for 16–50); see ``benchmarks/linear_solvers.py``.
+  ``"amg"``.
+
+Timings of each method and why PARDISO is the default: docs/numerics.md#linear-solver.
 
 """
 import contextlib
@@ -57,20 +55,7 @@ import scipy.sparse.linalg as spla
 from pyamg import smoothed_aggregation_solver
 
 
-# Chosen on the ring sector of benchmarks/linear_solvers.py (114k DOFs,
-# K=108, G=3.9, kn=2000; setup + one solve to rtol 1e-10, fastest of two):
-#   pyamg defaults                          2.6 + 3.6 s, 23 iterations
-#   smooth='energy'                         3.1 + 3.6 s, 21
-#   strength theta=0.02                     3.5 + 3.6 s, 22
-#   max_coarse=300                          5.1 + 8.3 s, 23
-#   one forward / one backward GS sweep     2.4 + 3.7 s, 33
-#   ... and improve_candidates=None         1.1 + 3.9 s, 35   <- these
-# (pyamg's default strength already is ('symmetric', {'theta': 0.0}).)  The
-# matrix changes with the contact set in every Newton step, so the setup
-# counts as much as the solve: skipping the relaxation of the rigid-body
-# modes halves it, and half a symmetric Gauss-Seidel sweep per side makes an
-# iteration 30% cheaper, which pays for the extra iterations.  On 30k DOFs
-# all but 'energy' and theta > 0 are within 5% of each other (0.8 s).
+# AUTO_PARDISO_MIN_DOFS: docs/numerics.md#the-auto-order; AMG_OPTIONS: docs/numerics.md#amg-options
 AUTO_PARDISO_MIN_DOFS = 4_000
 REFINEMENT_STEPS = 2  # iterative refinement of a direct solve whose residual misses rtol
 
@@ -434,8 +419,7 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
 
     """
     if method == "auto":
-        # setup + one solve of the rolling matrix, fastest of 10: 1,332 DOFs CHOLMOD 3.3 ms, PARDISO
-        # 3.2-4.0; 2,940: 14.1 against 13.5-17.4; 6,825: 67 against 46; 15,309: 356 against 88.
+        # the threshold measured: docs/numerics.md#the-auto-order
         order = ("pardiso", "cholmod") if A.shape[0] >= AUTO_PARDISO_MIN_DOFS else ("cholmod", "pardiso")
         method = next(m for m in order + ("amg",) if m in available_methods())
     A = sp.csr_matrix(A, dtype=np.float64)

@@ -115,10 +115,9 @@ def flow_stiffness(f, excess, ev_dot_S, rubber):
 
     and the stiffness is λ = max(|λ_S|, 2 G* f̃).  MODEL §3 keeps the first term
     of λ_S.  The λ_ch term grows as ε0 shrinks (λ_ch − 1 ≈ e^v:e^v/6 against
-    ε0); along the representative rolling history (bump of norm 0.03) it moves
-    λ by < 0.4 % at ε0 = 0.01 and < 5 % at ε0 = 1e-4, and it is kept because
-    it is exact and cheap.  An explicit step h is stable on the flow when h λ
-    lies in the method's real stability interval.
+    ε0); it is kept because it is exact and cheap (its size measured:
+    docs/numerics.md#flow-stiffness).  An explicit step h is stable on the flow
+    when h λ lies in the method's real stability interval.
     """
     g2 = 2.0 * rubber["viscous_shear_modulus"]
     stretch_term = rubber["flow_exponent_n"] * ev_dot_S / (3.0 * (1.0 + excess) * (excess + rubber["epsilon0"]))

@@ -36,38 +36,8 @@ Integrators.
   direction is fixed, e(c) − Y = x T, and x ∈ (0, 1] solves the scalar
   equation x (1 + γ h a(x)) = 1, by a bracketed Newton iteration per point.
 
-Why this integrator.  Relative max error of e^v along a row against
-solve_ivp(Radau, rtol 1e-10) on the same piecewise-linear strain, for the
-representative history e = A exp(−(φ/0.1)²), |A| = 0.03, φ ∈ [−π/3, π/3]
-(tests/test_rows.py; h λ is the largest step stiffness met):
+Why this integrator, its error table and its cost: docs/numerics.md#row-integrator.
 
-=============================  ============  ============  ==============
-case                           h = 0.02      h = 0.01      h = 0.005
-=============================  ============  ============  ==============
-ε0 = 0.01, rk4 (h λ ≤ 0.47)    1.6e-4        4.8e-6        3.4e-6
-ε0 = 0.01, implicit            4.8e-5        1.2e-6        4.5e-7
-ε0 = 1e-4, rk4                 1.9e+1        3.7e-3        5.9e-5
-ε0 = 1e-4, implicit (h λ 4.6)  3.7e-4        6.9e-5        2.3e-6
-=============================  ============  ============  ==============
-
-The errors at h ≤ 0.01 are limited by the kink of σ_v^m S^v where S^v
-changes sign; on a strain path that keeps S^v away from 0 both integrators
-converge at order 4 (observed 4.1 for rk4, 3.9 for implicit; linear Maxwell
-flow: 4.2 and 4.0).  The two agree to 1.2e-4 at h = 0.02 and 5e-6 at
-h = 0.01.  In prototypes on the same cases, SDIRK2 and TR-BDF2 erred by
-1e-3 at h = 0.01 and ESDIRK3 by 6e-5; the Hairer–Wanner SDIRK4 (stage order
-1, also 5 implicit stages) was 1.4–8× less accurate than this stage-order-2
-ESDIRK4 at h = 0.01–0.02; 3-stage Radau IIA was as accurate but couples its
-stages, which loses the scalar return map of each stage.  The Newton iteration
-takes 1–3 sweeps per stage (6 at h λ ≈ 260), starting from
-x = 1/(1 + γ h a) with a from the previous stage.
-
-Cost: one march over 50 000 rows × 200 steps of the default scene
-(``python tests/test_rows.py``: e stored φ-major, ``out`` reused) takes
-1.6–1.9 s CPU with rk4 and 3.8–4.3 s CPU with implicit on the 2-core test
-machine (wall 1.7–3.0 s and 3.9–6.7 s while other jobs shared the cores);
-the implicit march adds 5 stages × 1.6 Newton sweeps of ~45 scalar array
-operations per step, and at the same steps it is 3–4× more accurate (table).
 Rows are independent: a caller may split them across processes.
 """
 

@@ -105,11 +105,10 @@ SCHEMA = {
     "rolling": {
         "integrator": {"default": "implicit", "type": ("implicit", "rk4"),
                        "doc": "row integrator of the viscous strain (rk4 = the paper's scheme)"},
-        # the paper's scene: 7 of its 12 marches explicit, 1.8 against 1.4 s, F_R 2.4e-9 apart
+        # measured: docs/numerics.md#outer-iteration-rk4-start-and-stop-rule
         "explicit_until": {"default": 1e-3, "type": "float", "ge": 0, "lt": 1,
                            "doc": "with integrator = implicit, march rk4 (3x cheaper) while the relative "
                                   "displacement change is above this and rk4 stays stable; 0 = implicit throughout"},
-        # the paper's scene ends after 12 iterations, F_R 2.5e-7 from its limit
         "tolerance": {"default": 1e-6, "type": "float", "gt": 0, "lt": 1e-2,
                       "doc": "convergence: estimated relative error of u left, change · ρ/(1 − ρ) with ρ the "
                              "observed contraction of the change, 1"},
