@@ -139,9 +139,10 @@ def flow_stiffness(f, excess, ev_dot_S, rubber):
         −λ_S,   λ_S = f̃ [(m + 1) 2 G* + n e^v:S^v / (3 λ_ch (λ_ch − 1 + ε0))],
 
     and the stiffness is λ = max(|λ_S|, 2 G* f̃).  docs/model.md §3 keeps the first
-    term of λ_S; the λ_ch term, exact and cheap, is kept here (its size:
-    docs/numerics.md#row-integrator).  An explicit step h is stable on the flow when h λ
-    lies in the method's real stability interval.
+    term of λ_S.  The λ_ch term grows as ε0 shrinks (λ_ch − 1 ≈ e^v:e^v/6 against
+    ε0); it is kept because it is exact and cheap (its size measured:
+    docs/numerics.md#flow-stiffness).  An explicit step h is stable on the flow
+    when h λ lies in the method's real stability interval.
     """
     g2 = 2.0 * rubber.viscous_shear_modulus
     stretch_term = rubber.flow_exponent_n * ev_dot_S / (3.0 * (1.0 + excess) * (excess + rubber.epsilon0))
