@@ -14,7 +14,7 @@ REPO = HERE.parent
 if str(REPO) not in sys.path:  # run as a script: make skroll and paper_figures importable
     sys.path.insert(0, str(REPO))
 
-from skroll.scene import load_scene, validate  # noqa: E402
+from skroll.scene import as_scene  # noqa: E402
 from skroll.sweep import run_sweep  # noqa: E402
 
 DEFAULT_OUT = HERE / "output"
@@ -32,14 +32,7 @@ PAPER = {
 
 def base_scene(scene=None, smoke=False):
     """The resolved base scene: a scene dict, a TOML path, or None (the paper's scene); coarse if smoke."""
-    if scene is None or isinstance(scene, (str, Path)):
-        scene = load_scene(scene)
-    scene = {s: dict(t) for s, t in scene.items()}
-    if smoke:
-        for name, value in COARSE.items():
-            section, key = name.split(".")
-            scene[section][key] = value
-    return validate(scene)
+    return as_scene(scene, COARSE if smoke else {})
 
 
 def mesh_label(scene):

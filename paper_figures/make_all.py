@@ -15,7 +15,6 @@ directories under OUT/runs/ make a rerun solve only what changed.
 """
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -35,7 +34,7 @@ except ImportError:  # run as a script
     import fig5
 
 from skroll.calibrate import calibrate, write_outputs  # noqa: E402  (common put the repo on sys.path)
-from skroll.results import jsonable  # noqa: E402
+from skroll.output import write_json  # noqa: E402
 
 COMMAND = "python paper_figures/make_all.py"
 CAL_LOADS = [6000.0, 8500.0, 11500.0]
@@ -88,7 +87,7 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, calibra
     slim = {k: v for k, v in data.items()}
     for name in ("fig3", "fig4", "fig5", "drum_radius"):
         slim[name] = {k: v for k, v in data[name].items() if k != "scene"}
-    (out_dir / "summary.json").write_text(json.dumps(jsonable(slim), indent=1) + "\n")
+    write_json(out_dir / "summary.json", slim, indent=1)
     return data
 
 

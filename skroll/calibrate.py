@@ -1,67 +1,25 @@
 """Calibration of the rubber: fit ε0 (and other rubber values, e.g. G*) to a rolling-resistance target.
 
-Command line::
-
-    skroll calibrate [SCENE.toml] [--set section.key=value ...] [--loads 6000,8500,11500]
-                     [--band 0.017:0.019 | --target 0.018 | --measured FILE.csv]
-                     [--fit epsilon0,viscous_shear_modulus] [--fit-b-over-omega]
-                     [--bounds [NAME=]LO:HI ...] [--scan N] [--jobs N] [--out DIR] [--write FILE.toml]
-
-Fitted parameters p (``--fit``, short or full names, default ε0 alone): the keys of
-:data:`DEFAULT_BOUNDS` (epsilon0, b_over_omega, viscous_shear_modulus G*, shear_modulus G,
-flow_exponent_m, flow_exponent_n), each within its bounds; ``--fit-b-over-omega`` is
-``--fit ...,b_over_omega``.  The residual at load F1_i, with c_i = F_R,i / F1_i:
-
-- band (default, ``--band LO:HI``, default the paper's measured band 0.017–0.019): the ln
-  distance outside it, r_i = min(0, ln(c_i/LO)) + max(0, ln(c_i/HI)) (0 inside);
-- centre (``--target c``): r_i = ln(c_i / c);
-- measured (``--measured FILE.csv`` of (load_N, rolling_resistance_N) pairs; then its loads are
-  used): r_i = ln(F_R,i / F_R,i^measured).
+Fitted parameters p (short or full names, default ε0 alone): the keys of :data:`DEFAULT_BOUNDS`
+(epsilon0, b_over_omega, viscous_shear_modulus G*, shear_modulus G, flow_exponent_m,
+flow_exponent_n), each within its bounds.  The target (a band of F_R/F1, the default, a
+coefficient, or measured F_R) and its ln residuals r_i: :mod:`skroll.targets`.
 
 ``scipy.optimize.least_squares`` minimises Σ r_i² over ln p within the bounds, with a
 forward-difference Jacobian (step ``DIFF_STEP`` in ln p); every evaluation is one sweep over the
-loads (:func:`skroll.sweep.run_sweep`), cached in ``DIR/evaluations`` so that a rerun solves
+loads (:func:`skroll.sweep.run_sweep`), cached in ``work_dir/evaluations`` so that a rerun solves
 nothing again.  The report gives the fitted values, the residual, the sensitivities
 d ln F_R / d ln p of every fitted parameter (and of ε0 and B/ω) and the condition number of the
 Jacobian of the fitted columns.
 
-Why the band is the default (benchmarks/results/calibration_parameters.md, mesh 36×6×4, fit of ε0
-and G* at 6, 8.5, 11.5 kN, 5 kN evaluated afterwards): the measurement is a band, and fitting its
-centre over-constrains the fit.  The centre 0.018 gave F_R/F1 = 0.0172, 0.0179, 0.0181, 0.0180 at
-5, 6, 8.5, 11.5 kN (G* = 5.59 MPa): inside the measured band but above the paper's computed band
-0.015–0.018 at 8.5 kN.  The measured band 0.017–0.019 gave 0.0161, 0.0170, 0.0173, 0.0174
-(G* = 4.51 MPa): every load inside the computed band, the calibration loads also inside the
-measured one.  A band fit stops at the first parameters that put every load inside, i.e. on the
-edge it approaches (from the paper's values, the lower edge): loads outside the fit (here 5 kN)
-may then lie just outside the band.  Fitting the computed band 0.015–0.018 itself hugs its lower
-edge at 6 kN and leaves 5 kN at 0.0136; adding 5 kN to the loads of the measured-band fit led it to
-a steeper solution (0.0170–0.0190, above 0.018).  At the default mesh 48×8×6,
-``skroll calibrate --fit epsilon0,viscous_shear_modulus`` gives ε0 = 0.00322, G* = 4.85 MPa and
-F_R/F1 = 0.0170, 0.0176, 0.0179 at 6, 8.5, 11.5 kN (0.0169 at 5 kN): zero residual, inside the
-computed band at every load of fig. 5 and inside the measured band at the calibration loads.
+Why the band is the default and how F_R depends on ε0 and G*: see docs/numerics.md#calibration.
 
-F_R is NOT monotone in ε0: ε0 sets the relaxation rate of the viscous branch (f ∝ (B/ω)/(λ_ch − 1
-+ ε0)), and the dissipation peaks where the relaxation time matches the time a particle takes to
-cross the contact (as for a Maxwell element, ωτ ≈ 1).  Large ε0 → slow flow → the viscous branch
-barely relaxes; small ε0 → fast flow → it is always relaxed; both dissipate little.  A target
-above that peak cannot be met with ε0 alone: with the paper's values the peak F_R/F1 is about
-0.014–0.017 over 6–11.5 kN, rising ~20 % with the load, so ε0 alone reaches neither band at every
-load.  G* raises the peak and, on the fast-flow side (small ε0), flattens the load dependence
-(flat near G* ≈ 5 MPa): ``--fit epsilon0,viscous_shear_modulus`` reaches both bands.  The flow
-exponents m and n do not (they only move the ε0 of the peak).  Below the peak there are two
-solutions, one on each side; the fit finds the one on the side of its start (the scene's values,
-or the best point of ``--scan``, a log-spaced scan of the first fitted parameter).  With m = n = 1
-and λ_ch − 1 ≪ ε0 only the ratio (B/ω)/ε0 matters, so fitting both is nearly degenerate: their
-sensitivities nearly cancel and the Jacobian condition number is large.
-
-The fitted scene is written as TOML (``DIR/calibrated.toml`` or ``--write``); ``skroll roll FILE``
-accepts it.  ``DIR/calibration.json`` holds the report, ``DIR/calibration.csv`` every evaluation.
+:func:`write_outputs` writes the fitted scene as TOML (``skroll roll FILE`` accepts it), the report
+as ``calibration.json`` and every evaluation as ``calibration.csv``.
 """
 
-import argparse
 import contextlib
 import csv
-import json
 import math
 import sys
 import time
@@ -69,13 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import SceneError, load_scene, scene_to_toml, validate
-from .sweep import SweepError, parse_value, process_pool, run_sweep
+from .output import write_json
+from .scene import as_scene, scene_to_toml
+from .sweep import process_pool, run_sweep
+from .targets import COMPUTED_BAND, MEASURED_BAND, CalibrationError, make_target, residuals, target_F_R
 
-DEFAULT_LOADS = (6000.0, 8500.0, 11500.0)
-MEASURED_BAND = (0.017, 0.019)
-COMPUTED_BAND = (0.015, 0.018)
-DEFAULT_BAND = MEASURED_BAND
+DEFAULT_LOADS = (6000.0, 8500.0, 11500.0)  # N
 DIFF_STEP = 0.02  # forward-difference step in ln p (2 %)
 EPS0 = "rubber.epsilon0"
 B_OMEGA = "rubber.b_over_omega"
@@ -88,46 +45,6 @@ DEFAULT_BOUNDS = {
     "rubber.flow_exponent_m": (0.25, 4.0),
     "rubber.flow_exponent_n": (0.25, 4.0),
 }
-
-
-class CalibrationError(RuntimeError):
-    """An evaluation failed (a point of the sweep did not solve) or the input is unusable."""
-
-
-def read_measured(path):
-    """(loads, F_R) from a CSV of (load_N, rolling_resistance_N) pairs; a header row is optional.
-
-    Columns are found by name (load_N / F1 / load, rolling_resistance_N / F_R), else the first two.
-    """
-    with open(path, newline="") as file:
-        table = [row for row in csv.reader(file) if row and any(c.strip() for c in row)]
-    if not table:
-        raise CalibrationError(f"{path}: no data")
-
-    def numeric(row):
-        try:
-            [float(c) for c in row[:2]]
-            return True
-        except ValueError:
-            return False
-
-    i_load, i_fr = 0, 1
-    if not numeric(table[0]):
-        header = [c.strip().lower() for c in table.pop(0)]
-        for names, pick in (({"load_n", "f1", "f1_n", "load"}, "load"),
-                            ({"rolling_resistance_n", "f_r", "f_r_n", "fr", "rolling_resistance"}, "fr")):
-            hits = [k for k, h in enumerate(header) if h in names]
-            if hits and pick == "load":
-                i_load = hits[0]
-            elif hits:
-                i_fr = hits[0]
-    try:
-        pairs = sorted((float(r[i_load]), float(r[i_fr])) for r in table)
-    except (ValueError, IndexError) as exc:
-        raise CalibrationError(f"{path}: expected numeric (load_N, rolling_resistance_N) rows: {exc}") from exc
-    if any(not (a > 0 and b > 0) for a, b in pairs):
-        raise CalibrationError(f"{path}: loads and rolling resistances must be > 0")
-    return [a for a, _ in pairs], [b for _, b in pairs]
 
 
 def fit_names(fit=None, fit_b_over_omega=False):
@@ -153,22 +70,6 @@ def fit_names(fit=None, fit_b_over_omega=False):
     return names
 
 
-def residuals(F_R, loads, target):
-    """ln residuals of F_R (N) at the loads (N) for a target (see the module docstring).
-
-    target : ("coefficient", c), ("band", (lo, hi)) or ("measured", F_R_measured).
-    """
-    F_R, loads = np.asarray(F_R, float), np.asarray(loads, float)
-    kind, value = target
-    if kind == "coefficient":
-        return np.log(F_R / (value * loads))
-    if kind == "measured":
-        return np.log(F_R / np.asarray(value, float))
-    lo, hi = value
-    c = F_R / loads
-    return np.minimum(0.0, np.log(c / lo)) + np.maximum(0.0, np.log(c / hi))
-
-
 class _Model:
     """Evaluations of F_R(loads; p), cached by the exact parameter values."""
 
@@ -179,11 +80,7 @@ class _Model:
         self.cache, self.history, self.solves = {}, [], 0
 
     def scene(self, values):
-        scene = {s: dict(t) for s, t in self.base.items()}
-        for name, value in values.items():
-            section, key = name.split(".")
-            scene[section][key] = float(value)
-        return validate(scene)
+        return as_scene(self.base, {name: float(value) for name, value in values.items()})
 
     def F_R(self, values):
         """F_R at every load for the parameter values {name: value} (every fitted or probed field given)."""
@@ -237,34 +134,9 @@ def calibrate(base_scene=None, loads=DEFAULT_LOADS, target=None, measured=None, 
     from scipy.optimize import least_squares
 
     t0 = time.perf_counter()
-    if base_scene is None or isinstance(base_scene, (str, Path)):
-        base_scene = load_scene(base_scene)
+    base_scene = as_scene(base_scene)
     names = fit_names(fit, fit_b_over_omega)
-    if measured is not None:
-        if isinstance(measured, (str, Path)):
-            source = str(measured)
-            loads, fr = read_measured(measured)
-        else:
-            source = "given"
-            loads, fr = [float(v) for v in measured[0]], [float(v) for v in measured[1]]
-        goal = ("measured", list(fr))
-        target_info = {"kind": "measured", "source": source, "F_R_N": list(fr)}
-    elif target is not None and band is not None:
-        raise CalibrationError("give a target coefficient or a target band, not both")
-    elif target is None:
-        lo_c, hi_c = (float(v) for v in (DEFAULT_BAND if band is None else band))
-        if not 0 < lo_c < hi_c:
-            raise CalibrationError(f"target band {lo_c}:{hi_c}: need 0 < lo < hi")
-        goal = ("band", (lo_c, hi_c))
-        target_info = {"kind": "band", "band": [lo_c, hi_c], "measured_band": list(MEASURED_BAND)}
-    else:
-        if not target > 0:
-            raise CalibrationError(f"target coefficient {target}: must be > 0")
-        goal = ("coefficient", float(target))
-        target_info = {"kind": "coefficient", "coefficient": float(target), "measured_band": list(MEASURED_BAND)}
-    loads = [float(v) for v in loads]
-    if not loads:
-        raise CalibrationError("no loads to fit")
+    loads, goal, target_info = make_target(loads, target, band, measured)
     unknown = set(bounds or {}) - set(DEFAULT_BOUNDS)
     if unknown:
         raise CalibrationError(f"bounds for {', '.join(sorted(unknown))}: not a fittable parameter")
@@ -328,8 +200,7 @@ def calibrate(base_scene=None, loads=DEFAULT_LOADS, target=None, measured=None, 
     cond = float(np.linalg.cond(J)) if J.shape[1] > 1 else 1.0
     at_bound = [n for n, xi, a, b in zip(names, sol.x, lo, hi) if xi - a < 1e-6 or b - xi < 1e-6]
     scene = model.scene({n: fitted[n] for n in names})
-    targets = {"coefficient": lambda: goal[1] * np.asarray(loads), "measured": lambda: np.asarray(goal[1], float),
-               "band": lambda: np.sqrt(goal[1][0] * goal[1][1]) * np.asarray(loads)}[goal[0]]()
+    targets = target_F_R(goal, loads)
     rows = []
     for k, load in enumerate(loads):
         c = F[k] / load
@@ -394,7 +265,7 @@ def write_outputs(report, out_dir, scene_path=None):
                           + scene_to_toml(report["scene"]))
     body = {k: v for k, v in report.items() if k != "scene"}
     body["scene_file"] = str(scene_path)
-    (out / "calibration.json").write_text(json.dumps(body, indent=2, default=_json_default) + "\n")
+    write_json(out / "calibration.json", body)
     names = sorted({k for h in report["history"] for k in h if k.startswith("rubber.")})
     with open(out / "calibration.csv", "w", newline="") as file:
         writer = csv.writer(file)
@@ -402,108 +273,3 @@ def write_outputs(report, out_dir, scene_path=None):
         for h in report["history"]:
             writer.writerow([h.get(n, "") for n in names] + h["F_R_N"] + [h["rms"]])
     return scene_path
-
-
-def _json_default(value):
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, np.bool_):
-        return bool(value)
-    raise TypeError(type(value))
-
-
-def _parse_range(text, what):
-    parts = [parse_value(p) for p in text.split(":")]
-    if len(parts) != 2 or not all(isinstance(p, (int, float)) and not isinstance(p, bool) and p > 0 for p in parts):
-        raise SweepError(f"{what} {text!r}: expected LO:HI with 0 < LO < HI")
-    return float(parts[0]), float(parts[1])
-
-
-def _parse_bounds(specs):
-    """--bounds values: ``NAME=LO:HI`` (short or full rubber.* name) or a bare ``LO:HI`` for ε0."""
-    bounds = {}
-    for spec in specs:
-        name, sep, text = spec.rpartition("=")
-        full = fit_names([name])[0] if sep else EPS0
-        bounds[full] = _parse_range(text, f"--bounds {full}")
-    return bounds
-
-
-def main(argv=None):
-    argv = sys.argv[1:] if argv is None else list(argv)
-    parser = argparse.ArgumentParser(
-        prog="skroll calibrate",
-        description="Fit flow-law parameters (default rubber.epsilon0) so that the computed F_R/F1 over a "
-                    "load range matches a target coefficient, a target band or measured data.")
-    parser.add_argument("scene", nargs="?", help="base scene TOML file (default: the paper's scene)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                        help="override one field of the base scene (repeatable)")
-    parser.add_argument("--loads", default=",".join(f"{v:g}" for v in DEFAULT_LOADS),
-                        help="loads F1 of the fit, N (default 6000,8500,11500)")
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--target", type=float, default=None,
-                       help="target F_R/F1, e.g. 0.018: fit the centre instead of a band")
-    group.add_argument("--band", default=None, metavar="LO:HI",
-                       help="target band of F_R/F1, residual 0 inside (default 0.017:0.019, the measured band)")
-    group.add_argument("--measured", metavar="FILE.csv", help="CSV of measured (load_N, rolling_resistance_N)")
-    parser.add_argument("--fit", default="epsilon0", metavar="NAME,...",
-                        help="rubber parameters to fit (default epsilon0); allowed: "
-                             + ", ".join(n.split(".")[1] for n in DEFAULT_BOUNDS))
-    parser.add_argument("--fit-b-over-omega", action="store_true", help="also fit b_over_omega (= --fit ...,b_over_omega)")
-    parser.add_argument("--bounds", action="append", default=[], metavar="[NAME=]LO:HI",
-                        help="search range of a fitted parameter (repeatable; no NAME: epsilon0, default 1e-4:1)")
-    parser.add_argument("--bounds-b-over-omega", default=None, metavar="LO:HI",
-                        help="range of b_over_omega (default 1e-3:10; = --bounds b_over_omega=LO:HI)")
-    parser.add_argument("--scan", type=int, default=0, metavar="N",
-                        help="first evaluate N log-spaced values of the first fitted parameter, start from the best")
-    parser.add_argument("--max-evaluations", type=int, default=20, help="optimiser evaluations (default 20)")
-    parser.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (skroll[dask])")
-    parser.add_argument("--out", default="calibrate", help="output and cache directory (default: calibrate)")
-    parser.add_argument("--write", default=None, metavar="FILE.toml",
-                        help="fitted scene file (default: OUT/calibrated.toml)")
-    parser.add_argument("--quiet", action="store_true", help="no progress lines")
-    args = parser.parse_args(argv)
-    try:
-        base = load_scene(args.scene, args.overrides)
-        bounds = _parse_bounds(args.bounds)
-        if args.bounds_b_over_omega:
-            bounds[B_OMEGA] = _parse_range(args.bounds_b_over_omega, "--bounds-b-over-omega")
-        loads = [float(parse_value(v)) for v in args.loads.split(",") if v.strip()]
-        band = _parse_range(args.band, "--band") if args.band else None
-        report = calibrate(base, loads=loads, target=args.target, measured=args.measured, band=band, fit=args.fit, fit_b_over_omega=args.fit_b_over_omega,
-                           bounds=bounds, scan=args.scan, jobs=args.jobs, work_dir=args.out,
-                           scheduler=args.scheduler, max_evaluations=args.max_evaluations, progress=not args.quiet)
-        path = write_outputs(report, args.out, args.write)
-    except (SceneError, SweepError, CalibrationError, ValueError) as err:
-        print(f"skroll calibrate: error: {err}", file=sys.stderr)
-        return 2
-    except OSError as err:
-        print(f"skroll calibrate: error: {err}", file=sys.stderr)
-        return 1
-    print("\n".join(summary_lines(report)))
-    print(f"  written            {path} (skroll roll {path}), {Path(args.out) / 'calibration.json'}")
-    return 0
-
-
-def summary_lines(report):
-    fitted = ", ".join(f"{k} = {v:.5g} (start {report['initial'][k]:.4g})" for k, v in report["fitted"].items())
-    t = report["target"]
-    what = {"coefficient": lambda: f"F_R/F1 = {t['coefficient']:g}",
-            "band": lambda: f"F_R/F1 in {t['band'][0]:g}-{t['band'][1]:g} (residual: ln distance outside)",
-            "measured": lambda: f"measured F_R from {t['source']}"}[t["kind"]]()
-    sens = ", ".join(f"d ln F_R/d ln {k.split('.')[1]} = {v:+.3f}" for k, v in report["sensitivity"].items())
-    lines = [f"calibrated {fitted}",
-             f"  target             {what}",
-             f"  residual           rms {report['residual_rms']:.4f}, max {report['residual_max']:.4f} (ln)",
-             f"  sensitivity        {sens}"
-             + (f"; Jacobian condition {report['jacobian_condition']:.3g}" if len(report["fitted"]) > 1 else ""),
-             f"  cost               {report['evaluations']} evaluations, {report['solves']} rolling solves, "
-             f"{report['wall_time_s']:.1f} s"]
-    label = "band centre F_R" if t["kind"] == "band" else "target F_R"
-    for r in report["rows"]:
-        lines.append(f"  F1 = {r['load_N']:7.0f} N: F_R = {r['F_R_N']:8.3f} N, F_R/F1 = {r['coefficient']:.5f} "
-                     f"({label} {r['target_F_R_N']:.3f} N, residual {r['log_residual']:+.4f})")
-    for note in report["notes"]:
-        lines.append(f"  note               {note}")
-    return lines

@@ -8,12 +8,10 @@ point lines nearest that plane as an even function of x3:
 p(0) = (p1 δ2² − p2 δ1²)/(δ2² − δ1²).
 """
 
-import json
 import math
 import resource
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -150,34 +148,3 @@ def peak_memory_mb():
     """Peak resident memory of this process (MB)."""
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return rss / 1024.0**2 if sys.platform == "darwin" else rss / 1024.0
-
-
-def write_results(result, out_dir):
-    """Write ``results.json`` and ``fields.vtu`` into out_dir (created if needed)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(jsonable(result.summary), indent=2) + "\n")
-    result.sector.mesh.save(
-        str(out / "fields.vtu"),
-        point_data=result.point_data,
-        cell_data={k: [v] for k, v in result.cell_data.items()},
-    )
-    return out
-
-
-def jsonable(value):
-    """JSON-safe copy: numpy scalars and arrays become Python numbers and lists, inf/nan the
-    strings "inf"/"nan" (JSON has no such numbers)."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, (np.floating, np.integer)):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value

@@ -18,12 +18,14 @@ Constraints that involve several fields are the functions in
 :data:`CROSS_CHECKS`.
 """
 
+import copy
 import difflib
 import json
 import math
 import numbers
 import operator
 import tomllib
+from collections.abc import Mapping
 
 SCHEMA = {
     "tire": {
@@ -271,20 +273,39 @@ def validate(scene):
     return resolved
 
 
+def parse_value(text):
+    """A value as the command line gives it: a TOML value (6000, 1e3, inf, true), else the bare text.
+
+    The bare text lets choices go without quotes (``--set contact.static_tangential=stick``).
+    """
+    raw = text.strip()
+    try:
+        return tomllib.loads("v = " + raw)["v"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
 def _parse_override(text):
-    """Split a --set string "section.key=value" into (section, key, value)."""
+    """Split a --set string "section.key=value" into ("section.key", value)."""
     name, sep, raw = text.partition("=")
     parts = name.strip().split(".")
     if not sep or len(parts) != 2 or not all(parts):
         raise SceneError(f"malformed override {_fmt(text)}: expected section.key=value")
-    raw = raw.strip()
-    try:
-        value = tomllib.loads("v = " + raw)["v"]
-    except tomllib.TOMLDecodeError:
-        # Not a TOML value: take the text itself, so that choices need no quotes
-        # on the command line (--set contact.static_tangential=stick).
-        value = raw
-    return parts[0], parts[1], value
+    return name.strip(), parse_value(raw)
+
+
+def _apply(scene, overrides):
+    """Set overrides ("section.key=value" strings or a {"section.key": value} mapping) in scene, in place."""
+    pairs = overrides.items() if isinstance(overrides, Mapping) else map(_parse_override, overrides)
+    for name, value in pairs:
+        section, dot, key = name.partition(".")
+        if not (section and dot and key):
+            raise SceneError(f"{name} = {_fmt(value)}: expected a field name section.key")
+        table = scene.setdefault(section, {})
+        # A section that the file made a non-table is left for validate to report.
+        if isinstance(table, dict):
+            table[key] = value
+    return scene
 
 
 def load_scene(path=None, overrides=()):
@@ -292,8 +313,8 @@ def load_scene(path=None, overrides=()):
 
     path : str or path-like, optional -- a TOML file of ``[section]`` tables.
     overrides : iterable of str -- "section.key=value" (the CLI's --set), applied
-        in order; the value is read as a TOML value, or as a bare string if it is
-        not one.
+        in order; the value is read by :func:`parse_value`.  A mapping
+        ``{"section.key": value}`` sets the values as given.
 
     Returns the validated scene (see :func:`validate`).  Raises
     :class:`SceneError` on invalid TOML, a malformed override or an invalid scene.
@@ -311,13 +332,18 @@ def load_scene(path=None, overrides=()):
             else:
                 # Unknown sections and non-tables are kept so that validate reports them.
                 scene[section] = table
-    for text in overrides:
-        section, key, value = _parse_override(text)
-        table = scene.setdefault(section, {})
-        # A section that the file made a non-table is left for validate to report.
-        if isinstance(table, dict):
-            table[key] = value
-    return validate(scene)
+    return validate(_apply(scene, overrides))
+
+
+def as_scene(scene_or_path=None, overrides=()):
+    """The validated scene from a scene dict, a TOML path or None (the paper's scene), then overrides.
+
+    overrides : as for :func:`load_scene` ("section.key=value" strings or a
+        ``{"section.key": value}`` mapping).  A given dict is copied, not modified.
+    """
+    if isinstance(scene_or_path, Mapping):
+        return validate(_apply(copy.deepcopy(dict(scene_or_path)), overrides))
+    return load_scene(scene_or_path, overrides)
 
 
 def scene_to_toml(scene):

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from skroll import calibrate
-from skroll.calibrate import CalibrationError, fit_names, residuals
+from skroll.calibrate import fit_names
+from skroll.cli import main as skroll
+from skroll.targets import CalibrationError, residuals
 from skroll.scene import load_scene
 from skroll.sweep import run_sweep
 
@@ -21,10 +23,10 @@ def test_fit_names_and_bad_name(tmp_path, capsys):
     with pytest.raises(CalibrationError, match="cannot fit 'bulk_modulus'.*epsilon0.*viscous_shear_modulus"):
         fit_names("epsilon0,bulk_modulus")
     # the command line stops before any solve, naming the allowed parameters
-    assert calibrate.main(["--fit", "epsilon0,G_star", "--out", str(tmp_path), "--quiet"]) == 2
+    assert skroll(["calibrate", "--fit", "epsilon0,G_star", "--out", str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "cannot fit 'G_star'" in err and "flow_exponent_m" in err and "viscous_shear_modulus" in err
-    assert calibrate.main(["--bounds", "G_star=1:2", "--out", str(tmp_path), "--quiet"]) == 2
+    assert skroll(["calibrate", "--bounds", "G_star=1:2", "--out", str(tmp_path), "--quiet"]) == 2
     assert "cannot fit 'G_star'" in capsys.readouterr().err
     assert not (tmp_path / "evaluations").exists()
 
@@ -52,7 +54,7 @@ def test_fit_recovers_viscous_shear_modulus(synthetic, tmp_path, capsys):
     out = tmp_path / "cal"
     argv = ["--measured", str(path), "--fit", "viscous_shear_modulus", "--bounds", "viscous_shear_modulus=2:8",
             "--jobs", "1", "--out", str(out), "--quiet"] + [a for s in TINY for a in ("--set", s)]
-    assert calibrate.main(argv) == 0
+    assert skroll(["calibrate", *argv]) == 0
     assert "calibrated rubber.viscous_shear_modulus = 4" in capsys.readouterr().out
     report = json.loads((out / "calibration.json").read_text())
     assert report["fitted"]["rubber.viscous_shear_modulus"] == pytest.approx(4.0, rel=0.01)

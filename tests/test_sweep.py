@@ -7,9 +7,10 @@ import sys
 
 import pytest
 
+from skroll.cli import main as skroll
+from skroll.points import CSV_COLUMNS, SweepError, parse_range, parse_vary, point_name, read_csv, scene_hash
 from skroll.scene import load_scene
-from skroll.sweep import (CSV_COLUMNS, SweepError, _reuse, main, parse_range, parse_vary, point_name, read_csv,
-                          run_sweep, scene_hash)
+from skroll.sweep import _reuse, run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 
@@ -90,7 +91,7 @@ def test_cli_parallel_static(tmp_path, capsys):
             "--jobs", "2", "--out", str(out), "--no-fields"]
     for s in COARSE:
         argv += ["--set", s]
-    assert main(argv) == 1  # one load fails on purpose
+    assert skroll(["sweep", *argv]) == 1  # one load fails on purpose
     captured = capsys.readouterr()
     assert "4 points, 2 ok, 2 failed" in captured.out
     assert captured.err.count("[sweep]") == 4 and "remaining 0" in captured.err and "ETA" in captured.err
@@ -100,12 +101,12 @@ def test_cli_parallel_static(tmp_path, capsys):
     assert all(r["F_R"] is None for r in rows)
     # on a drum the same load needs a deeper approach than on the flat plate
     assert rows[0]["approach_mm"] > rows[1]["approach_mm"] > 0
-    assert main(argv + ["--quiet"]) == 1
+    assert skroll(["sweep", *argv, "--quiet"]) == 1
     assert "2 solved now, 2 reused" in capsys.readouterr().out
 
 
 def test_cli_errors(tmp_path, capsys):
-    assert main(["--vary", "operation.lod=1,2", "--out", str(tmp_path)]) == 2
+    assert skroll(["sweep", "--vary", "operation.lod=1,2", "--out", str(tmp_path)]) == 2
     assert "unknown scene field" in capsys.readouterr().err
 
 
@@ -116,7 +117,7 @@ def test_dask_local_cluster(coarse, tmp_path, capsys):
                          scheduler=cluster, progress=False)
         argv = ["--vary", "operation.load=6000", "--mode", "static", "--out", str(tmp_path / "cli"),
                 "--scheduler", cluster.scheduler_address, "--no-fields"] + [a for s in COARSE for a in ("--set", s)]
-        assert main(argv) == 0
+        assert skroll(["sweep", *argv]) == 0
     assert [r["status"] for r in rows] == ["ok", "failed"]
     assert rows[0]["load_N"] == pytest.approx(6000, rel=1e-6) and "ScopeError" in rows[1]["error"]
     assert (tmp_path / "api" / "sweep.csv").is_file()
@@ -127,7 +128,7 @@ def test_scheduler_without_dask(coarse, tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails as if dask were absent
     with pytest.raises(SweepError, match=r"skroll\[dask\]"):
         run_sweep(coarse, {"operation.load": [6000]}, out=tmp_path, scheduler="tcp://127.0.0.1:1", progress=False)
-    assert main(["--vary", "operation.load=6000", "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert skroll(["sweep", "--vary", "operation.load=6000", "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "pip install 'skroll[dask]'" in capsys.readouterr().err
 
 
@@ -150,7 +151,7 @@ def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
     out = tmp_path / "cal"
     argv = ["--measured", str(path), "--bounds", "0.005:0.1", "--jobs", "2", "--out", str(out), "--quiet",
             "--set", "rubber.epsilon0=0.012"] + [a for s in COARSE for a in ("--set", s)]
-    assert calibrate.main(argv) == 0
+    assert skroll(["calibrate", *argv]) == 0
     text = capsys.readouterr().out
     assert "calibrated rubber.epsilon0 = 0.02" in text and "sensitivity" in text
     report = json.loads((out / "calibration.json").read_text())
@@ -174,7 +175,7 @@ def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
 
 
 def test_calibrate_measured_csv_parsing(tmp_path):
-    from skroll.calibrate import CalibrationError, read_measured
+    from skroll.targets import CalibrationError, read_measured
 
     p = tmp_path / "m.csv"
     p.write_text("F_R,F1\n150,9000\n100,6000\n")

@@ -1,0 +1,98 @@
+"""``skroll static|roll [SCENE.toml] [--set section.key=value ...] [--out DIR] [--quiet]``: one solve.
+
+Writes ``DIR/results.json`` and ``DIR/fields.vtu`` and prints a summary.  Exit codes: 0 converged,
+3 written but not converged, 2 bad scene or out of the model's scope, 1 missing file or failed solve.
+"""
+
+import contextlib
+import logging
+import sys
+
+from ..output import write_results
+from ..scene import SceneError, load_scene
+from .common import add_scene_arguments, fail
+
+PROG = "skroll"
+
+
+def add_arguments(parser):
+    add_scene_arguments(parser)
+    parser.add_argument("--out", default="out", help="output directory (default: out)")
+    parser.add_argument("--quiet", action="store_true", help="only warnings and the summary")
+
+
+@contextlib.contextmanager
+def _log_to_stderr(quiet):
+    """The solvers' "skroll" log lines on stderr for the duration (warnings only if quiet)."""
+    logger = logging.getLogger("skroll")
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    level = logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.WARNING if quiet else logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)  # a second main() in this process must not print twice
+        logger.setLevel(level)
+
+
+def _solve(mode, scene):
+    if mode == "static":
+        from ..static import solve_static
+        return solve_static(scene)
+    from ..rolling import solve_rolling
+    return solve_rolling(scene)
+
+
+def run(args, parser):
+    """Solve args.command ("static" or "roll") on the scene; write and print the results; the exit code."""
+    with _log_to_stderr(args.quiet):
+        try:
+            result = _solve(args.command, load_scene(args.scene, args.overrides))
+        except SceneError as err:
+            return fail(PROG, err, 2)
+        except (FileNotFoundError, RuntimeError) as err:
+            fail(PROG, err, 1)
+            for h in getattr(err, "history", [])[-5:]:
+                print(f"  iteration {h['iteration']}: displacement change {h['displacement_change']:.2e}, "
+                      f"|F1 - target| {abs(h['load_error_N']):.2e} N, |M_t| {abs(h['axle_torque_Nmm']):.2e} Nmm",
+                      file=sys.stderr)
+            return 1
+    out = write_results(result, args.out)
+    print("\n".join(summary_lines(result)))
+    print(f"  written            {out / 'results.json'}, {out / 'fields.vtu'}")
+    return 0 if result.summary["converged"] else 3
+
+
+def summary_lines(result):
+    """The printed summary of a static or rolling result (units in the lines)."""
+    s = result.summary
+    c = s["contact"]
+    m = s["mesh"]
+    lines = [
+        f"{s['mode']} solve {'converged' if s['converged'] else 'NOT CONVERGED'}: "
+        f"{m['elements']} elements, {m['dofs']} dofs",
+        f"  load F1            {s['load_N']:.6g} N",
+        f"  approach u0        {s['approach_mm']:.5g} mm",
+        f"  contact length     {c['length_mm']:.4g} mm, width {c['width_mm']:.4g} mm, area {c['area_mm2']:.5g} mm2",
+        f"  peak pressure      {c['peak_pressure_MPa']:.4g} MPa at x2 = {c['peak_pressure_x2_mm']:.3g} mm",
+        f"  solver             {s['solver']['iterations']} iterations, {s['solver']['linear_solves']} linear solves, "
+        f"{s['solver']['wall_time_s']:.2f} s, {s['solver']['peak_memory_mb']:.0f} MB peak",
+    ]
+    if "rolling" in s:
+        r = s["rolling"]
+        lines += [
+            f"  rolling resistance {r['rolling_resistance_N']:.5g} N (dissipation), "
+            f"{r['rolling_resistance_drum_N']:.5g} N (drum torque), F_R/F1 = {r['coefficient']:.5f}",
+            f"  energy balance     {100 * r['energy_balance_error']:.2f} % residual, "
+            f"stored energy out {r['energy_out_N']:.3g} N",
+            f"  slip               {r['slip_mm_per_rad']:.4g} mm/rad, omega {r['omega_rad_s']:.4g} rad/s, "
+            f"power {r['dissipated_power_W']:.4g} W ({r['integrator']})",
+        ]
+        if c.get("active_set_frozen"):
+            lines.append(f"  WARNING            the contact set cycled and was frozen: {c['inconsistent_points']} points "
+                         f"on the wrong side, pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there")
+        if r["rk4_stability_exceeded"]:
+            lines.append("  WARNING            rk4 steps exceeded their stability limit: the result may be wrong")
+    return lines
