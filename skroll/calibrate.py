@@ -113,7 +113,8 @@ def calibrate(base_scene=None, loads=DEFAULT_LOADS, target=None, measured=None, 
               max_evaluations=20, xtol=1e-3, progress=True):
     """Fit the flow-law parameters (default ε0) so that F_R/F1 at the loads matches the target.
 
-    base_scene : resolved scene, TOML path or None (the paper's scene); its values are the start.
+    base_scene : scene dict, TOML path or None (the paper's scene), see :func:`skroll.scene.as_scene`;
+        its values are the start.
     loads : loads F1 (N) of the fit (ignored with measured).
     target : target coefficient F_R/F1 (e.g. 0.018): fit the centre instead of a band.
     band : (lo, hi) target band of F_R/F1: the residual is the ln distance outside it (0 inside);

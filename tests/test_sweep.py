@@ -128,7 +128,8 @@ def test_scheduler_without_dask(coarse, tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails as if dask were absent
     with pytest.raises(SweepError, match=r"skroll\[dask\]"):
         run_sweep(coarse, {"operation.load": [6000]}, out=tmp_path, scheduler="tcp://127.0.0.1:1", progress=False)
-    assert skroll(["sweep", "--vary", "operation.load=6000", "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert skroll(["sweep", "--vary", "operation.load=6000", "--out", str(tmp_path),
+                   "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "pip install 'skroll[dask]'" in capsys.readouterr().err
 
 

@@ -91,8 +91,9 @@ def summary_lines(result):
             f"power {r['dissipated_power_W']:.4g} W ({r['integrator']})",
         ]
         if c.get("active_set_frozen"):
-            lines.append(f"  WARNING            the contact set cycled and was frozen: {c['inconsistent_points']} points "
-                         f"on the wrong side, pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there")
+            lines.append(f"  WARNING            the contact set cycled and was frozen: "
+                         f"{c['inconsistent_points']} points on the wrong side, "
+                         f"pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there")
         if r["rk4_stability_exceeded"]:
             lines.append("  WARNING            rk4 steps exceeded their stability limit: the result may be wrong")
     return lines
