@@ -49,8 +49,9 @@ def relative_difference(A, B):
 
 
 # Both assemblies sum the same products of the same gradients in a different order:
-# the difference is roundoff, measured ~1e-15 relative to the largest entry; 1e-12 leaves
-# three decades and is still twelve decades below any missing or wrong term.
+# the difference is roundoff, measured 2–3e-16 of the largest entry.  1e-12 is the bound
+# the audit asked for (loose against roundoff, so robust to BLAS and summation order);
+# every mutation tried moves the matrix by > 1e-2 relative, ten decades above it.
 ROUNDOFF = 1e-12
 
 
