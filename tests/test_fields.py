@@ -150,8 +150,14 @@ def lumped_tread_areas(disc):
                        minlength=mesh.p.shape[1]), tread
 
 
-@pytest.mark.parametrize("rule", ["nodal", "gauss"])
-def test_nodal_contact_pressure_integrates_to_the_load(rule):
+# graded: the patch spans facets of growing length (growth 1.5 from φ = ±0.05), so the point
+# weights differ from node to node and an unweighted projection would not conserve the force
+GRADED = ("mesh.fine_half_angle=0.05", "mesh.n_fine=4", "mesh.growth=1.5")
+
+
+@pytest.mark.parametrize("rule, mesh", [("nodal", ()), ("gauss", ()), ("nodal", GRADED), ("gauss", GRADED)],
+                         ids=["nodal", "gauss", "nodal-graded", "gauss-graded"])
+def test_nodal_contact_pressure_integrates_to_the_load(rule, mesh):
     """Σ_nodes m_n P_n · mirror = F1.
 
     The lumped L2 projection P_n = Σ N_n w p / m_n keeps Σ m_n P_n = Σ w p (as Σ_n N_n = 1):
@@ -160,7 +166,7 @@ def test_nodal_contact_pressure_integrates_to_the_load(rule):
     converged active set, so load_N = F1 to roundoff as well: measured 1.3e-13, the
     cancellation in (F1 − F_a)/F_b; bound 1e-12.
     """
-    sc, disc, r = solved(f"contact.quadrature=\"{rule}\"")
+    sc, disc, r = solved(f"contact.quadrature=\"{rule}\"", *mesh)
     assert r["converged"]
     area, tread = lumped_tread_areas(disc)
     P = r.point_data["contact_pressure"]
