@@ -28,10 +28,11 @@ def test_load_and_free_rolling_met(paper):
     assert r["rolling_resistance_N"] > 0 and not r["rk4_stability_exceeded"]
 
 
-def test_drum_torque_balances_dissipation_and_outflow(paper):
-    r = paper["rolling"]
+def test_drum_torque_balances_dissipation_and_outflow():
+    # twice the φ elements of the coarse mesh: residual measured 1.3 % (6.9 % on the coarse one)
+    r = solve_rolling(coarse("mesh.n_fine=48"))["rolling"]
     balance = r["rolling_resistance_N"] + r["energy_out_N"]
-    assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.1)
+    assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.05)
     assert r["energy_balance_error"] == pytest.approx(
         abs(balance - r["rolling_resistance_drum_N"]) / r["rolling_resistance_N"])
 
@@ -70,30 +71,38 @@ def test_explicit_start_converges_to_the_implicit_answer(paper):
     """rk4 marches while far from convergence, implicit ones to finish: the implicit fixed point.
 
     (The coarse mesh's φ steps are too long for rk4 here, h·λ 2.4; twice as many are not.)
+    Solved to 1e-8 so that the stopping error does not hide the difference: measured F_R, F_R,drum
+    and s 4e-9, 5e-11, 2e-9 apart and the approach 5e-10 (at the default 1e-6: 1e-7..4e-7, 7e-8).
     """
     fine_phi = "mesh.n_fine=48"
-    mixed = solve_rolling(coarse(fine_phi))
-    implicit = solve_rolling(coarse(fine_phi, "rolling.explicit_until=0"))
+    mixed = solve_rolling(coarse(fine_phi, "rolling.tolerance=1e-8"))
+    implicit = solve_rolling(coarse(fine_phi, "rolling.explicit_until=0", "rolling.tolerance=1e-8"))
     assert implicit["solver"]["explicit_marches"] == 0
     assert mixed["solver"]["explicit_marches"] > 0 and mixed["solver"]["implicit_marches"] >= 2
     assert mixed["rolling"]["integrator"] == "implicit"
     for key in ("rolling_resistance_N", "rolling_resistance_drum_N", "slip_mm_per_rad"):
-        assert mixed["rolling"][key] == pytest.approx(implicit["rolling"][key], rel=1e-6)
-    assert mixed["approach_mm"] == pytest.approx(implicit["approach_mm"], rel=1e-7)
+        assert mixed["rolling"][key] == pytest.approx(implicit["rolling"][key], rel=1e-7)
+    assert mixed["approach_mm"] == pytest.approx(implicit["approach_mm"], rel=1e-8)
     # with the same answer as rk4 throughout would not give: the integrators differ by more
     rk4 = solve_rolling(coarse(fine_phi, "rolling.integrator=rk4"))
     assert abs(rk4["rolling"]["rolling_resistance_N"] / implicit["rolling"]["rolling_resistance_N"] - 1) > 1e-5
 
 
-def test_stopping_error_estimate_bounds_the_error_left(paper):
-    """The solve stops when change · ρ/(1 − ρ) < 1e-6; against a run to 1e-10, the displacement
-    really is that close (within 3× the estimate's bound), and F_R closer still."""
+def test_stopping_error_estimate_bounds_the_error_left():
+    """The solve stops when change · ρ/(1 − ρ) < tolerance; against a run to 1e-10, the
+    displacement really is that close (within 3× the bound), and F_R closer still.
+
+    At tolerance 1e-7 measured 3.1e-8 in u and 1.9e-9 in F_R (estimate 1.2e-8); at the default
+    1e-6 the error, 1.3e-6, would sit within 2.4× of 3e-6, hence the tighter run.
+    """
+    stopped = solve_rolling(coarse("rolling.tolerance=1e-7"))
     tight = solve_rolling(coarse("rolling.tolerance=1e-10"))
-    assert tight["solver"]["iterations"] > paper["solver"]["iterations"]
-    u, u_tight = paper.point_data["displacement"], tight.point_data["displacement"]
-    assert np.abs(u - u_tight).max() / np.abs(u_tight).max() < 3e-6
-    assert paper["rolling"]["rolling_resistance_N"] == pytest.approx(tight["rolling"]["rolling_resistance_N"], rel=1e-6)
-    assert paper["solver"]["history"][-1]["estimated_error"] < 1e-6
+    assert tight["solver"]["iterations"] > stopped["solver"]["iterations"]
+    u, u_tight = stopped.point_data["displacement"], tight.point_data["displacement"]
+    assert np.abs(u - u_tight).max() / np.abs(u_tight).max() < 3e-7
+    assert stopped["rolling"]["rolling_resistance_N"] == pytest.approx(
+        tight["rolling"]["rolling_resistance_N"], rel=1e-7)
+    assert stopped["solver"]["history"][-1]["estimated_error"] < 1e-7
 
 
 def test_half_model_equals_full_model(paper):
