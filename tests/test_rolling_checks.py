@@ -12,6 +12,7 @@ from skroll.discretize import discretize
 from skroll.rolling import solve_rolling
 from skroll.rows import march
 from skroll.scene import load_scene
+from skroll.material import Rubber
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
 # outlet 0.2 rad, just past the contact exit (≈ 0.075 rad): a large stored energy leaves the sector
@@ -20,8 +21,8 @@ VOIGT = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # A:B of [11, 22, 33, 23, 13, 
 
 
 def _rubber(scene):
-    """What rows.march takes as its material argument (the one line to adapt when its type changes)."""
-    return scene["rubber"]
+    """What rows.march takes as its material argument."""
+    return Rubber.from_scene(scene)
 
 
 def _scene(*overrides):
