@@ -2,7 +2,7 @@
 
 With the paper's values (G = 3.9, G* = 3.2 MPa, m = n = 1, B/ω = 0.147) F_R has a maximum over ε0
 and at that maximum F_R/F1 rises with the load by about 20 % from 6 to 11.5 kN, so no ε0 puts all
-loads inside the computed band 0.015–0.018 (MODEL.md §7).  This study varies one more material
+loads inside the computed band 0.015–0.018 (docs/model.md §7).  This study varies one more material
 value p (G* = rubber.viscous_shear_modulus, m = rubber.flow_exponent_m or n =
 rubber.flow_exponent_n) over a few values and, for each, chooses ε0 by maximising the band margin
 

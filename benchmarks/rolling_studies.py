@@ -76,7 +76,7 @@ except Exception as exc:
     out = {"ok": False, "error_type": type(exc).__name__, "error": str(exc),
            "history_tail": [h for h in getattr(exc, "history", [])[-3:]]}
 out["elapsed_s"] = time.perf_counter() - t0
-from skroll.results import peak_memory_mb
+from skroll.post import peak_memory_mb
 out["peak_memory_mb"] = peak_memory_mb()
 print("RESULT " + json.dumps(out, default=float))
 """

@@ -66,7 +66,7 @@ import json, logging, sys, time
 logging.getLogger("skroll").addHandler(logging.NullHandler())
 logging.getLogger("skroll").propagate = False
 overrides = sys.argv[1:]
-from skroll.results import peak_memory_mb
+from skroll.post import peak_memory_mb
 from skroll.scene import load_scene
 out = {"ok": False}
 try:

@@ -11,7 +11,7 @@ prescribed simple shear
     e_{12} = \gamma / 2 \quad(\text{all other strain components zero}),
 
 repeated for several periods.  The small-strain Bergström–Boyce law of skroll
-(``skroll.material``, MODEL.md §3) splits the stress into an elastic
+(``skroll.material``, docs/model.md §3) splits the stress into an elastic
 equilibrium branch and a viscous branch,
 
 .. math::

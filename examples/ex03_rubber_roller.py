@@ -1,7 +1,7 @@
 r"""A rubber-covered roller rolling on a drum: the classic 2D steady rolling problem.
 
 A rigid hub of radius Ri = 80 mm carries a bonded rubber layer 20 mm thick
-(R0 = 100 mm, 100 mm wide) with the paper's rubber (MODEL.md §1); it is
+(R0 = 100 mm, 100 mm wide) with the paper's rubber (docs/model.md §1); it is
 pressed by 500 N on a rigid drum of radius 300 mm and rolls freely on it.  The
 roller is long, so the problem is plane strain (``mesh.plane_strain = true``,
 one element layer, forces for the whole width).  This is the problem studied
@@ -13,7 +13,7 @@ Steady rolling.  In a frame fixed to the axle every field is stationary; the
 rubber flows through it at angular speed ω, so the material rate of the
 viscous strain is :math:`\omega\, \partial e^v/\partial\varphi` and the flow
 law becomes an ODE along each circumferential row of material points,
-integrated upwind from the sector inlet φ− to the outlet φ+ (MODEL.md §4).
+integrated upwind from the sector inlet φ− to the outlet φ+ (docs/model.md §4).
 The solver (``skroll.rolling.solve_rolling``) iterates displacement → viscous
 strain → displacement, meeting the load :math:`F_1` and the free-rolling
 condition (zero axle torque) exactly at each iteration, with full adhesion

@@ -1,6 +1,6 @@
 r"""The paper's solid tire on a coarse 3D mesh: footprint, rolling contact, viscous strain, heat.
 
-The reference problem of skroll (MODEL.md §1): a 630 × 170 solid-rubber tire
+The reference problem of skroll (docs/model.md §1): a 630 × 170 solid-rubber tire
 (R0 = 312.8 mm, rim Ri = 272.8 mm, trapezoid cross-section 149 mm wide at the
 tread and 162.6 mm at the rim) bonded to a rigid rim, loaded by 11.5 kN and
 rolling freely at 60 km/h on a 1000 mm test drum, after Belkin & Semenov

@@ -20,7 +20,7 @@ from skroll.sweep import run_sweep  # noqa: E402
 DEFAULT_OUT = HERE / "output"
 #: the coarse mesh of the smoke modes (about 1 s per rolling solve)
 COARSE = {"mesh.n_fine": 24, "mesh.n_radial": 4, "mesh.n_axial": 3}
-#: the paper's values (MODEL.md §7)
+#: the paper's values (docs/model.md §7)
 PAPER = {
     "measured_band": (0.017, 0.019),
     "computed_band": (0.015, 0.018),

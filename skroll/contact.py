@@ -1,7 +1,7 @@
 """Penalty contact with the drum: pure functions on surface-point arrays.
 
 Lengths in mm, penalties in MPa/mm, pressures in MPa.  The drum axis lies at
-(R0 + Rd − u0, 0); Rd = inf is a flat road.  See MODEL §5.
+(R0 + Rd − u0, 0); Rd = inf is a flat road.  See docs/model.md §5.
 """
 
 import numpy as np

@@ -1,10 +1,17 @@
 """Files a solve writes: ``results.json`` and ``fields.vtu``; and the one JSON conversion every writer uses."""
 
+from __future__ import annotations
+
 import json
 import math
+import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .post import Result
 
 
 def jsonable(value):
@@ -32,7 +39,7 @@ def write_json(path, value, indent=2):
     return path
 
 
-def write_results(result, out_dir):
+def write_results(result: Result, out_dir: str | os.PathLike) -> Path:
     """Write ``results.json`` and ``fields.vtu`` into out_dir (created if needed); returns the directory."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -38,10 +38,10 @@ from .accelerate import Anderson, estimated_error, small_enough
 from .active_set import ContactSystem, NotConverged, SetHistory, initial_active_set, load_row, not_converged
 from .assembly import weighted_gram
 from .closure import bordered_solve, entry_points
-from .discretize import discretize
+from .discretize import Discretization, discretize
 from .linsolve import pardiso_threads
 from .material import Rubber
-from .results import rolling_result
+from .post import Result, rolling_result
 from .rows import march, march_ring
 from .scope import ScopeError
 from .tensor import deviator, to_cartesian, to_cylindrical
@@ -107,7 +107,7 @@ class Iterate:
         return np.concatenate([self.u, self.z])
 
 
-def solve_rolling(scene: dict, disc=None):
+def solve_rolling(scene: dict, disc: Discretization | None = None) -> Result:
     """Free steady rolling of a validated scene; returns a ``Result``."""
     t_start = time.perf_counter()
     disc = disc or discretize(scene)

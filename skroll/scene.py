@@ -1,13 +1,13 @@
 """Scenes: the input of a skroll computation, as plain nested dicts.
 
 A scene is ``{section: {key: value}}``, e.g. ``scene["tire"]["outer_radius"]``.
-Units everywhere: mm, N, MPa, s, rad (see MODEL.md).  Every field is declared
+Units everywhere: mm, N, MPa, s, rad (see docs/model.md).  Every field is declared
 once, in :data:`SCHEMA`; defaults, validation and the comments written by
 :func:`scene_to_toml` all derive from that table, so a new field is one new row.
 
 Each row of :data:`SCHEMA` holds
 
-- ``default``: the value of the paper's scene (MODEL.md §1);
+- ``default``: the value of the paper's scene (docs/model.md §1);
 - ``type``: ``"float"``, ``"int"``, ``"bool"`` or a tuple of allowed strings;
 - optional bounds ``gt`` (>), ``ge`` (>=), ``lt`` (<), ``le`` (<=);
 - optional ``allow_inf``: a float field is finite unless this is true, and then
@@ -24,8 +24,9 @@ import json
 import math
 import numbers
 import operator
+import os
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 
 SCHEMA = {
     "tire": {
@@ -223,7 +224,7 @@ CROSS_CHECKS = [_rim_inside_tread, _some_shear_stiffness, _fine_zone_inside_sect
 
 
 def default_scene():
-    """A fresh copy of the paper's scene (MODEL.md §1), in the units of :data:`SCHEMA`."""
+    """A fresh copy of the paper's scene (docs/model.md §1), in the units of :data:`SCHEMA`."""
     return {section: {key: field["default"] for key, field in fields.items()}
             for section, fields in SCHEMA.items()}
 
@@ -309,7 +310,7 @@ def _apply(scene, overrides):
     return scene
 
 
-def load_scene(path=None, overrides=()):
+def load_scene(path: str | os.PathLike | None = None, overrides: Iterable[str] = ()) -> dict:
     """Resolve a scene: the defaults, then the TOML file at path, then overrides.
 
     path : str or path-like, optional -- a TOML file of ``[section]`` tables.

@@ -25,14 +25,14 @@ from .active_set import ContactNotConverged, ContactSystem, SetHistory, initial_
 from .assembly import weighted_gram
 from .closure import bordered_solve
 from .contact import normal_pressure
-from .discretize import discretize
-from .results import Result, contact_summary, peak_memory_mb, stress_fields
+from .discretize import Discretization, discretize
+from .post import Result, contact_summary, peak_memory_mb, stress_fields
 from .scope import ScopeError, check_scope
 
 log = logging.getLogger(__name__)
 
 
-def solve_static(scene: dict, disc=None):
+def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
     """Static footprint of a validated scene; returns a ``Result``."""
     t_start = time.perf_counter()
     disc = disc or discretize(scene)

@@ -106,7 +106,7 @@ def test_relaxation_rate_is_the_spectral_radius_of_the_flow_jacobian(epsilon0):
 
 @pytest.mark.parametrize("m, n", [(1.0, 1.0), (0.0, 0.0), (2.0, 1.0)])
 def test_relaxation_rate_along_S_and_the_m_plus_1_factor(m, n):
-    """The rate's derivative along S is −λ S; at e^v = 0 λ = (m + 1) 2G* f̃ (MODEL §3)."""
+    """The rate's derivative along S is −λ S; at e^v = 0 λ = (m + 1) 2G* f̃ (docs/model.md §3)."""
     rubber = replace(RUBBER, flow_exponent_m=m, flow_exponent_n=n, epsilon0=1e-3)
     e = np.array([0.01, -0.02, 0.01, 0.005, -0.004, 0.012])
     G2 = 2 * rubber.viscous_shear_modulus

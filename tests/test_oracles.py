@@ -15,7 +15,7 @@ from skfem.models.elasticity import linear_elasticity
 from skroll.assembly import quadrature_basis, stiffness
 from skroll.discretize import discretize
 from skroll.mesh import build_mesh
-from skroll.results import central_line_values
+from skroll.post import central_line_values
 from skroll.scene import load_scene
 from skroll.static import solve_static
 

@@ -68,7 +68,7 @@ def test_fig3_profiles(f3):
     # static footprint on a flat plate: symmetric about x2 = 0
     assert abs(f3["static"]["peak_pressure_x2_mm"]) < 1e-6
     assert abs(f3["static"]["pressure_centroid_x2_mm"]) < 1e-6
-    # MODEL §7: rolling moves the peak pressure toward the inlet (x2 < 0)
+    # docs/model.md §7: rolling moves the peak pressure toward the inlet (x2 < 0)
     assert f3["rolling"]["peak_pressure_x2_mm"] < f3["static"]["peak_pressure_x2_mm"]
     assert f3["rolling"]["pressure_centroid_x2_mm"] < f3["static"]["pressure_centroid_x2_mm"]
     # adhesion stresses exist at inlet and outlet, below the pressure peak
@@ -130,7 +130,7 @@ def test_fig5_and_drum_radius_agree(f5, fd):
 
 
 def test_make_all_reproduction(everything):
-    """REPRODUCTION.md: one row per MODEL §7 result, its numbers those of the run; calibrated scene usable."""
+    """REPRODUCTION.md: one row per docs/model.md §7 result, its numbers those of the run; calibrated scene usable."""
     path = Path(everything["reproduction"])
     assert path.parent != ROOT / "paper_figures"  # a smoke run never overwrites the committed table
     text = path.read_text()

@@ -120,7 +120,7 @@ def test_hard_case_converges_sensibly_or_fails_clearly(case, baseline):
 
 
 def test_flat_road_correction_and_drum_radius_order(baseline):
-    """F_R falls as the drum grows (MODEL §7): F_R(400) > F_R(1000) > F_R(inf), F_R∞/F_R near 0.75."""
+    """F_R falls as the drum grows (docs/model.md §7): F_R(400) > F_R(1000) > F_R(inf), F_R∞/F_R near 0.75."""
     small, _ = outcome(tuple(HARD["drum_400"]))
     flat, _ = outcome(tuple(HARD["flat_road"]))
     if small is None or flat is None:

@@ -89,7 +89,7 @@ def test_rk4_limit_is_the_real_stability_boundary():
 
 
 def rk4_six_components(e, phi, rubber):
-    """The paper's scheme written literally on the six components (MODEL §4)."""
+    """The paper's scheme written literally on the six components (docs/model.md §4)."""
     ph = np.r_[2 * phi[0] - phi[1], phi]
     ee = np.c_[np.zeros(6), e]
     ev, out = np.zeros(6), []
@@ -194,7 +194,7 @@ def test_smooth_nonlinear_convergence_order_four(smooth_case):
 
 @pytest.mark.parametrize("h, tolerance", [(0.02, 2e-4), (0.01, 1e-5)])
 def test_default_bump_implicit_agrees_with_rk4_and_reference(h, tolerance):
-    """The representative history of MODEL §4 at element steps; S^v crosses 0 once here."""
+    """The representative history of docs/model.md §4 at element steps; S^v crosses 0 once here."""
     phi = sector(h)
     e = bump(phi)
     ref = reference(phi, e, RUBBER)

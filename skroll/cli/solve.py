@@ -55,8 +55,7 @@ def run(args, parser):
         except (FileNotFoundError, RuntimeError) as err:
             fail(PROG, err, 1)
             for h in getattr(err, "history", [])[-5:]:
-                print(f"  iteration {h['iteration']}: displacement change {h['displacement_change']:.2e}, "
-                      f"|F1 - target| {abs(h['load_error_N']):.2e} N, |M_t| {abs(h['axle_torque_Nmm']):.2e} Nmm",
+                print("  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
                       file=sys.stderr)
             return 1
     out = write_results(result, args.out)

@@ -1,4 +1,4 @@
-"""Results: the summary that becomes ``results.json`` and the fields of ``fields.vtu``.
+"""Post-processing: the summary that becomes ``results.json`` and the fields of ``fields.vtu``.
 
 Pressures are evaluated at the tread quadrature points, where the penalty
 law holds (at the nodes the bilinear trace of u cannot follow the parabolic
