@@ -48,16 +48,21 @@ PARAMETERS = [
     ("rubber.flow_exponent_n", [0.5, 1.0, 1.5, 2.0]),
 ]
 #: checked at the default mesh: the paper's value, the lowest G* with a clear coarse margin, the flattest
-CONFIRM = [("rubber.viscous_shear_modulus", 3.2), ("rubber.viscous_shear_modulus", 4.0),
-           ("rubber.viscous_shear_modulus", 5.0)]
+CONFIRM = [
+    ("rubber.viscous_shear_modulus", 3.2),
+    ("rubber.viscous_shear_modulus", 4.0),
+    ("rubber.viscous_shear_modulus", 5.0),
+]
 
 
-METHOD = ("For each value of one extra material value (the others at the paper's), ε0 is chosen to maximise "
-          "the band margin min_i min(ln(c_i/0.015), ln(0.018/c_i)), c_i = F_R/F1 at load i (> 0: every load "
-          "inside the computed band 0.015–0.018). The last-but-two column is the rms over the loads of the ln "
-          "distance of c_i outside the measured band 0.017–0.019 (0 inside). Paper's scene otherwise "
-          "(B/ω = 0.147, G = 3.9 MPa, 60 km/h, drum 1000 mm); the paper's row (G* = 3.2, m = n = 1) is solved "
-          "once and shown in every block.")
+METHOD = (
+    "For each value of one extra material value (the others at the paper's), ε0 is chosen to maximise "
+    "the band margin min_i min(ln(c_i/0.015), ln(0.018/c_i)), c_i = F_R/F1 at load i (> 0: every load "
+    "inside the computed band 0.015–0.018). The last-but-two column is the rms over the loads of the ln "
+    "distance of c_i outside the measured band 0.017–0.019 (0 inside). Paper's scene otherwise "
+    "(B/ω = 0.147, G = 3.9 MPa, 60 km/h, drum 1000 mm); the paper's row (G* = 3.2, m = n = 1) is solved "
+    "once and shown in every block."
+)
 
 
 def mesh_overrides(mesh):
@@ -95,7 +100,10 @@ def margin(c, band=COMPUTED_BAND):
     return float(np.min(np.minimum(np.log(c / band[0]), np.log(band[1] / c))))
 
 
-def best_epsilon0(evaluate, values, start, step=math.log(2.0), xatol=0.01):
+LOG2 = math.log(2.0)
+
+
+def best_epsilon0(evaluate, values, start, step=LOG2, xatol=0.01):
     """ε0 maximising margin(c(ε0)) for the other values fixed: (ε0, c) of the best point."""
     seen = {}
 
@@ -130,23 +138,45 @@ def study(mesh, configs, cache, starts=None):
         # a restart from a coarse optimum needs only a narrow bracket
         step = math.log(1.3) if starts else math.log(2.0)
         eps0, c = best_epsilon0(evaluate, values, start, step=step)
-        rows.append({"field": field, "value": value, "epsilon0": eps0, "c": c.tolist(), "margin": margin(c),
-                     "measured_distance": float(np.sqrt(np.mean(band_distance(c, MEASURED_BAND) ** 2))),
-                     "solves": evaluate.solves - n0, "time_s": evaluate.solve_time - t0})
+        rows.append(
+            {
+                "field": field,
+                "value": value,
+                "epsilon0": eps0,
+                "c": c.tolist(),
+                "margin": margin(c),
+                "measured_distance": float(np.sqrt(np.mean(band_distance(c, MEASURED_BAND) ** 2))),
+                "solves": evaluate.solves - n0,
+                "time_s": evaluate.solve_time - t0,
+            }
+        )
         print(markdown_row(rows[-1]), flush=True)
     return rows
 
 
-HEADER = (["parameter", "value", "ε0 (best)"] + [f"F_R/F1 @ {load / 1000:g} kN" for load in LOADS]
-          + ["band margin (ln)", "all in 0.015–0.018", "rms ln distance to 0.017–0.019", "solves",
-             "solve time (s)"])
+HEADER = (
+    ["parameter", "value", "ε0 (best)"]
+    + [f"F_R/F1 @ {load / 1000:g} kN" for load in LOADS]
+    + ["band margin (ln)", "all in 0.015–0.018", "rms ln distance to 0.017–0.019", "solves", "solve time (s)"]
+)
 
 
 def markdown_row(r):
-    return ("| " + " | ".join([r["field"].split(".")[1], f"{r['value']:g}", f"{r['epsilon0']:.4g}"]
-                              + [f"{c:.5f}" for c in r["c"]]
-                              + [f"{r['margin']:+.4f}", "yes" if r["margin"] >= 0 else "no",
-                                 f"{r['measured_distance']:.4f}", str(r["solves"]), f"{r['time_s']:.0f}"]) + " |")
+    return (
+        "| "
+        + " | ".join(
+            [r["field"].split(".")[1], f"{r['value']:g}", f"{r['epsilon0']:.4g}"]
+            + [f"{c:.5f}" for c in r["c"]]
+            + [
+                f"{r['margin']:+.4f}",
+                "yes" if r["margin"] >= 0 else "no",
+                f"{r['measured_distance']:.4f}",
+                str(r["solves"]),
+                f"{r['time_s']:.0f}",
+            ]
+        )
+        + " |"
+    )
 
 
 def table(rows):
@@ -155,8 +185,13 @@ def table(rows):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--param", action="append", default=[], metavar="FIELD=V1,V2",
-                        help="values of one field (repeatable; default: G*, m and n at four values each)")
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="FIELD=V1,V2",
+        help="values of one field (repeatable; default: G*, m and n at four values each)",
+    )
     parser.add_argument("--quick", action="store_true", help="coarse mesh only")
     parser.add_argument("--cache", default="/tmp/skroll-calibration-parameters", help="solve cache directory")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "calibration_parameters.md"))
@@ -164,23 +199,33 @@ def main():
     params = [(s.split("=")[0], [float(v) for v in s.split("=")[1].split(",")]) for s in args.param] or PARAMETERS
     configs = [(f, v) for f, vals in params for v in vals]
     t0 = time.perf_counter()
-    text = [f"# F_R/F1 over loads with ε0 and one more material value (loads {', '.join(f'{v:g}' for v in LOADS)} N)",
-            "", "`python benchmarks/calibration_parameters.py`. " + METHOD,
-            "", f"## Coarse mesh {'×'.join(map(str, COARSE_MESH))}", ""]
+    text = [
+        f"# F_R/F1 over loads with ε0 and one more material value (loads {', '.join(f'{v:g}' for v in LOADS)} N)",
+        "",
+        "`python benchmarks/calibration_parameters.py`. " + METHOD,
+        "",
+        f"## Coarse mesh {'×'.join(map(str, COARSE_MESH))}",
+        "",
+    ]
     print("\n".join(text + [table([])]), flush=True)
     coarse = study(COARSE_MESH, configs, args.cache)
     text += [table(coarse), ""]
     if not args.quick:
         confirm = [c for c in CONFIRM if c in configs]
         starts = {(r["field"], r["value"]): r["epsilon0"] for r in coarse}
-        header = [f"## Default mesh {'×'.join(map(str, DEFAULT_MESH))}: the paper's G*, the lowest G* with a clear "
-                  "coarse margin and the flattest, started from the coarse ε0", ""]
+        header = [
+            f"## Default mesh {'×'.join(map(str, DEFAULT_MESH))}: the paper's G*, the lowest G* with a clear "
+            "coarse margin and the flattest, started from the coarse ε0",
+            "",
+        ]
         print("\n".join(header + [table([])]), flush=True)
         default = study(DEFAULT_MESH, confirm, args.cache, starts=starts)
         text += header + [table(default), ""]
-    text.append(f"_solves: rolling solves of the ε0 search (4 loads per ε0); solve time: their summed wall time "
-                f"as recorded by each solve (also for solves read back from the cache); one solve at a time, "
-                f"OMP/MKL threads = 1; this invocation {time.perf_counter() - t0:.0f} s_")
+    text.append(
+        f"_solves: rolling solves of the ε0 search (4 loads per ε0); solve time: their summed wall time "
+        f"as recorded by each solve (also for solves read back from the cache); one solve at a time, "
+        f"OMP/MKL threads = 1; this invocation {time.perf_counter() - t0:.0f} s_"
+    )
     Path(args.out).write_text("\n".join(text) + "\n")
     print(f"written {args.out}")
 

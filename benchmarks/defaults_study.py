@@ -46,8 +46,15 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from rolling_studies import emit, fmt, mesh_overrides, richardson, run, short_error, table  # noqa: E402
-from speed_vs_error import (DEFAULT_MESH, LADDER, RUN_CAP_S, SECTORS, machine_note, relerr,  # noqa: E402
-                            sector_overrides)
+from speed_vs_error import (  # noqa: E402
+    DEFAULT_MESH,
+    LADDER,
+    RUN_CAP_S,
+    SECTORS,
+    machine_note,
+    relerr,  # noqa: E402
+    sector_overrides,
+)
 
 SCENES = [
     ("paper", "paper (11.5 kN, Rd 1000, ε0 0.01)", []),
@@ -85,22 +92,30 @@ def plan(quick):
     """(ladder, candidates, sector meshes): what each scene needs."""
     if quick:
         ladder = LADDER[:3]  # 24, 36, 48: the reference of the smoke version
-        return ladder, [(LADDER[0], DEFAULT_SECTOR), (LADDER[1], DEFAULT_SECTOR), (LADDER[0], CANDIDATE_SECTOR)], [
-            LADDER[0]]
+        return (
+            ladder,
+            [(LADDER[0], DEFAULT_SECTOR), (LADDER[1], DEFAULT_SECTOR), (LADDER[0], CANDIDATE_SECTOR)],
+            [LADDER[0]],
+        )
     ladder = LADDER  # 24 … 96; the Richardson reference uses the three finest
-    candidates = [(m, DEFAULT_SECTOR) for m in LADDER[:3]] + [(LADDER[1], CANDIDATE_SECTOR),
-                                                              (DEFAULT_MESH, CANDIDATE_SECTOR)]
+    candidates = [(m, DEFAULT_SECTOR) for m in LADDER[:3]] + [
+        (LADDER[1], CANDIDATE_SECTOR),
+        (DEFAULT_MESH, CANDIDATE_SECTOR),
+    ]
     return ladder, candidates, [LADDER[1], DEFAULT_MESH]
 
 
 def git_state():
     """Commit of this checkout and whether skroll/ differs from it (works in a git worktree too)."""
+
     def git(*a):
         try:
-            return subprocess.run(["git", "-C", str(HERE.parent), *a], capture_output=True, text=True,
-                                  timeout=30).stdout.strip()
+            return subprocess.run(
+                ["git", "-C", str(HERE.parent), *a], capture_output=True, text=True, timeout=30
+            ).stdout.strip()
         except (OSError, subprocess.SubprocessError):
             return ""
+
     head = git("rev-parse", "--short=12", "HEAD") or "unknown"
     dirty = bool(git("status", "--porcelain", "--", "skroll"))
     return head, dirty
@@ -136,8 +151,14 @@ class Cache:
         res.setdefault("process_s", time.perf_counter() - t)
         self.solved += 1
         self.machine_s += res["process_s"]
-        res.update(overrides=overrides, scene=scene, mesh_setting=list(mesh), sector=sector, skroll_head=self.head,
-                   solved_at=time.strftime("%Y-%m-%d %H:%M:%S"))
+        res.update(
+            overrides=overrides,
+            scene=scene,
+            mesh_setting=list(mesh),
+            sector=sector,
+            skroll_head=self.head,
+            solved_at=time.strftime("%Y-%m-%d %H:%M:%S"),
+        )
         if res["ok"] or not (res.get("error_type") in self.KEEP_FAILURES or res["error_type"].startswith("exit")):
             path.write_text(json.dumps(res, indent=1, default=float) + "\n")
         print(f"  [{res['process_s']:6.1f} s] {label}: {status_line(res)}", file=sys.stderr, flush=True)
@@ -147,8 +168,10 @@ class Cache:
 def status_line(res):
     if not res["ok"]:
         return short_error(res, 110)
-    return (f"F_R = {res['rolling']['rolling_resistance_N']:.6g} N, {res['solver']['iterations']} it, "
-            f"{res['solver']['wall_time_s']:.1f} s{'' if res['converged'] else ', NOT converged'}")
+    return (
+        f"F_R = {res['rolling']['rolling_resistance_N']:.6g} N, {res['solver']['iterations']} it, "
+        f"{res['solver']['wall_time_s']:.1f} s{'' if res['converged'] else ', NOT converged'}"
+    )
 
 
 def f_r(res):
@@ -158,8 +181,14 @@ def f_r(res):
 def reference(runs, ladder):
     """The scene's references from its runs {(mesh, sector): result}."""
     good = [m for m in ladder if f_r(runs[(m, DEFAULT_SECTOR)]) is not None]
-    ref = {"ladder": {mesh_name(m): f_r(runs[(m, DEFAULT_SECTOR)]) for m in good}, "order": None,
-           "richardson": None, "mesh_ref": None, "mesh_ref_kind": None, "finest": None}
+    ref = {
+        "ladder": {mesh_name(m): f_r(runs[(m, DEFAULT_SECTOR)]) for m in good},
+        "order": None,
+        "richardson": None,
+        "mesh_ref": None,
+        "mesh_ref_kind": None,
+        "finest": None,
+    }
     if not good:
         ref["mesh_ref_kind"] = "none: every ladder run failed"
         return ref
@@ -175,8 +204,13 @@ def reference(runs, ladder):
         ref["mesh_ref"], ref["mesh_ref_kind"] = ref["richardson"], "Richardson"
         ref["mesh_ref_uncertainty"] = abs(f_r(runs[(finest, DEFAULT_SECTOR)]) / ref["richardson"] - 1)
     else:
-        why = ("too few meshes" if len(three) < 3 else "not monotone" if p is None else f"order {p:.2f} not in "
-               f"[{ORDER_RANGE[0]:g}, {ORDER_RANGE[1]:g}]")
+        why = (
+            "too few meshes"
+            if len(three) < 3
+            else "not monotone"
+            if p is None
+            else f"order {p:.2f} not in [{ORDER_RANGE[0]:g}, {ORDER_RANGE[1]:g}]"
+        )
         ref["mesh_ref"], ref["mesh_ref_kind"] = f_r(runs[(finest, DEFAULT_SECTOR)]), f"finest mesh ({why})"
         if len(good) >= 2:  # no extrapolation: the last step of the ladder bounds the reference's error
             ref["mesh_ref_uncertainty"] = abs(ref["mesh_ref"] / f_r(runs[(good[-2], DEFAULT_SECTOR)]) - 1)
@@ -195,15 +229,30 @@ def reference(runs, ladder):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help=f"scenes {', '.join(QUICK_SCENES)}, meshes up to "
-                        "48 × 8 × 6 (the reference), candidates on 24 × 4 × 3 and 36 × 6 × 4")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"scenes {', '.join(QUICK_SCENES)}, meshes up to "
+        "48 × 8 × 6 (the reference), candidates on 24 × 4 × 3 and 36 × 6 × 4",
+    )
     parser.add_argument("--fresh", action="store_true", help="ignore the cache (solve again, overwrite it)")
-    parser.add_argument("--only", action="append", metavar="SCENE", choices=[s[0] for s in SCENES],
-                        help="only this scene (repeatable)")
-    parser.add_argument("--set", dest="extra", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                        help="extra override for every run (changes every cache entry)")
-    parser.add_argument("--out", default=None, help="directory of the .md, .json and the cache (default "
-                        "benchmarks/results, or the temporary directory with --quick)")
+    parser.add_argument(
+        "--only", action="append", metavar="SCENE", choices=[s[0] for s in SCENES], help="only this scene (repeatable)"
+    )
+    parser.add_argument(
+        "--set",
+        dest="extra",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="extra override for every run (changes every cache entry)",
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="directory of the .md, .json and the cache (default "
+        "benchmarks/results, or the temporary directory with --quick)",
+    )
     args = parser.parse_args()
 
     quick = args.quick
@@ -218,8 +267,10 @@ def main():
 
     # every (mesh, sector) a scene needs, cheapest first; the loop runs level by level across the
     # scenes, so that an early failure of any scene shows at once
-    needed = sorted({(m, DEFAULT_SECTOR) for m in ladder} | set(candidates) | {(m, FULL) for m in sector_meshes},
-                    key=lambda ms: (ms[0][0], [DEFAULT_SECTOR, CANDIDATE_SECTOR, FULL].index(ms[1])))
+    needed = sorted(
+        {(m, DEFAULT_SECTOR) for m in ladder} | set(candidates) | {(m, FULL) for m in sector_meshes},
+        key=lambda ms: (ms[0][0], [DEFAULT_SECTOR, CANDIDATE_SECTOR, FULL].index(ms[1])),
+    )
     runs = {name: {} for name, _, _ in scenes}
     for mesh, sector in needed:
         for name, _, ov in scenes:
@@ -243,11 +294,15 @@ def main():
     out = lines.append
     command = " ".join(["python benchmarks/defaults_study.py"] + sys.argv[1:])
     out(f"# Defaults study: mesh and sector over a family of scenes{' (quick)' if quick else ''}\n")
-    out(f"<!-- Output of `{command}`; skroll at {head}{' (skroll/ modified)' if dirty else ''}. "
-        f"Machine: {machine_before}. -->\n")
-    out("Every solve in a fresh subprocess, one at a time (benchmarks/rolling_studies.py's worker). Wall = the "
+    out(
+        f"<!-- Output of `{command}`; skroll at {head}{' (skroll/ modified)' if dirty else ''}. "
+        f"Machine: {machine_before}. -->\n"
+    )
+    out(
+        "Every solve in a fresh subprocess, one at a time (benchmarks/rolling_studies.py's worker). Wall = the "
         "solve's own `wall_time_s`. Errors in %; `energy bal.` is skroll's `energy_balance_error` "
-        "|F_R + E_out − F_R,drum|/F_R.\n")
+        "|F_R + E_out − F_R,drum|/F_R.\n"
+    )
 
     # --- references -----------------------------------------------------------------------------
     out("## References\n")
@@ -255,22 +310,46 @@ def main():
     for name, label, _ in scenes:
         ref = refs[name]
         lad = ", ".join(fmt(ref["ladder"].get(mesh_name(m)), ".6g") for m in ladder[-3:])
-        rrows.append([label, lad, fmt(ref["order"], ".2f"), fmt(ref["richardson"], ".6g"), ref["mesh_ref_kind"],
-                      fmt(ref["mesh_ref"], ".6g"),
-                      fmt(None if ref.get("mesh_ref_uncertainty") is None else 100 * ref["mesh_ref_uncertainty"],
-                          ".3f"),
-                      fmt(None if ref.get("default_sector_truncation") is None
-                          else 100 * ref["default_sector_truncation"], "+.3f"),
-                      fmt(ref["total_ref"], ".6g")])
-    out(table(["scene", f"F_R on {', '.join(str(m[0]) for m in ladder[-3:])} (N)", "observed order p",
-               "Richardson F_R,∞ (N)", "mesh reference", "F_R,ref (N)", "uncertainty of F_R,ref (%)",
-               f"±π/3 vs full rev. ({mesh_name(max(sector_meshes))}) (%)", "total reference (N)"], rrows))
-    out(f"\nRichardson from n_fine = {', '.join(str(m[0]) for m in ladder[-3:])} (h ∝ 1/n_fine); an order outside "
+        rrows.append(
+            [
+                label,
+                lad,
+                fmt(ref["order"], ".2f"),
+                fmt(ref["richardson"], ".6g"),
+                ref["mesh_ref_kind"],
+                fmt(ref["mesh_ref"], ".6g"),
+                fmt(None if ref.get("mesh_ref_uncertainty") is None else 100 * ref["mesh_ref_uncertainty"], ".3f"),
+                fmt(
+                    None if ref.get("default_sector_truncation") is None else 100 * ref["default_sector_truncation"],
+                    "+.3f",
+                ),
+                fmt(ref["total_ref"], ".6g"),
+            ]
+        )
+    out(
+        table(
+            [
+                "scene",
+                f"F_R on {', '.join(str(m[0]) for m in ladder[-3:])} (N)",
+                "observed order p",
+                "Richardson F_R,∞ (N)",
+                "mesh reference",
+                "F_R,ref (N)",
+                "uncertainty of F_R,ref (%)",
+                f"±π/3 vs full rev. ({mesh_name(max(sector_meshes))}) (%)",
+                "total reference (N)",
+            ],
+            rrows,
+        )
+    )
+    out(
+        f"\nRichardson from n_fine = {', '.join(str(m[0]) for m in ladder[-3:])} (h ∝ 1/n_fine); an order outside "
         f"[{ORDER_RANGE[0]:g}, {ORDER_RANGE[1]:g}] or a sign change of the differences makes the finest mesh the "
         "mesh reference. Total reference = mesh reference × F_R(full revolution)/F_R(±π/3) on the mesh named "
         "in the column before it (the truncation of the ±π/3 sector taken off). Uncertainty of F_R,ref: "
         "|F_R(finest)/F_R,∞ − 1| for a Richardson reference, |F_R(finest)/F_R(next finest) − 1| for the finest "
-        "mesh; a candidate whose error is within that of 1 % is a borderline case.")
+        "mesh; a candidate whose error is within that of 1 % is a borderline case."
+    )
     for name, label, _ in scenes:
         if refs[name]["mesh_ref_kind"] != "Richardson":
             out(f"\n**{label}**: no Richardson reference ({refs[name]['mesh_ref_kind']}).")
@@ -282,12 +361,15 @@ def main():
     for name, label, _ in scenes:
         for mesh, sector in needed:
             r = runs[name][(mesh, sector)]
-            role = ("candidate" if (mesh, sector) in cand_set else "reference")
+            role = "candidate" if (mesh, sector) in cand_set else "reference"
             if (mesh, sector) == (DEFAULT_MESH, DEFAULT_SECTOR):
                 role = "candidate (current default)"
             if not r["ok"]:
-                rows.append([label, mesh_name(mesh), sector, role] + ["—"] * 9
-                            + [fmt(r.get("elapsed_s"), ".1f"), short_error(r, 90)])
+                rows.append(
+                    [label, mesh_name(mesh), sector, role]
+                    + ["—"] * 9
+                    + [fmt(r.get("elapsed_s"), ".1f"), short_error(r, 90)]
+                )
                 continue
             ro, s = r["rolling"], r["solver"]
             f = ro["rolling_resistance_N"]
@@ -295,15 +377,47 @@ def main():
             e_mesh = relerr(f, refs[name]["mesh_ref"]) if sector == DEFAULT_SECTOR else None
             if sector == FULL:
                 total = relerr(f, refs[name]["total_ref"])
-            rows.append([label, mesh_name(mesh), sector, role, r["mesh"]["dofs"], fmt(f, ".6g"),
-                         fmt(None if e_mesh is None else 100 * e_mesh, "+.3f"),
-                         fmt(None if trunc is None or sector == FULL else 100 * trunc, "+.3f"),
-                         fmt(None if total is None else 100 * total, "+.3f"),
-                         fmt(100 * ro["energy_balance_error"], ".3f"), "yes" if r["converged"] else "NO",
-                         s["iterations"], fmt(s["wall_time_s"], ".1f"), fmt(r.get("process_s"), ".1f"), "ok"])
-    out(table(["scene", "mesh", "sector", "role", "DOFs", "F_R (N)", "vs mesh ref. (%)", "vs full rev. same mesh (%)",
-               "vs total ref. (%)", "energy bal. (%)", "converged", "iterations", "wall (s)", "process (s)",
-               "status"], rows))
+            rows.append(
+                [
+                    label,
+                    mesh_name(mesh),
+                    sector,
+                    role,
+                    r["mesh"]["dofs"],
+                    fmt(f, ".6g"),
+                    fmt(None if e_mesh is None else 100 * e_mesh, "+.3f"),
+                    fmt(None if trunc is None or sector == FULL else 100 * trunc, "+.3f"),
+                    fmt(None if total is None else 100 * total, "+.3f"),
+                    fmt(100 * ro["energy_balance_error"], ".3f"),
+                    "yes" if r["converged"] else "NO",
+                    s["iterations"],
+                    fmt(s["wall_time_s"], ".1f"),
+                    fmt(r.get("process_s"), ".1f"),
+                    "ok",
+                ]
+            )
+    out(
+        table(
+            [
+                "scene",
+                "mesh",
+                "sector",
+                "role",
+                "DOFs",
+                "F_R (N)",
+                "vs mesh ref. (%)",
+                "vs full rev. same mesh (%)",
+                "vs total ref. (%)",
+                "energy bal. (%)",
+                "converged",
+                "iterations",
+                "wall (s)",
+                "process (s)",
+                "status",
+            ],
+            rows,
+        )
+    )
 
     # --- verdict per candidate -------------------------------------------------------------------
     out("\n## Candidates: max |error| over the scenes\n")
@@ -314,8 +428,11 @@ def main():
         for name, label, _ in scenes:
             r = runs[name][(mesh, sector)]
             e, against, total, _ = judged(name, mesh, sector)
-            ref_ok = (refs[name]["mesh_ref"] is not None if sector == DEFAULT_SECTOR
-                      else f_r(runs[name].get((mesh, FULL))) is not None)
+            ref_ok = (
+                refs[name]["mesh_ref"] is not None
+                if sector == DEFAULT_SECTOR
+                else f_r(runs[name].get((mesh, FULL))) is not None
+            )
             if not r["ok"]:
                 if ref_ok:
                     refused.append(f"{label} ({r['error_type']})")
@@ -332,30 +449,74 @@ def main():
         worst_t = max(tot) if tot else None
         passes = bool(prim) and worst[0] <= TOLERANCE and not refused and not unconverged
         passes_t = bool(tot) and worst_t[0] <= TOLERANCE and not refused and not unconverged
-        verdicts.append(dict(mesh=list(mesh), sector=sector, against=against.replace(mesh_name(mesh), "same mesh"),
-                             max_abs_error=worst and worst[1], worst_scene=worst and worst[2], passes=passes,
-                             max_abs_total_error=worst_t and worst_t[1], worst_total_scene=worst_t and worst_t[2],
-                             passes_total=passes_t, refused=refused, not_converged=unconverged,
-                             scenes_judged=len(prim), wall_sum_s=sum(walls), wall_max_s=max(walls, default=None),
-                             dofs=max(dofs, default=None)))
+        verdicts.append(
+            dict(
+                mesh=list(mesh),
+                sector=sector,
+                against=against.replace(mesh_name(mesh), "same mesh"),
+                max_abs_error=worst and worst[1],
+                worst_scene=worst and worst[2],
+                passes=passes,
+                max_abs_total_error=worst_t and worst_t[1],
+                worst_total_scene=worst_t and worst_t[2],
+                passes_total=passes_t,
+                refused=refused,
+                not_converged=unconverged,
+                scenes_judged=len(prim),
+                wall_sum_s=sum(walls),
+                wall_max_s=max(walls, default=None),
+                dofs=max(dofs, default=None),
+            )
+        )
     vrows = []
     for v in verdicts:
-        note = "; ".join(filter(None, [("refuses: " + ", ".join(v["refused"])) if v["refused"] else "",
-                                       ("not converged: " + ", ".join(v["not_converged"])) if v["not_converged"]
-                                       else ""]))
-        vrows.append([mesh_name(v["mesh"]), v["sector"] + (" (current default)" if (tuple(v["mesh"]), v["sector"]) ==
-                                                           (DEFAULT_MESH, DEFAULT_SECTOR) else ""),
-                      v["against"], v["scenes_judged"],
-                      fmt(None if v["max_abs_error"] is None else 100 * v["max_abs_error"], "+.3f")
-                      + (f" ({v['worst_scene']})" if v["worst_scene"] else ""),
-                      "**yes**" if v["passes"] else "**no**",
-                      fmt(None if v["max_abs_total_error"] is None else 100 * v["max_abs_total_error"], "+.3f")
-                      + (f" ({v['worst_total_scene']})" if v["worst_total_scene"] else ""),
-                      "yes" if v["passes_total"] else "no", fmt(v["dofs"], "d"), fmt(v["wall_sum_s"], ".1f"),
-                      fmt(v["wall_max_s"], ".1f"), note or "—"])
-    out(table(["mesh", "sector", "judged against", "scenes", "max |error| (%) (scene)", "within 1 % everywhere",
-               "max |error| vs total ref. (%) (scene)", "total within 1 % everywhere", "DOFs (max)",
-               "wall, sum over scenes (s)", "wall, max (s)", "notes"], vrows))
+        note = "; ".join(
+            filter(
+                None,
+                [
+                    ("refuses: " + ", ".join(v["refused"])) if v["refused"] else "",
+                    ("not converged: " + ", ".join(v["not_converged"])) if v["not_converged"] else "",
+                ],
+            )
+        )
+        vrows.append(
+            [
+                mesh_name(v["mesh"]),
+                v["sector"]
+                + (" (current default)" if (tuple(v["mesh"]), v["sector"]) == (DEFAULT_MESH, DEFAULT_SECTOR) else ""),
+                v["against"],
+                v["scenes_judged"],
+                fmt(None if v["max_abs_error"] is None else 100 * v["max_abs_error"], "+.3f")
+                + (f" ({v['worst_scene']})" if v["worst_scene"] else ""),
+                "**yes**" if v["passes"] else "**no**",
+                fmt(None if v["max_abs_total_error"] is None else 100 * v["max_abs_total_error"], "+.3f")
+                + (f" ({v['worst_total_scene']})" if v["worst_total_scene"] else ""),
+                "yes" if v["passes_total"] else "no",
+                fmt(v["dofs"], "d"),
+                fmt(v["wall_sum_s"], ".1f"),
+                fmt(v["wall_max_s"], ".1f"),
+                note or "—",
+            ]
+        )
+    out(
+        table(
+            [
+                "mesh",
+                "sector",
+                "judged against",
+                "scenes",
+                "max |error| (%) (scene)",
+                "within 1 % everywhere",
+                "max |error| vs total ref. (%) (scene)",
+                "total within 1 % everywhere",
+                "DOFs (max)",
+                "wall, sum over scenes (s)",
+                "wall, max (s)",
+                "notes",
+            ],
+            vrows,
+        )
+    )
 
     out("\n### Sector truncation: F_R against the full revolution on the same mesh\n")
     sector_verdicts, srows = {}, []
@@ -377,17 +538,44 @@ def main():
                 if e is not None:
                     errs.append((abs(e), e, label))
             worst = max(errs) if errs else None
-            v = dict(mesh=list(m), sector=sector, max_abs_truncation=worst and worst[1],
-                     worst_scene=worst and worst[2], refused=refused,
-                     passes=bool(errs) and worst[0] <= TOLERANCE and not refused,
-                     wall_sum_s=sum(walls), dofs=max(dofs, default=None))
+            v = dict(
+                mesh=list(m),
+                sector=sector,
+                max_abs_truncation=worst and worst[1],
+                worst_scene=worst and worst[2],
+                refused=refused,
+                passes=bool(errs) and worst[0] <= TOLERANCE and not refused,
+                wall_sum_s=sum(walls),
+                dofs=max(dofs, default=None),
+            )
             sector_verdicts[mesh_name(m)].append(v)
-            srows.append([mesh_name(m), sector, len(errs),
-                          fmt(None if worst is None else 100 * worst[1], "+.3f") + (f" ({worst[2]})" if worst else ""),
-                          "**yes**" if v["passes"] else "**no**", fmt(v["dofs"], "d"), fmt(v["wall_sum_s"], ".1f"),
-                          ("refuses: " + ", ".join(refused)) if refused else "—"])
-    out(table(["mesh", "sector", "scenes", "max |truncation| (%) (scene)", "within 1 % everywhere", "DOFs (max)",
-               "wall, sum over scenes (s)", "notes"], srows))
+            srows.append(
+                [
+                    mesh_name(m),
+                    sector,
+                    len(errs),
+                    fmt(None if worst is None else 100 * worst[1], "+.3f") + (f" ({worst[2]})" if worst else ""),
+                    "**yes**" if v["passes"] else "**no**",
+                    fmt(v["dofs"], "d"),
+                    fmt(v["wall_sum_s"], ".1f"),
+                    ("refuses: " + ", ".join(refused)) if refused else "—",
+                ]
+            )
+    out(
+        table(
+            [
+                "mesh",
+                "sector",
+                "scenes",
+                "max |truncation| (%) (scene)",
+                "within 1 % everywhere",
+                "DOFs (max)",
+                "wall, sum over scenes (s)",
+                "notes",
+            ],
+            srows,
+        )
+    )
 
     def cheapest(vs, key):
         vs = [v for v in vs if v[key]]
@@ -395,46 +583,81 @@ def main():
 
     out("")
     mesh_pass = cheapest([v for v in verdicts if v["sector"] == DEFAULT_SECTOR], "passes")
-    unc = [(refs[name].get("mesh_ref_uncertainty"), label) for name, label, _ in scenes
-           if refs[name].get("mesh_ref_uncertainty") is not None]
+    unc = [
+        (refs[name].get("mesh_ref_uncertainty"), label)
+        for name, label, _ in scenes
+        if refs[name].get("mesh_ref_uncertainty") is not None
+    ]
     worst_unc = max(unc) if unc else None
-    out(f"- **Cheapest passing mesh** (on ±π/3, against the mesh reference): "
-        + (f"{mesh_name(mesh_pass['mesh'])}, max |error| {100 * abs(mesh_pass['max_abs_error']):.3f} % "
-           f"({mesh_pass['worst_scene']}): a margin of {100 * (TOLERANCE - abs(mesh_pass['max_abs_error'])):.2f} "
-           "points of % to the 1 % bound"
-           + (f", against a reference uncertainty of up to {100 * worst_unc[0]:.3f} % ({worst_unc[1]})."
-              if worst_unc else ".") if mesh_pass else "none."))
+    out(
+        "- **Cheapest passing mesh** (on ±π/3, against the mesh reference): "
+        + (
+            f"{mesh_name(mesh_pass['mesh'])}, max |error| {100 * abs(mesh_pass['max_abs_error']):.3f} % "
+            f"({mesh_pass['worst_scene']}): a margin of {100 * (TOLERANCE - abs(mesh_pass['max_abs_error'])):.2f} "
+            "points of % to the 1 % bound"
+            + (
+                f", against a reference uncertainty of up to {100 * worst_unc[0]:.3f} % ({worst_unc[1]})."
+                if worst_unc
+                else "."
+            )
+            if mesh_pass
+            else "none."
+        )
+    )
     for m in sector_meshes:
         sec = sector_verdicts[mesh_name(m)]
         ok = [v for v in sec if v["passes"]]
         best = min(ok, key=lambda v: (v["wall_sum_s"], v["dofs"] or 0)) if ok else None
-        out(f"- **Cheapest passing sector on {mesh_name(m)}** (truncation against the full revolution on that mesh): "
-            + (f"{best['sector']}, max |truncation| {100 * abs(best['max_abs_truncation']):.3f} % "
-               f"({best['worst_scene']})." if best else "none."))
+        out(
+            f"- **Cheapest passing sector on {mesh_name(m)}** (truncation against the full revolution on that mesh): "
+            + (
+                f"{best['sector']}, max |truncation| {100 * abs(best['max_abs_truncation']):.3f} % "
+                f"({best['worst_scene']})."
+                if best
+                else "none."
+            )
+        )
     tot_pass = cheapest(verdicts, "passes_total")
-    out(f"- **Cheapest candidate within 1 % of the total reference** (mesh and sector together): "
-        + (f"{mesh_name(tot_pass['mesh'])} on {tot_pass['sector']}, max |error| "
-           f"{100 * abs(tot_pass['max_abs_total_error']):.3f} % ({tot_pass['worst_total_scene']})."
-           if tot_pass else "none."))
-    out("\nCost = the sum over the scenes of the solve's wall time (the runs are sequential and the machine is "
+    out(
+        "- **Cheapest candidate within 1 % of the total reference** (mesh and sector together): "
+        + (
+            f"{mesh_name(tot_pass['mesh'])} on {tot_pass['sector']}, max |error| "
+            f"{100 * abs(tot_pass['max_abs_total_error']):.3f} % ({tot_pass['worst_total_scene']})."
+            if tot_pass
+            else "none."
+        )
+    )
+    out(
+        "\nCost = the sum over the scenes of the solve's wall time (the runs are sequential and the machine is "
         "shared, so single times are noisy by some 10 %; DOFs are the exact measure of size). A sector candidate's "
         "error against the full revolution is its truncation alone; against the total reference it also carries "
-        "its mesh's error.")
+        "its mesh's error."
+    )
 
     elapsed = time.perf_counter() - started
-    out(f"\n_{cache.solved} solves now ({cache.machine_s:.0f} s of process time), {cache.reused} taken from the "
+    out(
+        f"\n_{cache.solved} solves now ({cache.machine_s:.0f} s of process time), {cache.reused} taken from the "
         f"cache ({cache.cached_machine_s:.0f} s when they were solved); {elapsed:.0f} s in all. Machine at the "
-        f"end: {machine_note()}._")
+        f"end: {machine_note()}._"
+    )
 
     emit("\n".join(lines))
     outdir.mkdir(parents=True, exist_ok=True)
     (outdir / f"{stem}.md").write_text("\n".join(lines) + "\n")
-    raw = {"skroll_head": head, "skroll_modified": dirty, "extra_overrides": args.extra, "tolerance": TOLERANCE,
-           "order_range": ORDER_RANGE,
-           "scenes": {name: {"label": label, "overrides": ov} for name, label, ov in scenes},
-           "references": refs, "candidates": verdicts, "sectors": sector_verdicts,
-           "runs": {name: [dict(runs[name][k], setting=setting_tag(*k)) for k in needed] for name, _, _ in scenes},
-           "process_time_s": {"now": cache.machine_s, "cached": cache.cached_machine_s}, "elapsed_s": elapsed}
+    raw = {
+        "skroll_head": head,
+        "skroll_modified": dirty,
+        "extra_overrides": args.extra,
+        "tolerance": TOLERANCE,
+        "order_range": ORDER_RANGE,
+        "scenes": {name: {"label": label, "overrides": ov} for name, label, ov in scenes},
+        "references": refs,
+        "candidates": verdicts,
+        "sectors": sector_verdicts,
+        "runs": {name: [dict(runs[name][k], setting=setting_tag(*k)) for k in needed] for name, _, _ in scenes},
+        "process_time_s": {"now": cache.machine_s, "cached": cache.cached_machine_s},
+        "elapsed_s": elapsed,
+    }
     (outdir / f"{stem}.json").write_text(json.dumps(raw, indent=1, default=float) + "\n")
     print(f"wrote {outdir / (stem + '.md')} and {stem}.json; per-run cache in {cache.dir}", file=sys.stderr)
 

@@ -19,23 +19,22 @@ fastest of --repeat runs (default 2); MKL (pardiso) and OpenBLAS use all cores u
 MKL_NUM_THREADS say otherwise, cholespy (simplicial CHOLMOD), SuperLU and
 pyamg run on one.
 """
+
 import argparse
 import os
 import time
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import (Basis, ElementHex1, ElementVector, FacetBasis, LinearForm,
-                   MeshHex, asm)
+from skfem import Basis, ElementHex1, ElementVector, FacetBasis, LinearForm, MeshHex, asm
 from skfem.models.elasticity import linear_elasticity
 
-from skroll.linsolve import (LinearSolveError, available_methods, linear_solver,
-                             rigid_body_modes)
+from skroll.linsolve import LinearSolveError, available_methods, linear_solver, rigid_body_modes
 
 R_INNER, R_OUTER, HALF_WIDTH = 272.8, 312.8, 78.0
 BULK, SHEAR = 108.0, 3.9
 CONTACT_PHI = 0.2
-KN = 2000.0                     # MPa/mm, for the method table
+KN = 2000.0  # MPa/mm, for the method table
 KN_SWEEP = (20.0, 200.0, 2000.0, 20000.0)
 RTOL = 1e-10
 
@@ -49,14 +48,15 @@ def ring_sector(n_r, n_phi, n_z):
     Returns the stiffness K, the penalty diagonal per unit kn, the fixed-DOF
     mask, the two load vectors and the Cartesian nodal coordinates (n, 3).
     """
-    mesh0 = MeshHex.init_tensor(np.linspace(R_INNER, R_OUTER, n_r + 1),
-                                np.linspace(-np.pi / 3, np.pi / 3, n_phi + 1),
-                                np.linspace(0.0, HALF_WIDTH, n_z + 1)).with_defaults()
+    mesh0 = MeshHex.init_tensor(
+        np.linspace(R_INNER, R_OUTER, n_r + 1),
+        np.linspace(-np.pi / 3, np.pi / 3, n_phi + 1),
+        np.linspace(0.0, HALF_WIDTH, n_z + 1),
+    ).with_defaults()
     # Boundaries are named in tensor coordinates before the mapping: 'left'
     # is the rim, 'bottom'/'top' the sector ends, 'front' the plane z = 0,
     # 'right' the tread surface.
-    mesh = mesh0.morphed(lambda p: p[0] * np.cos(p[1]),
-                         lambda p: p[0] * np.sin(p[1]), None)
+    mesh = mesh0.morphed(lambda p: p[0] * np.cos(p[1]), lambda p: p[0] * np.sin(p[1]), None)
     basis = Basis(mesh, ElementVector(ElementHex1()), intorder=3)
     K = asm(linear_elasticity(BULK - 2 * SHEAR / 3, SHEAR), basis).tocsr()
 
@@ -104,9 +104,13 @@ def measure(A, loads, method, modes, repeat):
         iterations = "/".join(map(str, solve.iterations)) or "-"
         del solve  # frees the factorization before the next one is built
     setup, first, second = np.min(times, axis=0)
-    return {"setup": setup, "solve": first, "resolve": second,
-            "iterations": iterations,
-            "residual": max(residual(A, loads[:, 0], x), residual(A, loads[:, 1], y))}
+    return {
+        "setup": setup,
+        "solve": first,
+        "resolve": second,
+        "iterations": iterations,
+        "residual": max(residual(A, loads[:, 0], x), residual(A, loads[:, 1], y)),
+    }
 
 
 def warm_up():
@@ -161,17 +165,22 @@ def main():
         if "error" in row:
             print(f"| {label} | {method} | failed: {row['error']} | | | | |")
         else:
-            print(f"| {label} | {method} | {row['setup']:.2f} | {row['solve']:.2f} "
-                  f"| {row['resolve']:.2f} | {row['iterations']} | {row['residual']:.1e} |")
+            print(
+                f"| {label} | {method} | {row['setup']:.2f} | {row['solve']:.2f} "
+                f"| {row['resolve']:.2f} | {row['iterations']} | {row['residual']:.1e} |"
+            )
 
-    print(f"\n### AMG-CG against the contact penalty (rtol = {RTOL:g}; "
-          "iterations first/re-solve)\n")
-    print("| mesh | kn [MPa/mm] | iterations, rigid-body modes | setup + solve [s] "
-          "| iterations, constant modes | setup + solve [s] |")
+    print(f"\n### AMG-CG against the contact penalty (rtol = {RTOL:g}; iterations first/re-solve)\n")
+    print(
+        "| mesh | kn [MPa/mm] | iterations, rigid-body modes | setup + solve [s] "
+        "| iterations, constant modes | setup + solve [s] |"
+    )
     print("|---|---:|---:|---:|---:|---:|")
     for label, kn, a, b in sweep:
-        print(f"| {label} | {kn:g} | {a['iterations']} | {a['setup'] + a['solve']:.2f} "
-              f"| {b['iterations']} | {b['setup'] + b['solve']:.2f} |")
+        print(
+            f"| {label} | {kn:g} | {a['iterations']} | {a['setup'] + a['solve']:.2f} "
+            f"| {b['iterations']} | {b['setup'] + b['solve']:.2f} |"
+        )
 
 
 if __name__ == "__main__":

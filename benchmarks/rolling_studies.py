@@ -16,8 +16,8 @@ benchmarks/results/rolling_studies.md.
 import argparse
 import json
 import math
-import statistics
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -46,8 +46,12 @@ EPSILON0 = [0.1, 0.03, 0.01, 0.003, 0.001]
 # ---------------------------------------------------------------------------
 
 # the workers import benchmarks/unit_cost.py
-WORKER_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
-    [os.path.dirname(os.path.abspath(__file__))] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
+WORKER_ENV = {
+    **os.environ,
+    "PYTHONPATH": os.pathsep.join(
+        [os.path.dirname(os.path.abspath(__file__))] + [p for p in [os.environ.get("PYTHONPATH")] if p]
+    ),
+}
 
 _WORKER = r"""
 import json, logging, math, sys, time
@@ -86,17 +90,30 @@ def run(overrides, mode="roll", timeout=None):
     """One solve in a fresh interpreter; returns the worker's dict (never raises)."""
     start = time.perf_counter()
     try:
-        proc = subprocess.run(env=WORKER_ENV, args=[sys.executable, "-c", _WORKER, mode, *overrides], capture_output=True,
-                              text=True, timeout=timeout)
+        proc = subprocess.run(
+            env=WORKER_ENV,
+            args=[sys.executable, "-c", _WORKER, mode, *overrides],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
     except subprocess.TimeoutExpired:
-        return {"ok": False, "error_type": "Timeout", "error": f"killed after {timeout:.0f} s",
-                "elapsed_s": time.perf_counter() - start}
+        return {
+            "ok": False,
+            "error_type": "Timeout",
+            "error": f"killed after {timeout:.0f} s",
+            "elapsed_s": time.perf_counter() - start,
+        }
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     if not lines:
         tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-        return {"ok": False, "error_type": f"exit {proc.returncode}", "error": tail,
-                "elapsed_s": time.perf_counter() - start}
-    res = json.loads(lines[-1][len("RESULT "):])
+        return {
+            "ok": False,
+            "error_type": f"exit {proc.returncode}",
+            "error": tail,
+            "elapsed_s": time.perf_counter() - start,
+        }
+    res = json.loads(lines[-1][len("RESULT ") :])
     res["process_s"] = time.perf_counter() - start
     return res
 
@@ -180,19 +197,53 @@ def study_ladder(quick, extra):
             out.append([label] + ["—"] * 13 + [short_error(r, 60)])
             continue
         ro, s = r["rolling"], r["solver"]
-        out.append([label, r["mesh"]["dofs"], fmt(ro["rolling_resistance_N"], ".5g"),
-                    fmt(ro["rolling_resistance_drum_N"], ".5g"), fmt(ro["energy_out_N"], ".3g"),
-                    fmt(100 * (ro["rolling_resistance_N"] + ro["energy_out_N"] - ro["rolling_resistance_drum_N"])
-                        / ro["rolling_resistance_N"], "+.3f"),
-                    fmt(r["approach_mm"], ".5f"), s["iterations"], s["linear_solves"], s["factorizations"],
-                    fmt(s["wall_time_s"], ".1f"), fmt(s["peak_memory_mb"], ".0f"),
-                    fmt(100 * (ro["rolling_resistance_N"] / finest - 1), "+.3f"),
-                    fmt(ro["slip_mm_per_rad"], ".5g"), "converged" if r["converged"] else "NOT converged"])
+        out.append(
+            [
+                label,
+                r["mesh"]["dofs"],
+                fmt(ro["rolling_resistance_N"], ".5g"),
+                fmt(ro["rolling_resistance_drum_N"], ".5g"),
+                fmt(ro["energy_out_N"], ".3g"),
+                fmt(
+                    100
+                    * (ro["rolling_resistance_N"] + ro["energy_out_N"] - ro["rolling_resistance_drum_N"])
+                    / ro["rolling_resistance_N"],
+                    "+.3f",
+                ),
+                fmt(r["approach_mm"], ".5f"),
+                s["iterations"],
+                s["linear_solves"],
+                s["factorizations"],
+                fmt(s["wall_time_s"], ".1f"),
+                fmt(s["peak_memory_mb"], ".0f"),
+                fmt(100 * (ro["rolling_resistance_N"] / finest - 1), "+.3f"),
+                fmt(ro["slip_mm_per_rad"], ".5g"),
+                "converged" if r["converged"] else "NOT converged",
+            ]
+        )
     emit("### ladder: mesh ladder of the default scene\n")
-    emit(table(["n_fine × n_radial × n_axial", "dofs", "F_R (N)", "F_R,drum (N)", "E_out (N)",
+    emit(
+        table(
+            [
+                "n_fine × n_radial × n_axial",
+                "dofs",
+                "F_R (N)",
+                "F_R,drum (N)",
+                "E_out (N)",
                 "energy residual (F_R + E_out − F_R,drum)/F_R (%)",
-                "u0 (mm)", "iterations", "linear solves", "factorizations", "wall (s)", "peak mem (MB)",
-                "F_R − finest (%)", "slip (mm/rad)", "status"], out))
+                "u0 (mm)",
+                "iterations",
+                "linear solves",
+                "factorizations",
+                "wall (s)",
+                "peak mem (MB)",
+                "F_R − finest (%)",
+                "slip (mm/rad)",
+                "status",
+            ],
+            out,
+        )
+    )
     if len(good) >= 3:
         (m1, r1), (m2, r2), (m3, r3) = good[-3:]
         h = [1.0 / m[0] for m in (m1, m2, m3)]
@@ -200,23 +251,35 @@ def study_ladder(quick, extra):
         p, f_inf = richardson(h, f)
         names = ", ".join(str(m[0]) for m in (m1, m2, m3))
         if p is None:
-            emit(f"\nRichardson from n_fine = {names}: F_R = {f[0]:.5g}, {f[1]:.5g}, {f[2]:.5g} N does not "
-                 "converge monotonically; no extrapolation.")
+            emit(
+                f"\nRichardson from n_fine = {names}: F_R = {f[0]:.5g}, {f[1]:.5g}, {f[2]:.5g} N does not "
+                "converge monotonically; no extrapolation."
+            )
         else:
-            emit(f"\nRichardson from n_fine = {names} (h ∝ 1/n_fine): observed order p = {p:.2f}, "
-                 f"F_R,∞ = {f_inf:.5g} N.")
-            emit("\n" + table(["mesh", "F_R − F_R,∞ (%)"],
-                              [[" × ".join(map(str, m)), fmt(100 * (r["rolling"]["rolling_resistance_N"] / f_inf - 1),
-                                                             "+.3f")] for m, r in good]))
+            emit(
+                f"\nRichardson from n_fine = {names} (h ∝ 1/n_fine): observed order p = {p:.2f}, F_R,∞ = {f_inf:.5g} N."
+            )
+            emit(
+                "\n"
+                + table(
+                    ["mesh", "F_R − F_R,∞ (%)"],
+                    [
+                        [" × ".join(map(str, m)), fmt(100 * (r["rolling"]["rolling_resistance_N"] / f_inf - 1), "+.3f")]
+                        for m, r in good
+                    ],
+                )
+            )
         fd = [r["rolling"]["rolling_resistance_drum_N"] for r in (r1, r2, r3)]
         pd, fd_inf = richardson(h, fd)
         if pd is None:
             emit(f"\nF_R,drum = {fd[0]:.5g}, {fd[1]:.5g}, {fd[2]:.5g} N on the same meshes: not monotone.")
         else:
-            emit(f"\nF_R,drum on the same meshes: observed order {pd:.2f}, F_R,drum,∞ = {fd_inf:.5g} N; "
-                 f"extrapolated balance (F_R,∞ + E_out − F_R,drum,∞)/F_R,∞ = "
-                 f"{100 * ((f_inf if p is not None else f[2]) + r3['rolling']['energy_out_N'] - fd_inf) / f[2]:+.3f} %"
-                 f"{'' if p is not None else ' (F_R of the finest mesh)'}.")
+            emit(
+                f"\nF_R,drum on the same meshes: observed order {pd:.2f}, F_R,drum,∞ = {fd_inf:.5g} N; "
+                f"extrapolated balance (F_R,∞ + E_out − F_R,drum,∞)/F_R,∞ = "
+                f"{100 * ((f_inf if p is not None else f[2]) + r3['rolling']['energy_out_N'] - fd_inf) / f[2]:+.3f} %"
+                f"{'' if p is not None else ' (F_R of the finest mesh)'}."
+            )
         eb = [r["rolling"]["energy_balance_error"] for r in (r1, r2, r3)]
         if all(e > 0 for e in eb) and eb[0] > eb[1] > eb[2]:
             pe = math.log(eb[1] / eb[2]) / math.log(h[1] / h[2])
@@ -236,9 +299,17 @@ def study_epsilon0(quick, extra):
             out.append([eps, short_error(r), "—", "—", "—", "—", fmt(r["elapsed_s"], ".1f")])
             continue
         ro, s = r["rolling"], r["solver"]
-        out.append([eps, fmt(ro["coefficient"], ".5f"), fmt(ro["rolling_resistance_N"], ".5g"), s["iterations"],
-                    fmt(ro["max_step_stiffness"], ".3g"), fmt(100 * ro["energy_balance_error"], ".3f"),
-                    fmt(s["wall_time_s"], ".1f")])
+        out.append(
+            [
+                eps,
+                fmt(ro["coefficient"], ".5f"),
+                fmt(ro["rolling_resistance_N"], ".5g"),
+                s["iterations"],
+                fmt(ro["max_step_stiffness"], ".3g"),
+                fmt(100 * ro["energy_balance_error"], ".3f"),
+                fmt(s["wall_time_s"], ".1f"),
+            ]
+        )
     emit(f"### epsilon0: rubber.epsilon0 on mesh {mesh}\n")
     emit(table(["ε0", "F_R/F1", "F_R (N)", "iterations", "max h·λ", "energy residual (%)", "wall (s)"], out))
 
@@ -260,18 +331,31 @@ def study_hard(quick, extra):
             continue
         ro, s = r["rolling"], r["solver"]
         status = "converged" if r["converged"] else "NOT converged"
-        out.append([name, status, s["iterations"], fmt(ro["rolling_resistance_N"], ".5g"),
-                    fmt(ro["coefficient"], ".5f"), fmt(100 * ro["energy_balance_error"], ".3f"),
-                    fmt(ro["max_step_stiffness"], ".3g"), fmt(s["wall_time_s"], ".1f")])
+        out.append(
+            [
+                name,
+                status,
+                s["iterations"],
+                fmt(ro["rolling_resistance_N"], ".5g"),
+                fmt(ro["coefficient"], ".5f"),
+                fmt(100 * ro["energy_balance_error"], ".3f"),
+                fmt(ro["max_step_stiffness"], ".3g"),
+                fmt(s["wall_time_s"], ".1f"),
+            ]
+        )
     emit(f"### hard: hard cases on mesh {mesh} (implicit integrator)\n")
-    emit(table(["case", "status", "iterations", "F_R (N)", "F_R/F1", "energy residual (%)", "max h·λ",
-                "wall (s)"], out))
+    emit(
+        table(["case", "status", "iterations", "F_R (N)", "F_R/F1", "energy residual (%)", "max h·λ", "wall (s)"], out)
+    )
 
 
 def study_integrators(quick, extra):
     """rk4 (the paper's) against the implicit ESDIRK4 default."""
-    cases = [("default", DEFAULT_MESH, []), ("coarse", COARSE_MESH, []),
-             ("default, ε0 = 1e-3", DEFAULT_MESH, ["rubber.epsilon0=1e-3"])]
+    cases = [
+        ("default", DEFAULT_MESH, []),
+        ("coarse", COARSE_MESH, []),
+        ("default, ε0 = 1e-3", DEFAULT_MESH, ["rubber.epsilon0=1e-3"]),
+    ]
     if quick:
         cases = [("coarse", COARSE_MESH, []), ("coarse, ε0 = 1e-3", COARSE_MESH, ["rubber.epsilon0=1e-3"])]
     out = []
@@ -288,14 +372,40 @@ def study_integrators(quick, extra):
             if integ == "implicit":
                 ref = f
             dev = fmt(100 * (f / ref - 1), "+.3f") if ref else "—"
-            out.append([label, integ, "converged" if r["converged"] else "NOT converged", fmt(f, ".5g"), dev,
-                        fmt(ro["rk4_stability_exceeded"]), fmt(ro["max_step_stiffness"], ".3g"),
-                        fmt(s["timing"]["row_integration_s"], ".2f"), fmt(s["wall_time_s"], ".1f")])
+            out.append(
+                [
+                    label,
+                    integ,
+                    "converged" if r["converged"] else "NOT converged",
+                    fmt(f, ".5g"),
+                    dev,
+                    fmt(ro["rk4_stability_exceeded"]),
+                    fmt(ro["max_step_stiffness"], ".3g"),
+                    fmt(s["timing"]["row_integration_s"], ".2f"),
+                    fmt(s["wall_time_s"], ".1f"),
+                ]
+            )
     emit("### integrators: rk4 against implicit (ESDIRK4)\n")
-    emit(table(["case", "integrator", "status", "F_R (N)", "vs implicit (%)", "rk4 stability exceeded",
-                "max h·λ", "row integration (s)", "total (s)"], out))
-    emit("\n(rk4 stability exceeded is max h·λ > 2.785 on the final iterate; the implicit integrator "
-         "reports it too, as what an rk4 march on the same steps would meet.)")
+    emit(
+        table(
+            [
+                "case",
+                "integrator",
+                "status",
+                "F_R (N)",
+                "vs implicit (%)",
+                "rk4 stability exceeded",
+                "max h·λ",
+                "row integration (s)",
+                "total (s)",
+            ],
+            out,
+        )
+    )
+    emit(
+        "\n(rk4 stability exceeded is max h·λ > 2.785 on the final iterate; the implicit integrator "
+        "reports it too, as what an rk4 march on the same steps would meet.)"
+    )
 
 
 def study_timing(quick, extra):
@@ -314,38 +424,63 @@ def study_timing(quick, extra):
         emit(f"failed: {short_error(r) if not r['ok'] else short_error(b)}")
         return
     t, s = r["solver"]["timing"], r["solver"]
-    parts = [("stiffness assembly", t["assembly_s"]), ("rolling operators (gradients, contact pattern)", t["operators_s"]),
-             ("factorizations (setup)", t["setup_s"]), ("linear solves", t["solve_s"]),
-             ("row integration", t["row_integration_s"])]
+    parts = [
+        ("stiffness assembly", t["assembly_s"]),
+        ("rolling operators (gradients, contact pattern)", t["operators_s"]),
+        ("factorizations (setup)", t["setup_s"]),
+        ("linear solves", t["solve_s"]),
+        ("row integration", t["row_integration_s"]),
+    ]
     other = t["total_s"] - sum(v for _, v in parts)
     parts.append(("other (mesh, contact, Anderson, diagnostics)", other))
     rows = [[k, fmt(v, ".3f"), fmt(100 * v / t["total_s"], ".1f")] for k, v in parts]
     rows.append(["**total**", fmt(t["total_s"], ".3f"), "100"])
     emit(table(["part", "time (s)", "share (%)"], rows))
     unit = b["assembly_s"] + b["factorization_s"] + b["solve_s"]
-    emit(f"\n{s['iterations']} iterations, {s['factorizations']} factorizations, {s['linear_solves']} linear "
-         f"solves (right-hand sides), {r['mesh']['dofs']} dofs.")
-    emit("\n" + table(["linear baseline (same mesh, fresh process)", "time (s)"], [
-        ["discretize (mesh, bases, contact operators)", fmt(b["discretize_s"], ".3f")],
-        ["one stiffness assembly", fmt(b["assembly_s"], ".3f")],
-        [f"one factorization ({b['method']})", fmt(b["factorization_s"], ".3f")],
-        ["one solve (1 right-hand side)", fmt(b["solve_s"], ".3f")],
-        ["assembly + factorization + solve", fmt(unit, ".3f")]]))
-    emit(f"\nRatio rolling solve / (assembly + factorization + solve) = {t['total_s'] / unit:.2f}"
-         f" (the rolling total includes its own discretization; without it: "
-         f"{(t['total_s'] - b['discretize_s']) / unit:.2f}).")
+    emit(
+        f"\n{s['iterations']} iterations, {s['factorizations']} factorizations, {s['linear_solves']} linear "
+        f"solves (right-hand sides), {r['mesh']['dofs']} dofs."
+    )
+    emit(
+        "\n"
+        + table(
+            ["linear baseline (same mesh, fresh process)", "time (s)"],
+            [
+                ["discretize (mesh, bases, contact operators)", fmt(b["discretize_s"], ".3f")],
+                ["one stiffness assembly", fmt(b["assembly_s"], ".3f")],
+                [f"one factorization ({b['method']})", fmt(b["factorization_s"], ".3f")],
+                ["one solve (1 right-hand side)", fmt(b["solve_s"], ".3f")],
+                ["assembly + factorization + solve", fmt(unit, ".3f")],
+            ],
+        )
+    )
+    emit(
+        f"\nRatio rolling solve / (assembly + factorization + solve) = {t['total_s'] / unit:.2f}"
+        f" (the rolling total includes its own discretization; without it: "
+        f"{(t['total_s'] - b['discretize_s']) / unit:.2f})."
+    )
     totals = sorted(x["solver"]["timing"]["total_s"] for x in rs if x["ok"])
     units = sorted(x["assembly_s"] + x["factorization_s"] + x["solve_s"] for x in bs if x["ok"])
-    pairs = [x["solver"]["timing"]["total_s"] / (y["assembly_s"] + y["factorization_s"] + y["solve_s"])
-             for x, y in zip(rs, bs) if x["ok"] and y["ok"]]
-    emit(f"\nOver the {len(pairs)} alternating pairs: rolling {fmt(totals[0], '.3f')}–{fmt(totals[-1], '.3f')} s "
-         f"(median {fmt(statistics.median(totals), '.3f')}), baseline {fmt(units[0], '.3f')}–{fmt(units[-1], '.3f')} s "
-         f"(median {fmt(statistics.median(units), '.3f')}); ratio of medians "
-         f"{statistics.median(totals) / statistics.median(units):.2f}, per pair {min(pairs):.2f}–{max(pairs):.2f}.")
+    pairs = [
+        x["solver"]["timing"]["total_s"] / (y["assembly_s"] + y["factorization_s"] + y["solve_s"])
+        for x, y in zip(rs, bs)
+        if x["ok"] and y["ok"]
+    ]
+    emit(
+        f"\nOver the {len(pairs)} alternating pairs: rolling {fmt(totals[0], '.3f')}–{fmt(totals[-1], '.3f')} s "
+        f"(median {fmt(statistics.median(totals), '.3f')}), baseline {fmt(units[0], '.3f')}–{fmt(units[-1], '.3f')} s "
+        f"(median {fmt(statistics.median(units), '.3f')}); ratio of medians "
+        f"{statistics.median(totals) / statistics.median(units):.2f}, per pair {min(pairs):.2f}–{max(pairs):.2f}."
+    )
 
 
-STUDIES = {"ladder": study_ladder, "epsilon0": study_epsilon0, "hard": study_hard,
-           "integrators": study_integrators, "timing": study_timing}
+STUDIES = {
+    "ladder": study_ladder,
+    "epsilon0": study_epsilon0,
+    "hard": study_hard,
+    "integrators": study_integrators,
+    "timing": study_timing,
+}
 
 
 def main():

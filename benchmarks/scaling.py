@@ -40,12 +40,12 @@ from speed_vs_error import git_head, machine_note  # noqa: E402
 
 #: (n_fine, n_radial, n_axial) = factor × (24, 4, 3), rounded; DOFs of the half model in the comment
 RUNGS = [
-    (40, 7, 5),     # ×1.67, 10,224
-    (48, 8, 6),     # ×2,    15,309 (the default mesh)
-    (60, 10, 7),    # ×2.5,  25,080
-    (72, 12, 9),    # ×3,    43,290
-    (84, 14, 10),   # ×3.5,  61,875
-    (96, 16, 12),   # ×4,    92,157
+    (40, 7, 5),  # ×1.67, 10,224
+    (48, 8, 6),  # ×2,    15,309 (the default mesh)
+    (60, 10, 7),  # ×2.5,  25,080
+    (72, 12, 9),  # ×3,    43,290
+    (84, 14, 10),  # ×3.5,  61,875
+    (96, 16, 12),  # ×4,    92,157
     (108, 18, 13),  # ×4.5, 120,498
     (120, 20, 15),  # ×5,   166,320
     (144, 24, 18),  # ×6,   272,175
@@ -58,8 +58,12 @@ MEMORY_CAP_MB = 24 * 1024.0
 DEFAULT_BUDGET_S = 1500.0
 
 # the workers import benchmarks/unit_cost.py
-WORKER_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
-    [os.path.dirname(os.path.abspath(__file__))] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
+WORKER_ENV = {
+    **os.environ,
+    "PYTHONPATH": os.pathsep.join(
+        [os.path.dirname(os.path.abspath(__file__))] + [p for p in [os.environ.get("PYTHONPATH")] if p]
+    ),
+}
 
 _WORKER = r"""
 import json, logging, sys, time
@@ -102,8 +106,13 @@ def run_rung(mesh, extra, timeout):
     start = time.perf_counter()
     timed_out = False
     try:
-        proc = subprocess.run(env=WORKER_ENV, args=[sys.executable, "-c", _WORKER, *mesh_overrides(mesh), *extra],
-                              capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run(
+            env=WORKER_ENV,
+            args=[sys.executable, "-c", _WORKER, *mesh_overrides(mesh), *extra],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         stdout, stderr = proc.stdout, proc.stderr
     except subprocess.TimeoutExpired as exc:
         timed_out = True
@@ -113,13 +122,18 @@ def run_rung(mesh, extra, timeout):
     for line in stdout.splitlines():
         for tag in ("ROLLING", "BASE"):
             if line.startswith(tag + " "):
-                found[tag] = json.loads(line[len(tag) + 1:])
+                found[tag] = json.loads(line[len(tag) + 1 :])
     elapsed = time.perf_counter() - start
-    roll = found.get("ROLLING") or {"ok": False, "error_type": "Timeout" if timed_out else "no output",
-                                    "error": f"killed after {timeout:.0f} s" if timed_out
-                                    else (stderr.strip().splitlines() or ["?"])[-1]}
-    base = found.get("BASE") or {"ok": False, "error_type": "Timeout" if timed_out else "no output",
-                                 "error": "baseline not reached"}
+    roll = found.get("ROLLING") or {
+        "ok": False,
+        "error_type": "Timeout" if timed_out else "no output",
+        "error": f"killed after {timeout:.0f} s" if timed_out else (stderr.strip().splitlines() or ["?"])[-1],
+    }
+    base = found.get("BASE") or {
+        "ok": False,
+        "error_type": "Timeout" if timed_out else "no output",
+        "error": "baseline not reached",
+    }
     return {"mesh": mesh, "rolling": roll, "base": base, "process_s": elapsed}
 
 
@@ -141,21 +155,23 @@ def exponents(dofs, values):
     if len(pts) < 2:
         return None, None
     overall = fit(*zip(*pts))[0]
-    top = pts[-max(2, math.ceil(len(pts) / 2)):]
+    top = pts[-max(2, math.ceil(len(pts) / 2)) :]
     return overall, fit(*zip(*top))[0]
 
 
 def dofs_of(mesh, extra):
     """DOFs of a rung without solving (mesh only; cheap)."""
-    code = ("import sys; from skroll.scene import load_scene; from skroll.mesh import build_mesh; "
-            "print(build_mesh(load_scene(overrides=sys.argv[1:])).fixed.size)")
-    proc = subprocess.run(env=WORKER_ENV, args=[sys.executable, "-c", code, *mesh_overrides(mesh), *extra], capture_output=True,
-                          text=True)
+    code = (
+        "import sys; from skroll.scene import load_scene; from skroll.mesh import build_mesh; "
+        "print(build_mesh(load_scene(overrides=sys.argv[1:])).fixed.size)"
+    )
+    proc = subprocess.run(
+        env=WORKER_ENV, args=[sys.executable, "-c", code, *mesh_overrides(mesh), *extra], capture_output=True, text=True
+    )
     try:
         return int(proc.stdout.strip().splitlines()[-1])
     except (ValueError, IndexError):
         return None
-
 
 
 def _log_log(ax, ylabel, title, legend_size):
@@ -168,15 +184,24 @@ def _log_log(ax, ylabel, title, legend_size):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=legend_size)
 
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="three coarse rungs (smoke test)")
-    parser.add_argument("--budget", type=float, default=DEFAULT_BUDGET_S,
-                        help=f"total time budget in s (default {DEFAULT_BUDGET_S:.0f})")
+    parser.add_argument(
+        "--budget",
+        type=float,
+        default=DEFAULT_BUDGET_S,
+        help=f"total time budget in s (default {DEFAULT_BUDGET_S:.0f})",
+    )
     parser.add_argument("--cap", type=float, default=RUN_CAP_S, help="per-run cap in s (default 600)")
     parser.add_argument("--set", dest="extra", action="append", default=[], metavar="SECTION.KEY=VALUE")
-    parser.add_argument("--out", default=None, help="directory of scaling.md and scaling.png (default "
-                        "benchmarks/results, or the temporary directory with --quick)")
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="directory of scaling.md and scaling.png (default "
+        "benchmarks/results, or the temporary directory with --quick)",
+    )
     args = parser.parse_args()
     rungs = QUICK_RUNGS if args.quick else RUNGS
     started = time.perf_counter()
@@ -207,22 +232,34 @@ def main():
         elif pred_t is not None and pred_t > left:
             why = f"predicted {pred_t:.0f} s > the {max(left, 0):.0f} s left of the {args.budget:.0f} s budget"
         if why:
-            dropped.extend((m, dofs_of(m, args.extra) if m is not mesh else nd, why if m is mesh else
-                            "larger than a dropped rung") for m in rungs[i:])
+            dropped.extend(
+                (m, dofs_of(m, args.extra) if m is not mesh else nd, why if m is mesh else "larger than a dropped rung")
+                for m in rungs[i:]
+            )
             print(f"  dropping {mesh} ({nd} DOFs) and larger: {why}", file=sys.stderr, flush=True)
             break
-        print(f"  running {mesh} ({nd} DOFs)"
-              + (f", predicted {pred_t:.0f} s, {pred_m:.0f} MB" if pred_t else ""), file=sys.stderr, flush=True)
+        print(
+            f"  running {mesh} ({nd} DOFs)" + (f", predicted {pred_t:.0f} s, {pred_m:.0f} MB" if pred_t else ""),
+            file=sys.stderr,
+            flush=True,
+        )
         res = run_rung(mesh, args.extra, min(args.cap, max(left, 60.0)))
         res["dofs_predicted"] = nd
         results.append(res)
         ro = res["rolling"]
-        print(f"    {res['process_s']:.1f} s: " + (f"rolling {ro['solver']['wall_time_s']:.1f} s, "
-              f"{ro['peak_memory_mb']:.0f} MB" if ro["ok"] else short_error(ro)), file=sys.stderr, flush=True)
+        print(
+            f"    {res['process_s']:.1f} s: "
+            + (
+                f"rolling {ro['solver']['wall_time_s']:.1f} s, {ro['peak_memory_mb']:.0f} MB"
+                if ro["ok"]
+                else short_error(ro)
+            ),
+            file=sys.stderr,
+            flush=True,
+        )
         if not ro["ok"]:
-            rest = rungs[i + 1:]
-            dropped.extend((m, dofs_of(m, args.extra), f"not run: {mesh} failed ({ro['error_type']})")
-                           for m in rest)
+            rest = rungs[i + 1 :]
+            dropped.extend((m, dofs_of(m, args.extra), f"not run: {mesh} failed ({ro['error_type']})") for m in rest)
             break
     report(args, results, dropped, started, machine_before)
 
@@ -235,15 +272,19 @@ def report(args, results, dropped, started, machine_before):
         lines.append(text)
 
     out(f"# Scaling of the rolling solve{' (quick)' if args.quick else ''}\n")
-    out(f"<!-- Output of `python benchmarks/scaling.py{' --quick' if args.quick else ''}"
+    out(
+        f"<!-- Output of `python benchmarks/scaling.py{' --quick' if args.quick else ''}"
         f"{''.join(' --set ' + e for e in args.extra)}` (budget {args.budget:.0f} s, cap {args.cap:.0f} s per run); "
         f"skroll at {git_head()} (the working tree may have differed: other engineers edit skroll/ "
-        f"concurrently). Machine: {machine_before}. -->\n")
-    out("Paper's scene, default solver settings (`solver.linear = auto`), mesh (n_fine, n_radial, n_axial) "
+        f"concurrently). Machine: {machine_before}. -->\n"
+    )
+    out(
+        "Paper's scene, default solver settings (`solver.linear = auto`), mesh (n_fine, n_radial, n_axial) "
         "scaled together. One fresh subprocess per rung, sequential: the rolling solve first, then on the "
         "same mesh one stiffness assembly K(G + G*) plus the contact penalty, one factorization and one solve "
         "(the *unit*). Rolling wall = the solve's `wall_time_s` (its discretization included); peak memory = "
-        "ru_maxrss of the process at the end of the rolling solve.\n")
+        "ru_maxrss of the process at the end of the rolling solve.\n"
+    )
     ok = [r for r in results if r["rolling"]["ok"]]
     rows = []
     for r in results:
@@ -253,26 +294,65 @@ def report(args, results, dropped, started, machine_before):
             rows.append([label, fmt(r.get("dofs_predicted"), ",")] + ["—"] * 13 + [short_error(ro, 50)])
             continue
         s, t = ro["solver"], ro["solver"]["timing"]
-        other = t["total_s"] - sum(t[k] for k in ("assembly_s", "operators_s", "setup_s", "solve_s",
-                                                   "row_integration_s"))
+        other = t["total_s"] - sum(
+            t[k] for k in ("assembly_s", "operators_s", "setup_s", "solve_s", "row_integration_s")
+        )
         unit = b["assembly_s"] + b["factorization_s"] + b["solve_s"] if b["ok"] else None
-        rows.append([label, f"{ro['dofs']:,}", fmt(ro["F_R"], ".5g"), fmt(s["wall_time_s"], ".1f"), fmt(ro["peak_memory_mb"], ".0f"),
-                     f"{s['iterations']} / {s['factorizations']} / {s['linear_solves']}",
-                     fmt(t["assembly_s"] + t["operators_s"], ".2f"), fmt(t["setup_s"], ".2f"),
-                     fmt(t["solve_s"], ".2f"), fmt(t["row_integration_s"], ".2f"), fmt(other, ".2f"),
-                     b.get("method", "—"),
-                     fmt(b.get("assembly_s"), ".2f") + " + " + fmt(b.get("factorization_s"), ".2f") + " + "
-                     + fmt(b.get("solve_s"), ".3f") + " = " + fmt(unit, ".2f"),
-                     fmt(None if unit is None else s["wall_time_s"] / unit, ".1f"),
-                     fmt(None if unit is None else (s["wall_time_s"] - b["discretize_s"]) / unit, ".1f"),
-                     "converged" if ro["converged"] else "NOT converged"])
-    out(table(["mesh", "DOFs", "F_R (N)", "rolling wall (s)", "peak mem (MB)", "iterations / factorizations / RHS",
-               "assembly + strain op (s)", "factorizations (s)", "solves (s)", "row integration (s)",
-               "other (s)", "linear solver", "unit: assembly + factorization + solve (s)",
-               "rolling / unit", "(rolling − discretize) / unit", "status"], rows))
+        rows.append(
+            [
+                label,
+                f"{ro['dofs']:,}",
+                fmt(ro["F_R"], ".5g"),
+                fmt(s["wall_time_s"], ".1f"),
+                fmt(ro["peak_memory_mb"], ".0f"),
+                f"{s['iterations']} / {s['factorizations']} / {s['linear_solves']}",
+                fmt(t["assembly_s"] + t["operators_s"], ".2f"),
+                fmt(t["setup_s"], ".2f"),
+                fmt(t["solve_s"], ".2f"),
+                fmt(t["row_integration_s"], ".2f"),
+                fmt(other, ".2f"),
+                b.get("method", "—"),
+                fmt(b.get("assembly_s"), ".2f")
+                + " + "
+                + fmt(b.get("factorization_s"), ".2f")
+                + " + "
+                + fmt(b.get("solve_s"), ".3f")
+                + " = "
+                + fmt(unit, ".2f"),
+                fmt(None if unit is None else s["wall_time_s"] / unit, ".1f"),
+                fmt(None if unit is None else (s["wall_time_s"] - b["discretize_s"]) / unit, ".1f"),
+                "converged" if ro["converged"] else "NOT converged",
+            ]
+        )
+    out(
+        table(
+            [
+                "mesh",
+                "DOFs",
+                "F_R (N)",
+                "rolling wall (s)",
+                "peak mem (MB)",
+                "iterations / factorizations / RHS",
+                "assembly + strain op (s)",
+                "factorizations (s)",
+                "solves (s)",
+                "row integration (s)",
+                "other (s)",
+                "linear solver",
+                "unit: assembly + factorization + solve (s)",
+                "rolling / unit",
+                "(rolling − discretize) / unit",
+                "status",
+            ],
+            rows,
+        )
+    )
     if dropped:
-        out("\nDropped rungs (largest first to go): " + "; ".join(
-            f"{' × '.join(map(str, m))} ({fmt(d, ',')} DOFs): {why}" for m, d, why in dropped) + ".")
+        out(
+            "\nDropped rungs (largest first to go): "
+            + "; ".join(f"{' × '.join(map(str, m))} ({fmt(d, ',')} DOFs): {why}" for m, d, why in dropped)
+            + "."
+        )
     failed = [r for r in results if not r["rolling"]["ok"]]
     for r in failed:
         out(f"\nRung {r['mesh']} failed: {short_error(r['rolling'], 200)}.")
@@ -288,9 +368,15 @@ def report(args, results, dropped, started, machine_before):
             ("  linear solves (RHS)", tim("solve_s")),
             ("  row integration", tim("row_integration_s")),
             ("  assembly + rolling operators", [a + b for a, b in zip(tim("assembly_s"), tim("operators_s"))]),
-            ("unit: assembly + factorization + solve",
-             [r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"]
-              if r["base"]["ok"] else None for r in ok]),
+            (
+                "unit: assembly + factorization + solve",
+                [
+                    r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"]
+                    if r["base"]["ok"]
+                    else None
+                    for r in ok
+                ],
+            ),
             ("  one factorization", [r["base"].get("factorization_s") for r in ok]),
             ("  one assembly", [r["base"].get("assembly_s") for r in ok]),
         ]
@@ -300,30 +386,48 @@ def report(args, results, dropped, started, machine_before):
             fits[name.strip()] = (o, top)
             frows.append([name, fmt(o, ".2f"), fmt(top, ".2f")])
         ntop = max(2, math.ceil(len(ok) / 2))
-        out(f"\n### fitted exponents (value ∝ DOFs^k, least squares on logs; top half = the {ntop} largest rungs, "
-            f"{ok[-ntop]['rolling']['dofs']:,}–{ok[-1]['rolling']['dofs']:,} DOFs)\n")
+        out(
+            f"\n### fitted exponents (value ∝ DOFs^k, least squares on logs; top half = the {ntop} largest rungs, "
+            f"{ok[-ntop]['rolling']['dofs']:,}–{ok[-1]['rolling']['dofs']:,} DOFs)\n"
+        )
         out(table(["quantity", f"k, all {len(ok)} rungs", "k, top half"], frows))
         k_all, k_top = fits["rolling solve (wall)"]
-        ratios = [r["rolling"]["solver"]["wall_time_s"]
-                  / (r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"])
-                  for r in ok if r["base"]["ok"]]
-        out(f"\nTargets: cost no faster than DOFs^1.3 — the rolling solve grows as DOFs^{k_all:.2f} overall and "
+        ratios = [
+            r["rolling"]["solver"]["wall_time_s"]
+            / (r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"])
+            for r in ok
+            if r["base"]["ok"]
+        ]
+        out(
+            f"\nTargets: cost no faster than DOFs^1.3 — the rolling solve grows as DOFs^{k_all:.2f} overall and "
             f"DOFs^{k_top:.2f} over the top half: **{'met' if max(k_all, k_top) <= 1.3 else 'missed'}**. "
             f"Rolling solve ≤ 3× the unit — the ratio is {min(ratios):.1f}–{max(ratios):.1f}: "
-            f"**{'met' if max(ratios) <= 3 else 'missed'}**." if ratios else "")
+            f"**{'met' if max(ratios) <= 3 else 'missed'}**."
+            if ratios
+            else ""
+        )
         big = ok[-1]
         t = big["rolling"]["solver"]["timing"]
-        parts = {"factorizations": t["setup_s"], "linear solves": t["solve_s"],
-                 "row integration": t["row_integration_s"],
-                 "assembly + rolling operators": t["assembly_s"] + t["operators_s"]}
+        parts = {
+            "factorizations": t["setup_s"],
+            "linear solves": t["solve_s"],
+            "row integration": t["row_integration_s"],
+            "assembly + rolling operators": t["assembly_s"] + t["operators_s"],
+        }
         parts["other"] = t["total_s"] - sum(parts.values())
-        out(f"\nWhere the time goes on the largest rung ({big['rolling']['dofs']:,} DOFs, {t['total_s']:.1f} s): "
-            + ", ".join(f"{k} {v:.1f} s ({100 * v / t['total_s']:.0f} %)" for k, v in
-                        sorted(parts.items(), key=lambda kv: -kv[1])) + ".")
-    out(f"\n_{len(results)} rungs run, {time.perf_counter() - started:.0f} s in all. "
-        f"Machine at the end: {machine_note()}._")
-    outdir = Path(args.out or (Path(tempfile.gettempdir()) / "skroll-benchmarks" if args.quick
-                               else HERE / "results"))
+        out(
+            f"\nWhere the time goes on the largest rung ({big['rolling']['dofs']:,} DOFs, {t['total_s']:.1f} s): "
+            + ", ".join(
+                f"{k} {v:.1f} s ({100 * v / t['total_s']:.0f} %)"
+                for k, v in sorted(parts.items(), key=lambda kv: -kv[1])
+            )
+            + "."
+        )
+    out(
+        f"\n_{len(results)} rungs run, {time.perf_counter() - started:.0f} s in all. "
+        f"Machine at the end: {machine_note()}._"
+    )
+    outdir = Path(args.out or (Path(tempfile.gettempdir()) / "skroll-benchmarks" if args.quick else HERE / "results"))
     outdir.mkdir(parents=True, exist_ok=True)
     stem = "scaling_quick" if args.quick else "scaling"
     (outdir / f"{stem}.md").write_text("\n".join(lines) + f"\n\n![time and memory against DOFs]({stem}.png)\n")
@@ -342,17 +446,29 @@ def plot(ok, fits, path):
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.2))
     t = lambda key: [r["rolling"]["solver"]["timing"][key] for r in ok]  # noqa: E731
     total = [r["rolling"]["solver"]["wall_time_s"] for r in ok]
-    unit = [r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"]
-            if r["base"]["ok"] else float("nan") for r in ok]
+    unit = [
+        r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"]
+        if r["base"]["ok"]
+        else float("nan")
+        for r in ok
+    ]
     k = fits["rolling solve (wall)"][0]
     ax.plot(dofs, total, "o-", lw=2, label=f"rolling solve (k = {k:.2f})")
     ax.plot(dofs, t("setup_s"), "s--", label=f"  factorizations (k = {fits['factorizations (setup)'][0]:.2f})")
     ax.plot(dofs, t("solve_s"), "^--", label=f"  linear solves (k = {fits['linear solves (RHS)'][0]:.2f})")
     ax.plot(dofs, t("row_integration_s"), "v--", label=f"  row integration (k = {fits['row integration'][0]:.2f})")
-    ax.plot(dofs, [a + b for a, b in zip(t("assembly_s"), t("operators_s"))], "d--",
-            label=f"  assembly + rolling operators (k = {fits['assembly + rolling operators'][0]:.2f})")
-    ax.plot(dofs, unit, "kx-", label=f"unit: assembly + factorization + solve "
-            f"(k = {fits['unit: assembly + factorization + solve'][0]:.2f})")
+    ax.plot(
+        dofs,
+        [a + b for a, b in zip(t("assembly_s"), t("operators_s"))],
+        "d--",
+        label=f"  assembly + rolling operators (k = {fits['assembly + rolling operators'][0]:.2f})",
+    )
+    ax.plot(
+        dofs,
+        unit,
+        "kx-",
+        label=f"unit: assembly + factorization + solve (k = {fits['unit: assembly + factorization + solve'][0]:.2f})",
+    )
     ref = [total[0] * (d / dofs[0]) ** 1.3 for d in dofs]
     ax.plot(dofs, ref, "k:", lw=1, label="DOFs^1.3 (target) from the first rung")
     _log_log(ax, "time (s)", "wall time of the rolling solve and its parts", 7)

@@ -64,8 +64,10 @@ def has_full_revolution():
 def machine_note():
     threads = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",) * 3
-    return (f"{platform.node()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"thread variables {threads}, load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}")
+    return (
+        f"{platform.node()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"thread variables {threads}, load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}"
+    )
 
 
 def git_head():
@@ -100,8 +102,11 @@ class Study:
             res = run(overrides + self.extra, timeout=timeout)
             res["overrides"] = overrides
             self.runs[key] = res
-            status = (f"F_R = {res['rolling']['rolling_resistance_N']:.5g} N, "
-                      f"{res['solver']['wall_time_s']:.1f} s" if res["ok"] else short_error(res, 100))
+            status = (
+                f"F_R = {res['rolling']['rolling_resistance_N']:.5g} N, {res['solver']['wall_time_s']:.1f} s"
+                if res["ok"]
+                else short_error(res, 100)
+            )
             print(f"  [{time.perf_counter() - t:6.1f} s] {key}: {status}", file=sys.stderr, flush=True)
         return self.runs[key]
 
@@ -116,12 +121,24 @@ def relerr(f, ref):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="coarse smoke version: ladder up to 48 × 8 × 6, "
-                        "series on 24 × 4 × 3, no AMG cap beyond 60 s")
-    parser.add_argument("--set", dest="extra", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                        help="extra override for every run")
-    parser.add_argument("--out", default=None, help="directory of the .md and .png (default "
-                        "benchmarks/results, or the temporary directory with --quick)")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="coarse smoke version: ladder up to 48 × 8 × 6, series on 24 × 4 × 3, no AMG cap beyond 60 s",
+    )
+    parser.add_argument(
+        "--set",
+        dest="extra",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="extra override for every run",
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="directory of the .md and .png (default benchmarks/results, or the temporary directory with --quick)",
+    )
     args = parser.parse_args()
 
     quick = args.quick
@@ -148,8 +165,13 @@ def main():
     st.add("quadrature", "3×3×3", ("q3",), base + ["mesh.quadrature=3"])
 
     for method in ("pardiso", "cholmod", "amg"):
-        st.add("linear solver", method, ("linear", method), base + [f"solver.linear={method}"],
-               timeout=amg_cap if method == "amg" else RUN_CAP_S)
+        st.add(
+            "linear solver",
+            method,
+            ("linear", method),
+            base + [f"solver.linear={method}"],
+            timeout=amg_cap if method == "amg" else RUN_CAP_S,
+        )
 
     for name, a in SECTORS:
         if a == DEFAULT_HALF_ANGLE:
@@ -189,33 +211,57 @@ def main():
         lines.append(text)
 
     out(f"# Speed against error of the rolling solve{' (quick)' if quick else ''}\n")
-    out(f"<!-- Output of `python benchmarks/speed_vs_error.py{' --quick' if quick else ''}"
+    out(
+        f"<!-- Output of `python benchmarks/speed_vs_error.py{' --quick' if quick else ''}"
         f"{''.join(' --set ' + e for e in args.extra)}`; skroll at {git_head()} (the working tree may "
-        f"have differed: other engineers edit skroll/ concurrently). Machine: {machine_before}. -->\n")
-    out("Paper's scene (11.5 kN, 60 km/h, Rd = 1000 mm, ε0 = 0.01). One solve per fresh subprocess, "
+        f"have differed: other engineers edit skroll/ concurrently). Machine: {machine_before}. -->\n"
+    )
+    out(
+        "Paper's scene (11.5 kN, 60 km/h, Rd = 1000 mm, ε0 = 0.01). One solve per fresh subprocess, "
         "sequential. Wall = the solve's own `wall_time_s` (discretization included, imports and result "
-        "post-processing excluded).\n")
+        "post-processing excluded).\n"
+    )
     if p is not None:
-        out(f"**Reference.** Richardson extrapolation from n_fine = {ref_names} (h ∝ 1/n_fine): observed order "
-            f"**p = {p:.2f}**, F_R,∞ = {f_inf:.5g} N.")
+        out(
+            f"**Reference.** Richardson extrapolation from n_fine = {ref_names} (h ∝ 1/n_fine): observed order "
+            f"**p = {p:.2f}**, F_R,∞ = {f_inf:.5g} N."
+        )
     else:
-        out(f"**Reference.** F_R on n_fine = {ref_names or '(too few meshes)'} does not converge monotonically: "
-            f"no Richardson extrapolation; errors are against the finest mesh only.")
+        out(
+            f"**Reference.** F_R on n_fine = {ref_names or '(too few meshes)'} does not converge monotonically: "
+            f"no Richardson extrapolation; errors are against the finest mesh only."
+        )
     if erratic:
         fin = " × ".join(map(str, finest_mesh)) if finest_mesh else "—"
         if p is None:
-            out(f"\nThe convergence is **erratic, not asymptotic** (no monotone convergence), so every row "
-                f"is compared with the finest mesh {fin} (F_R = {fmt(f_finest, '.5g')} N).")
+            out(
+                f"\nThe convergence is **erratic, not asymptotic** (no monotone convergence), so every row "
+                f"is compared with the finest mesh {fin} (F_R = {fmt(f_finest, '.5g')} N)."
+            )
         else:
-            out(f"\nThe order is **erratic, not asymptotic** (p = {p:.2f}; trilinear elements would give "
+            out(
+                f"\nThe order is **erratic, not asymptotic** (p = {p:.2f}; trilinear elements would give "
                 f"about 1–2): the extrapolation is not trustworthy beyond the size of the last difference, "
                 f"so every row also shows the error against the finest mesh {fin} "
                 f"(F_R = {fmt(f_finest, '.5g')} N). The two references differ by "
-                f"{100 * (f_finest / f_inf - 1):+.3f} %.")
+                f"{100 * (f_finest / f_inf - 1):+.3f} %."
+            )
     out("")
-    header = ["series", "setting", "DOFs", "F_R (N)", "F_R/F1", "error vs F_R,∞ (%)", "error vs finest (%)",
-              "Δ vs default run (%)", "energy residual (%)", "wall (s)", "peak mem (MB)",
-              "iterations / factorizations", "status"]
+    header = [
+        "series",
+        "setting",
+        "DOFs",
+        "F_R (N)",
+        "F_R/F1",
+        "error vs F_R,∞ (%)",
+        "error vs finest (%)",
+        "Δ vs default run (%)",
+        "energy residual (%)",
+        "wall (s)",
+        "peak mem (MB)",
+        "iterations / factorizations",
+        "status",
+    ]
     rows, points = [], []
     for series, setting, key, _ in st.rows:
         r = st.runs[key]
@@ -228,19 +274,32 @@ def main():
         is_plane = series == "plane strain" and key != dkey
         e_ref = None if is_plane else relerr(f, f_inf)
         e_fin = None if is_plane else relerr(f, f_finest)
-        d_def = (relerr(ro["coefficient"], coef_default) if is_plane else relerr(f, f_default))
-        rows.append([series, setting, r["mesh"]["dofs"], fmt(f, ".5g"), fmt(ro["coefficient"], ".5f"),
-                     fmt(None if e_ref is None else 100 * e_ref, "+.3f"),
-                     fmt(None if e_fin is None else 100 * e_fin, "+.3f"),
-                     fmt(None if d_def is None else 100 * d_def, "+.3f") + (" (F_R/F1)" if is_plane else ""),
-                     fmt(100 * resid, "+.3f"), fmt(s["wall_time_s"], ".1f"), fmt(s["peak_memory_mb"], ".0f"),
-                     f"{s['iterations']} / {s['factorizations']}", "converged" if r["converged"] else "NOT converged"])
+        d_def = relerr(ro["coefficient"], coef_default) if is_plane else relerr(f, f_default)
+        rows.append(
+            [
+                series,
+                setting,
+                r["mesh"]["dofs"],
+                fmt(f, ".5g"),
+                fmt(ro["coefficient"], ".5f"),
+                fmt(None if e_ref is None else 100 * e_ref, "+.3f"),
+                fmt(None if e_fin is None else 100 * e_fin, "+.3f"),
+                fmt(None if d_def is None else 100 * d_def, "+.3f") + (" (F_R/F1)" if is_plane else ""),
+                fmt(100 * resid, "+.3f"),
+                fmt(s["wall_time_s"], ".1f"),
+                fmt(s["peak_memory_mb"], ".0f"),
+                f"{s['iterations']} / {s['factorizations']}",
+                "converged" if r["converged"] else "NOT converged",
+            ]
+        )
         if not is_plane and series != "timing noise" and (key != dkey or series == "mesh ladder"):
             points.append((series, setting, s["wall_time_s"], e_ref, e_fin, resid))
     out(table(header, rows))
-    out("\nΔ vs default run: against the default scene on the same mesh "
+    out(
+        "\nΔ vs default run: against the default scene on the same mesh "
         f"({' × '.join(map(str, base_mesh))}), i.e. what the setting itself changes. Energy residual: "
-        "(F_R + E_out − F_R,drum)/F_R, signed (skroll's `energy_balance_error` is its absolute value).")
+        "(F_R + E_out − F_R,drum)/F_R, signed (skroll's `energy_balance_error` is its absolute value)."
+    )
 
     # --- sector sub-table ---------------------------------------------------------------------
     sector_keys = [(setting, key) for series, setting, key, _ in st.rows if series == "sector"]
@@ -256,35 +315,67 @@ def main():
             continue
         ro = r["rolling"]
         f = ro["rolling_resistance_N"]
-        srows.append([setting, r["mesh"]["dofs"], fmt(f, ".5g"), fmt(ro["energy_out_N"], ".3g"),
-                      fmt(f + ro["energy_out_N"], ".5g"), fmt(ro["rolling_resistance_drum_N"], ".5g"),
-                      fmt(None if sref_f is None else 100 * (f / sref_f - 1), "+.3f"),
-                      fmt(r["solver"]["wall_time_s"], ".1f")])
-    out(table(["sector", "DOFs", "F_R (N)", "E_out (N)", "F_R + E_out (N)", "F_R,drum (N)",
-               f"F_R vs {'full revolution' if full_rev else '±2π/3'} (%)", "wall (s)"], srows))
+        srows.append(
+            [
+                setting,
+                r["mesh"]["dofs"],
+                fmt(f, ".5g"),
+                fmt(ro["energy_out_N"], ".3g"),
+                fmt(f + ro["energy_out_N"], ".5g"),
+                fmt(ro["rolling_resistance_drum_N"], ".5g"),
+                fmt(None if sref_f is None else 100 * (f / sref_f - 1), "+.3f"),
+                fmt(r["solver"]["wall_time_s"], ".1f"),
+            ]
+        )
+    out(
+        table(
+            [
+                "sector",
+                "DOFs",
+                "F_R (N)",
+                "E_out (N)",
+                "F_R + E_out (N)",
+                "F_R,drum (N)",
+                f"F_R vs {'full revolution' if full_rev else '±2π/3'} (%)",
+                "wall (s)",
+            ],
+            srows,
+        )
+    )
     sec_ok = [(setting, st.runs[key]) for setting, key in sector_keys if key != sref_key and st.runs[key]["ok"]]
     if sref_f and sec_ok:
-        errs = [(setting, r["rolling"]["rolling_resistance_N"] / sref_f - 1,
-                 (r["rolling"]["rolling_resistance_N"] + r["rolling"]["energy_out_N"]) / sref_f - 1)
-                for setting, r in sec_ok]
+        errs = [
+            (
+                setting,
+                r["rolling"]["rolling_resistance_N"] / sref_f - 1,
+                (r["rolling"]["rolling_resistance_N"] + r["rolling"]["energy_out_N"]) / sref_f - 1,
+            )
+            for setting, r in sec_ok
+        ]
         worst = max(errs, key=lambda e: abs(e[1]))
-        out(f"\nEvery sector is within {100 * abs(worst[1]):.3f} % of the "
+        out(
+            f"\nEvery sector is within {100 * abs(worst[1]):.3f} % of the "
             f"{'full revolution' if full_rev else 'widest sector'} in F_R (worst {worst[0]}); F_R + E_out is off by "
             + ", ".join(f"{100 * e[2]:+.3f} % ({e[0].split(' (')[0]})" for e in errs)
             + ". The sectors' meshes differ outside the fine zone (elements grow by mesh.growth toward the sector "
             "ends, so a wider sector has more DOFs): differences this small mix truncation with that mesh change "
-            "and need not be monotone in the half-angle.")
+            "and need not be monotone in the half-angle."
+        )
     if not full_rev:
-        out("\n`mesh.full_revolution` is not in skroll.scene.SCHEMA at the time of this run: no periodic "
-            "360° reference; the widest sector stands in for it.")
+        out(
+            "\n`mesh.full_revolution` is not in skroll.scene.SCHEMA at the time of this run: no periodic "
+            "360° reference; the widest sector stands in for it."
+        )
 
     # --- plane strain -------------------------------------------------------------------------
     pr = st.runs[("plane",)]
     if pr["ok"] and coef_default:
-        out(f"\n**Plane strain** (one element layer, u3 = 0, full width): F_R/F1 = {pr['rolling']['coefficient']:.5f} "
+        out(
+            f"\n**Plane strain** (one element layer, u3 = 0, full width): F_R/F1 = {pr['rolling']['coefficient']:.5f} "
             f"against {coef_default:.5f} in 3D ({100 * (pr['rolling']['coefficient'] / coef_default - 1):+.1f} %). "
             "This is a different problem (no lateral bulging of the rubber, a stiffer section), not an "
-            "estimate of the 3D model's error, so it is left out of the error columns and the plot.")
+            "estimate of the 3D model's error, so it is left out of the error columns and the plot."
+        )
 
     # --- energy residual against the true error -----------------------------------------------
     out("\n### does the energy-balance residual track the true error?\n")
@@ -293,30 +384,57 @@ def main():
         ro = r["rolling"]
         f = ro["rolling_resistance_N"]
         resid = (f + ro["energy_out_N"] - ro["rolling_resistance_drum_N"]) / f
-        ladder_rows.append([" × ".join(map(str, m)), fmt(100 * resid, "+.3f"),
-                            fmt(None if f_inf is None else 100 * relerr(f, f_inf), "+.3f"),
-                            fmt(100 * relerr(f, f_finest), "+.3f"),
-                            fmt(None if f_inf is None or f == f_inf else abs(resid) / abs(relerr(f, f_inf)), ".3g")])
-    out(table(["mesh", "energy residual (%)", "error vs F_R,∞ (%)", "error vs finest (%)",
-               "abs(residual) / abs(error vs F_R,∞)"], ladder_rows))
+        ladder_rows.append(
+            [
+                " × ".join(map(str, m)),
+                fmt(100 * resid, "+.3f"),
+                fmt(None if f_inf is None else 100 * relerr(f, f_inf), "+.3f"),
+                fmt(100 * relerr(f, f_finest), "+.3f"),
+                fmt(None if f_inf is None or f == f_inf else abs(resid) / abs(relerr(f, f_inf)), ".3g"),
+            ]
+        )
+    out(
+        table(
+            [
+                "mesh",
+                "energy residual (%)",
+                "error vs F_R,∞ (%)",
+                "error vs finest (%)",
+                "abs(residual) / abs(error vs F_R,∞)",
+            ],
+            ladder_rows,
+        )
+    )
     notes = []
     if len(good) >= 2:
-        res = [abs((r["rolling"]["rolling_resistance_N"] + r["rolling"]["energy_out_N"]
-                    - r["rolling"]["rolling_resistance_drum_N"]) / r["rolling"]["rolling_resistance_N"])
-               for _, r in good]
+        res = [
+            abs(
+                (
+                    r["rolling"]["rolling_resistance_N"]
+                    + r["rolling"]["energy_out_N"]
+                    - r["rolling"]["rolling_resistance_drum_N"]
+                )
+                / r["rolling"]["rolling_resistance_N"]
+            )
+            for _, r in good
+        ]
         errs = [abs(relerr(F[m], f_inf if f_inf is not None else f_finest)) for m, _ in good]
         mono_res = all(a > b for a, b in zip(res, res[1:]))
         mono_err = all(a > b for a, b in zip(errs, errs[1:]))
-        notes.append(f"On the ladder the absolute residual {'falls' if mono_res else 'does not fall'} monotonically "
-                     f"({', '.join(f'{100 * v:.2f}' for v in res)} %); the absolute error "
-                     f"{'does' if mono_err else 'does not'} "
-                     f"({', '.join(f'{100 * v:.3f}' for v in errs)} %); the residual is "
-                     f"{min(res[i] / errs[i] for i in range(len(res)) if errs[i] > 0):.2g}–"
-                     f"{max(res[i] / errs[i] for i in range(len(res)) if errs[i] > 0):.2g}× the error where both are "
-                     "non-zero.")
+        notes.append(
+            f"On the ladder the absolute residual {'falls' if mono_res else 'does not fall'} monotonically "
+            f"({', '.join(f'{100 * v:.2f}' for v in res)} %); the absolute error "
+            f"{'does' if mono_err else 'does not'} "
+            f"({', '.join(f'{100 * v:.3f}' for v in errs)} %); the residual is "
+            f"{min(res[i] / errs[i] for i in range(len(res)) if errs[i] > 0):.2g}–"
+            f"{max(res[i] / errs[i] for i in range(len(res)) if errs[i] > 0):.2g}× the error where both are "
+            "non-zero."
+        )
     dres = st.runs[dkey]
     if dres["ok"]:
-        d_resid = (f_default + dres["rolling"]["energy_out_N"] - dres["rolling"]["rolling_resistance_drum_N"]) / f_default
+        d_resid = (
+            f_default + dres["rolling"]["energy_out_N"] - dres["rolling"]["rolling_resistance_drum_N"]
+        ) / f_default
         spread = []
         for series, setting, key, _ in st.rows:
             r = st.runs[key]
@@ -328,13 +446,19 @@ def main():
             spread.append((f"{series}: {setting}", 100 * (resid - d_resid), 100 * relerr(f, f_default)))
         if spread:
             out("\nOn the default mesh, change of the residual against the change of F_R that each setting makes:\n")
-            out(table(["setting", "Δ residual (points of %)", "Δ F_R (%)"],
-                      [[n, f"{a:+.3f}", f"{b:+.3f}"] for n, a, b in spread]))
+            out(
+                table(
+                    ["setting", "Δ residual (points of %)", "Δ F_R (%)"],
+                    [[n, f"{a:+.3f}", f"{b:+.3f}"] for n, a, b in spread],
+                )
+            )
     for n in notes:
         out("\n" + n)
-    out("\nThe residual compares F_R (dissipation) with F_R,drum (the traction power at the drum); F_R,drum "
+    out(
+        "\nThe residual compares F_R (dissipation) with F_R,drum (the traction power at the drum); F_R,drum "
         "converges only at first order (adhesion stress singular at the contact exit), so the residual "
-        "measures mostly F_R,drum's error, not F_R's.")
+        "measures mostly F_R,drum's error, not F_R's."
+    )
 
     elapsed = time.perf_counter() - started
     out(f"\n_{len(st.runs)} solves, {elapsed:.0f} s in all. Machine at the end: {machine_note()}._")
@@ -360,8 +484,10 @@ def plot(points, path, p, have_ref, erratic, finest_mesh):
     markers = dict(zip(series, "os^Dvph*<>"))
     colors = dict(zip(series, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     fig, axes = plt.subplots(1, 3, figsize=(17, 5.6))
-    panels = [(1, f"error vs Richardson F_R,∞ (p = {p:.2f})" if have_ref else "error vs Richardson (none)"),
-              (2, "error vs finest mesh " + (" × ".join(map(str, finest_mesh)) if finest_mesh else ""))]
+    panels = [
+        (1, f"error vs Richardson F_R,∞ (p = {p:.2f})" if have_ref else "error vs Richardson (none)"),
+        (2, "error vs finest mesh " + (" × ".join(map(str, finest_mesh)) if finest_mesh else "")),
+    ]
     for ax, (idx, title) in zip(axes[:2], panels):
         for s in series:
             pts = [(pt[2 + idx], pt[2], pt[1]) for pt in points if pt[0] == s and pt[2 + idx] not in (None, 0.0)]
@@ -369,11 +495,20 @@ def plot(points, path, p, have_ref, erratic, finest_mesh):
                 continue
             xs = [abs(e) * 100 for e, _, _ in pts]
             ys = [t for _, t, _ in pts]
-            ax.plot(xs, ys, marker=markers[s], color=colors[s], ls="-" if s == "mesh ladder" else "none",
-                    label=s, ms=7, alpha=0.85)
+            ax.plot(
+                xs,
+                ys,
+                marker=markers[s],
+                color=colors[s],
+                ls="-" if s == "mesh ladder" else "none",
+                label=s,
+                ms=7,
+                alpha=0.85,
+            )
             for x, y, (_, _, lab) in zip(xs, ys, pts):
-                ax.annotate(lab.split(" (")[0], (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7,
-                            color=colors[s])
+                ax.annotate(
+                    lab.split(" (")[0], (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7, color=colors[s]
+                )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
@@ -398,9 +533,11 @@ def plot(points, path, p, have_ref, erratic, finest_mesh):
     ax.set_title("does the energy residual track the true error?", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.suptitle("skroll rolling solve: wall time against the error of F_R (zero errors not drawn; the default "
-                 "scene is the ladder's default-mesh point, the other series show their non-default settings)",
-                 fontsize=10)
+    fig.suptitle(
+        "skroll rolling solve: wall time against the error of F_R (zero errors not drawn; the default "
+        "scene is the ladder's default-mesh point, the other series show their non-default settings)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -23,8 +23,13 @@ def run_rung(n_fine, n_radial, n_axial, extra):
         "r = solve_static(load_scene(overrides=sys.argv[1:]))\n"
         "print(json.dumps({k: r[k] for k in ('mesh', 'approach_mm', 'contact', 'solver', 'converged')}))\n"
     )
-    overrides = ["drum.radius=inf", f"mesh.n_fine={n_fine}", f"mesh.n_radial={n_radial}",
-                 f"mesh.n_axial={n_axial}", *extra]
+    overrides = [
+        "drum.radius=inf",
+        f"mesh.n_fine={n_fine}",
+        f"mesh.n_radial={n_radial}",
+        f"mesh.n_axial={n_axial}",
+        *extra,
+    ]
     out = subprocess.run([sys.executable, "-c", code, *overrides], check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -37,14 +42,18 @@ def main():
     rows = [(rung, run_rung(*rung, args.extra)) for rung in RUNGS[: args.rungs]]
     finest = rows[-1][1]["approach_mm"]
     print(f"static ladder, overrides: {['drum.radius=inf', *args.extra]}\n")
-    print("| n_fine × n_radial × n_axial | elements | dofs | u0 (mm) | u0 − finest | peak p (MPa) | length (mm) "
-          "| active-set its | wall (s) | peak mem (MB) |")
+    print(
+        "| n_fine × n_radial × n_axial | elements | dofs | u0 (mm) | u0 − finest | peak p (MPa) | length (mm) "
+        "| active-set its | wall (s) | peak mem (MB) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for (nf, nr, na), r in rows:
         c, s = r["contact"], r["solver"]
-        print(f"| {nf} × {nr} × {na} | {r['mesh']['elements']} | {r['mesh']['dofs']} | {r['approach_mm']:.4f} "
-              f"| {100 * (r['approach_mm'] / finest - 1):+.2f} % | {c['peak_pressure_MPa']:.4f} "
-              f"| {c['length_mm']:.2f} | {s['iterations']} | {s['wall_time_s']:.2f} | {s['peak_memory_mb']:.0f} |")
+        print(
+            f"| {nf} × {nr} × {na} | {r['mesh']['elements']} | {r['mesh']['dofs']} | {r['approach_mm']:.4f} "
+            f"| {100 * (r['approach_mm'] / finest - 1):+.2f} % | {c['peak_pressure_MPa']:.4f} "
+            f"| {c['length_mm']:.2f} | {s['iterations']} | {s['wall_time_s']:.2f} | {s['peak_memory_mb']:.0f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -74,7 +74,7 @@ def test_linear_setup_and_solve(benchmark, disc, method):
 def test_row_integration(benchmark, disc, scene, integrator):
     phi = disc.points.phi[disc.points.rows]
     amplitude = np.array([0.01, -0.02, 0.01, 0.0, 0.005, 0.02])[:, None, None]
-    e = amplitude * np.exp(-(phi / 0.15) ** 2)[None]
+    e = amplitude * np.exp(-((phi / 0.15) ** 2))[None]
     benchmark(march, e, phi, Rubber.from_scene(scene), integrator)
 
 
@@ -84,4 +84,3 @@ def test_static_solve(benchmark, scene):
 
 def test_rolling_solve(benchmark, scene):
     benchmark.pedantic(solve_rolling, args=(scene,), rounds=2, iterations=1)
-

@@ -25,21 +25,36 @@ def unit_cost(scene):
     t = time.perf_counter()
     K = disc.stiffness(rub["shear_modulus"] + rub["viscous_shear_modulus"])
     t_asm = time.perf_counter() - t
-    g = initial_penetration(disc.surface.x[1].ravel(), PATCH_APPROACH_MM, scene["tire"]["outer_radius"],
-                            scene["drum"]["radius"])
+    g = initial_penetration(
+        disc.surface.x[1].ravel(), PATCH_APPROACH_MM, scene["tire"]["outer_radius"], scene["drum"]["radius"]
+    )
     w = disc.surface.weight.ravel() * (g > 0)
     n = disc.surface.n_points
-    T2 = disc.interpolation[n:2 * n]
+    T2 = disc.interpolation[n : 2 * n]
     C = disc.normal
-    A = (K + C.T @ sp.diags(con["normal_penalty"] * w) @ C
-         + T2.T @ sp.diags(con["tangential_penalty"] * w) @ T2).tocsr()
+    A = (
+        K + C.T @ sp.diags(con["normal_penalty"] * w) @ C + T2.T @ sp.diags(con["tangential_penalty"] * w) @ T2
+    ).tocsr()
     t = time.perf_counter()
-    solve = linear_solver(A, scene["solver"]["linear"], rtol=scene["solver"]["rtol"],
-                          maxiter=scene["solver"]["max_cg_iterations"], near_nullspace=disc.rigid_modes)
+    solve = linear_solver(
+        A,
+        scene["solver"]["linear"],
+        rtol=scene["solver"]["rtol"],
+        maxiter=scene["solver"]["max_cg_iterations"],
+        near_nullspace=disc.rigid_modes,
+    )
     t_fact = time.perf_counter() - t
     b = C.T @ (con["normal_penalty"] * w * g)
     t = time.perf_counter()
     solve(b)
     t_solve = time.perf_counter() - t
-    return {"ok": True, "dofs": int(disc.n_dofs), "discretize_s": t_disc, "assembly_s": t_asm,
-            "factorization_s": t_fact, "solve_s": t_solve, "method": solve.method, "nnz": int(A.nnz)}
+    return {
+        "ok": True,
+        "dofs": int(disc.n_dofs),
+        "discretize_s": t_disc,
+        "assembly_s": t_asm,
+        "factorization_s": t_fact,
+        "solve_s": t_solve,
+        "method": solve.method,
+        "nnz": int(A.nnz),
+    }

@@ -74,18 +74,21 @@ implicit integrator is right at every step size, and the loop-area identity
 is a cheap consistency check that catches the silent failure.
 """
 
-import numpy as np
-
 from dataclasses import replace
+
+import numpy as np
 
 from skroll import material, rows
 from skroll.scene import load_scene
 
-RUBBER = material.Rubber.from_scene(load_scene())  # the paper's rubber: K, G, G*, m = n = 1, B/omega = 0.147, eps0 = 0.01
+RUBBER = material.Rubber.from_scene(
+    load_scene()
+)  # the paper's rubber: K, G, G*, m = n = 1, B/omega = 0.147, eps0 = 0.01
 
 
-def shear_cycles(amplitudes, epsilon0=RUBBER.epsilon0, steps_per_cycle=200, cycles=6, integrator="implicit",
-                 rubber=RUBBER):
+def shear_cycles(
+    amplitudes, epsilon0=RUBBER.epsilon0, steps_per_cycle=200, cycles=6, integrator="implicit", rubber=RUBBER
+):
     """March e^v through ``cycles`` periods of γ = γa sin φ, one point row per amplitude.
 
     Returns a dict with, per amplitude, the loop area ``loop`` = ∮ σ12 dγ, the
@@ -115,8 +118,16 @@ def shear_cycles(amplitudes, epsilon0=RUBBER.epsilon0, steps_per_cycle=200, cycl
     SS = material.double_dot(S, S) / (4 * rubber.viscous_shear_modulus)
     stored = SS[:, -1] - SS[:, -n - 1]
     closed = slice(-n - 1, None)  # the last cycle with its starting point, for plotting closed loops
-    return {"phi": phi[closed], "gamma": 2 * e[5][:, closed], "tau": tau[:, closed], "S12": S[5][:, closed],
-            "loop": loop, "dissipation": dissipation, "stored_change": stored, "info": info}
+    return {
+        "phi": phi[closed],
+        "gamma": 2 * e[5][:, closed],
+        "tau": tau[:, closed],
+        "S12": S[5][:, closed],
+        "loop": loop,
+        "dissipation": dissipation,
+        "stored_change": stored,
+        "info": info,
+    }
 
 
 def main(fast=False):
@@ -136,22 +147,30 @@ def main(fast=False):
     peak_eps0 = eps0s[np.argmax(loss, axis=0)]
 
     # 3. loss against amplitude: log-log slope, fast-relaxation (eps0 = 0.01) and slow (eps0 = 1) sides
-    slope = {e0: np.polyfit(np.log(amplitudes), np.log(shear_cycles(amplitudes, e0, **march)["loop"]), 1)[0]
-             for e0 in (0.01, 1.0)}
+    slope = {
+        e0: np.polyfit(np.log(amplitudes), np.log(shear_cycles(amplitudes, e0, **march)["loop"]), 1)[0]
+        for e0 in (0.01, 1.0)
+    }
 
     # 4. a stiff case, eps0 = 1e-4: rk4 against implicit at several steps per cycle
     stiff_eps0, gamma_a = 1e-4, 0.05
     cycles = march["cycles"]
     reference = shear_cycles(gamma_a, stiff_eps0, steps_per_cycle=800 if fast else 1600, cycles=cycles)["loop"][0]
     stiff = []
-    for n in ((200,) if fast else (100, 200, 400, 800)):
+    for n in (200,) if fast else (100, 200, 400, 800):
         for integrator in ("rk4", "implicit"):
             r = shear_cycles(gamma_a, stiff_eps0, steps_per_cycle=n, cycles=cycles, integrator=integrator)
-            stiff.append({"steps_per_cycle": n, "integrator": integrator, "loop": float(r["loop"][0]),
-                          "dissipation": float(r["dissipation"][0]),
-                          "loss_error": float(r["loop"][0] / reference - 1),
-                          "max_step_stiffness": r["info"]["max_step_stiffness"],
-                          "rk4_stability_exceeded": r["info"]["rk4_stability_exceeded"]})
+            stiff.append(
+                {
+                    "steps_per_cycle": n,
+                    "integrator": integrator,
+                    "loop": float(r["loop"][0]),
+                    "dissipation": float(r["dissipation"][0]),
+                    "loss_error": float(r["loop"][0] / reference - 1),
+                    "max_step_stiffness": r["info"]["max_step_stiffness"],
+                    "rk4_stability_exceeded": r["info"]["rk4_stability_exceeded"],
+                }
+            )
 
     out = {
         "amplitudes": amplitudes,
@@ -174,9 +193,11 @@ def main(fast=False):
     print("loss ~ gamma_a^k:", ", ".join(f"k = {v:.2f} at eps0 = {k}" for k, v in slope.items()))
     print(f"stiff case eps0 = {stiff_eps0}, gamma_a = {gamma_a}: reference loss {reference:.5e} MPa")
     for s in stiff:
-        print(f"  {s['steps_per_cycle']:4d} steps/cycle {s['integrator']:8s}: loss {s['loop']:.4e} "
-              f"(error {100 * s['loss_error']:+8.2f} %), dissipation {s['dissipation']:.4e}, "
-              f"max h*lambda {s['max_step_stiffness']:6.2f}, beyond the rk4 limit: {s['rk4_stability_exceeded']}")
+        print(
+            f"  {s['steps_per_cycle']:4d} steps/cycle {s['integrator']:8s}: loss {s['loop']:.4e} "
+            f"(error {100 * s['loss_error']:+8.2f} %), dissipation {s['dissipation']:.4e}, "
+            f"max h*lambda {s['max_step_stiffness']:6.2f}, beyond the rk4 limit: {s['rk4_stability_exceeded']}"
+        )
     return out
 
 
@@ -185,6 +206,7 @@ if __name__ == "__main__":
     from pathlib import Path
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -195,16 +217,22 @@ if __name__ == "__main__":
     for e0 in (1e-3, 1e-2, 1e-1):
         r = shear_cycles([0.05], epsilon0=e0)
         ax[0, 0].plot(100 * r["gamma"][0], r["tau"][0], label=rf"$\varepsilon_0$ = {e0:g}")
-    ax[0, 0].set(xlabel=r"shear strain $\gamma$ (%)", ylabel=r"shear stress $\sigma_{12}$ (MPa)",
-                 title=r"hysteresis loops, $\gamma_a$ = 0.05 (last of 6 cycles)")
+    ax[0, 0].set(
+        xlabel=r"shear strain $\gamma$ (%)",
+        ylabel=r"shear stress $\sigma_{12}$ (MPa)",
+        title=r"hysteresis loops, $\gamma_a$ = 0.05 (last of 6 cycles)",
+    )
     ax[0, 0].legend()
 
     loss = np.array(out["loss_vs_epsilon0_MPa"])
     for k, g in enumerate(out["amplitudes"]):
         ax[0, 1].loglog(out["epsilon0"], loss[:, k], "o-", ms=3, label=rf"$\gamma_a$ = {g}")
     ax[0, 1].axvline(RUBBER.epsilon0, color="0.6", ls=":")
-    ax[0, 1].set(xlabel=r"$\varepsilon_0$", ylabel="energy lost per cycle (MPa)",
-                 title=r"loss against $\varepsilon_0$ ($B/\omega$ = 0.147)")
+    ax[0, 1].set(
+        xlabel=r"$\varepsilon_0$",
+        ylabel="energy lost per cycle (MPa)",
+        title=r"loss against $\varepsilon_0$ ($B/\omega$ = 0.147)",
+    )
     ax[0, 1].legend()
 
     g = np.logspace(-2.3, -0.7, 12)
@@ -220,14 +248,21 @@ if __name__ == "__main__":
         integ = "implicit" if n == 1600 else "rk4"
         r = shear_cycles([0.05], epsilon0=1e-4, steps_per_cycle=n, integrator=integ)
         if np.abs(r["S12"]).max() < 1.0:
-            ax[1, 1].plot(100 * r["gamma"][0], r["S12"][0], style,
-                          label=f"{integ}, {n} steps/cycle, max $h\\lambda$ = {r['info']['max_step_stiffness']:.2f}")
+            ax[1, 1].plot(
+                100 * r["gamma"][0],
+                r["S12"][0],
+                style,
+                label=f"{integ}, {n} steps/cycle, max $h\\lambda$ = {r['info']['max_step_stiffness']:.2f}",
+            )
         else:
             ax[1, 1].plot([], [], style, label=f"{integ}, {n} steps/cycle: blows up (flagged)")
     r = shear_cycles([0.05], epsilon0=1e-4, steps_per_cycle=200)
     ax[1, 1].plot(100 * r["gamma"][0], r["S12"][0], "b-.", lw=0.8, label="implicit, 200 steps/cycle")
-    ax[1, 1].set(xlabel=r"shear strain $\gamma$ (%)", ylabel=r"viscous-branch stress $S^v_{12}$ (MPa)",
-                 title=r"stiff flow, $\varepsilon_0 = 10^{-4}$: rk4 below its limit, yet wrong")
+    ax[1, 1].set(
+        xlabel=r"shear strain $\gamma$ (%)",
+        ylabel=r"viscous-branch stress $S^v_{12}$ (MPa)",
+        title=r"stiff flow, $\varepsilon_0 = 10^{-4}$: rk4 below its limit, yet wrong",
+    )
     ax[1, 1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(Path(__file__).with_suffix(".png"), dpi=120)

@@ -81,15 +81,29 @@ def hertz(load_per_length=LOAD / WIDTH, radius=R, modulus=E, poisson=NU):
 
 def scene(kn, n_fine=64, n_radial=24, quadrature="nodal", linear=None):
     """The validated scene of the plane-strain cylinder on a flat plate."""
-    return load_scene(overrides=[
-        "mesh.plane_strain=true", "mesh.half_model=false",
-        f"tire.outer_radius={R}", "tire.inner_radius=20.0", f"tire.tread_width={WIDTH}", f"tire.base_width={WIDTH}",
-        f"rubber.bulk_modulus={K}", f"rubber.shear_modulus={G}", "rubber.viscous_shear_modulus=0.0",
-        "drum.radius=inf", f"operation.load={LOAD}", f"contact.normal_penalty={kn}",
-        f'contact.quadrature="{quadrature}"', SOLVER if linear is None else f'solver.linear="{linear}"',
-        "mesh.fine_half_angle=0.08", f"mesh.n_fine={n_fine}", f"mesh.n_radial={n_radial}",
-        "mesh.radial_ratio=60.0", "mesh.growth=1.2",
-    ])
+    return load_scene(
+        overrides=[
+            "mesh.plane_strain=true",
+            "mesh.half_model=false",
+            f"tire.outer_radius={R}",
+            "tire.inner_radius=20.0",
+            f"tire.tread_width={WIDTH}",
+            f"tire.base_width={WIDTH}",
+            f"rubber.bulk_modulus={K}",
+            f"rubber.shear_modulus={G}",
+            "rubber.viscous_shear_modulus=0.0",
+            "drum.radius=inf",
+            f"operation.load={LOAD}",
+            f"contact.normal_penalty={kn}",
+            f'contact.quadrature="{quadrature}"',
+            SOLVER if linear is None else f'solver.linear="{linear}"',
+            "mesh.fine_half_angle=0.08",
+            f"mesh.n_fine={n_fine}",
+            f"mesh.n_radial={n_radial}",
+            "mesh.radial_ratio=60.0",
+            "mesh.growth=1.2",
+        ]
+    )
 
 
 def condition_number(sc, result):
@@ -119,39 +133,64 @@ def main(fast=False):
         for kn in kns:
             r = solve_static(scene(kn, quadrature=quadrature, **mesh))
             c = r["contact"]
-            rows.append({"kn": kn, "half_width_mm": c["length_mm"] / 2, "peak_MPa": c["peak_pressure_MPa"],
-                         "half_width_error": c["length_mm"] / 2 / a - 1, "peak_error": c["peak_pressure_MPa"] / p0 - 1,
-                         "penetration_mm": c["peak_pressure_MPa"] / kn, "approach_mm": r["approach_mm"],
-                         "active_set_iterations": r["solver"]["iterations"],
-                         "x2_mm": r["profile"]["x2_mm"], "pressure_MPa": r["profile"]["pressure_MPa"]})
+            rows.append(
+                {
+                    "kn": kn,
+                    "half_width_mm": c["length_mm"] / 2,
+                    "peak_MPa": c["peak_pressure_MPa"],
+                    "half_width_error": c["length_mm"] / 2 / a - 1,
+                    "peak_error": c["peak_pressure_MPa"] / p0 - 1,
+                    "penetration_mm": c["peak_pressure_MPa"] / kn,
+                    "approach_mm": r["approach_mm"],
+                    "active_set_iterations": r["solver"]["iterations"],
+                    "x2_mm": r["profile"]["x2_mm"],
+                    "pressure_MPa": r["profile"]["pressure_MPa"],
+                }
+            )
         sweep[quadrature] = rows
 
     # conditioning on a coarser mesh: AMG-preconditioned CG iterations and κ
     cost = []
-    for kn in ([] if fast else [20.0, 200.0, 2e3, 2e4, 2e5]):
+    for kn in [] if fast else [20.0, 200.0, 2e3, 2e4, 2e5]:
         sc = scene(kn, n_fine=32, n_radial=12, linear="amg")
         r = solve_static(sc)
         its = r["solver"]["cg_iterations"]  # per active-set iteration, summed over its 2 right-hand sides
-        cost.append({"kn": kn, "cg_iterations_per_solve": float(np.sum(its) / (2 * len(its))),
-                     "condition_number": condition_number(sc, r)})
+        cost.append(
+            {
+                "kn": kn,
+                "cg_iterations_per_solve": float(np.sum(its) / (2 * len(its))),
+                "condition_number": condition_number(sc, r),
+            }
+        )
 
     nodal = sweep["nodal"]
     best = nodal[-1]
-    out = {"hertz_half_width_mm": float(a), "hertz_peak_MPa": float(p0),
-           "peak_error": best["peak_error"], "half_width_error": best["half_width_error"],
-           "sweep": sweep, "cost": cost}
-    print(f"Hertz: a = {a:.4f} mm, p0 = {p0:.4f} MPa, gap scale a^2/2R = {a * a / (2 * R):.4f} mm "
-          f"(G = {G}, nu = {NU}, P' = {LOAD / WIDTH} N/mm, R = {R} mm)")
+    out = {
+        "hertz_half_width_mm": float(a),
+        "hertz_peak_MPa": float(p0),
+        "peak_error": best["peak_error"],
+        "half_width_error": best["half_width_error"],
+        "sweep": sweep,
+        "cost": cost,
+    }
+    print(
+        f"Hertz: a = {a:.4f} mm, p0 = {p0:.4f} MPa, gap scale a^2/2R = {a * a / (2 * R):.4f} mm "
+        f"(G = {G}, nu = {NU}, P' = {LOAD / WIDTH} N/mm, R = {R} mm)"
+    )
     for quadrature, rows in sweep.items():
         print(f"{quadrature} contact quadrature:")
         for s in rows:
-            print(f"  kn = {s['kn']:9.4g} MPa/mm: a {s['half_width_mm']:.4f} mm "
-                  f"({100 * s['half_width_error']:+6.2f} %), "
-                  f"p0 {s['peak_MPa']:.4f} MPa ({100 * s['peak_error']:+6.2f} %), "
-                  f"penetration p0/kn {s['penetration_mm']:.2e} mm, active-set its {s['active_set_iterations']}")
+            print(
+                f"  kn = {s['kn']:9.4g} MPa/mm: a {s['half_width_mm']:.4f} mm "
+                f"({100 * s['half_width_error']:+6.2f} %), "
+                f"p0 {s['peak_MPa']:.4f} MPa ({100 * s['peak_error']:+6.2f} %), "
+                f"penetration p0/kn {s['penetration_mm']:.2e} mm, active-set its {s['active_set_iterations']}"
+            )
     for c in cost:
-        print(f"  kn = {c['kn']:9.4g}: AMG-CG iterations per solve {c['cg_iterations_per_solve']:6.1f}, "
-              f"condition number {c['condition_number']:.2e}")
+        print(
+            f"  kn = {c['kn']:9.4g}: AMG-CG iterations per solve {c['cg_iterations_per_solve']:6.1f}, "
+            f"condition number {c['condition_number']:.2e}"
+        )
     return out
 
 
@@ -159,6 +198,7 @@ if __name__ == "__main__":
     from pathlib import Path
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -169,20 +209,30 @@ if __name__ == "__main__":
     ax[0].plot(x, p0 * np.sqrt(1 - (x / a) ** 2), "k-", lw=2, label="Hertz")
     for s in out["sweep"]["nodal"][::2]:
         ax[0].plot(s["x2_mm"], s["pressure_MPa"], ".-", ms=4, lw=0.8, label=f"$k_n$ = {s['kn']:.3g} MPa/mm")
-    ax[0].set(xlim=(-1.6 * a, 1.6 * a), xlabel="$x_2$ (mm)", ylabel="pressure (MPa)",
-              title="pressure along the contact (nodal quadrature)")
+    ax[0].set(
+        xlim=(-1.6 * a, 1.6 * a),
+        xlabel="$x_2$ (mm)",
+        ylabel="pressure (MPa)",
+        title="pressure along the contact (nodal quadrature)",
+    )
     ax[0].legend(fontsize=8)
 
     for quadrature, style in (("nodal", "-"), ("gauss", "--")):
         rows = out["sweep"][quadrature]
         kn = [s["kn"] for s in rows]
-        ax[1].loglog(kn, [abs(s["peak_error"]) for s in rows], "o" + style, color="C0",
-                     label=f"|p0 error|, {quadrature}")
-        ax[1].loglog(kn, [abs(s["half_width_error"]) for s in rows], "s" + style, color="C1",
-                     label=f"|a error|, {quadrature}")
+        ax[1].loglog(
+            kn, [abs(s["peak_error"]) for s in rows], "o" + style, color="C0", label=f"|p0 error|, {quadrature}"
+        )
+        ax[1].loglog(
+            kn, [abs(s["half_width_error"]) for s in rows], "s" + style, color="C1", label=f"|a error|, {quadrature}"
+        )
     rows = out["sweep"]["nodal"]
-    ax[1].loglog([s["kn"] for s in rows], [s["penetration_mm"] / (a * a / (2 * R)) for s in rows], "k:",
-                 label="penetration $p_0/k_n$ over $a^2/2R$")
+    ax[1].loglog(
+        [s["kn"] for s in rows],
+        [s["penetration_mm"] / (a * a / (2 * R)) for s in rows],
+        "k:",
+        label="penetration $p_0/k_n$ over $a^2/2R$",
+    )
     ax[1].set(xlabel="$k_n$ (MPa/mm)", ylabel="relative error", title="accuracy against the penalty")
     ax[1].legend(fontsize=8)
 
@@ -190,8 +240,7 @@ if __name__ == "__main__":
     ax[2].loglog(kn, [c["condition_number"] for c in out["cost"]], "o-", label=r"condition number $\kappa$")
     ax[2].set(xlabel="$k_n$ (MPa/mm)", ylabel=r"$\kappa$ (free dofs)", title="cost against the penalty (coarser mesh)")
     twin = ax[2].twinx()
-    twin.semilogx(kn, [c["cg_iterations_per_solve"] for c in out["cost"]], "s--", color="C3",
-                  label="AMG-CG iterations")
+    twin.semilogx(kn, [c["cg_iterations_per_solve"] for c in out["cost"]], "s--", color="C3", label="AMG-CG iterations")
     twin.set(ylabel="AMG-CG iterations per solve", ylim=(0, None))
     ax[2].legend(loc="upper left", fontsize=8)
     twin.legend(loc="lower right", fontsize=8)

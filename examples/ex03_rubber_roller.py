@@ -66,9 +66,18 @@ from skroll.static import solve_static
 # The meshes of the examples are small (a few thousand dofs): there CHOLMOD's setup is
 # the cheapest; solver.linear = "auto" prefers PARDISO, which wins on large 3D meshes.
 SOLVER = 'solver.linear="cholmod"' if "cholmod" in available_methods() else 'solver.linear="auto"'
-ROLLER = [SOLVER, "mesh.plane_strain=true", "mesh.half_model=false",
-          "tire.outer_radius=100.0", "tire.inner_radius=80.0", "tire.tread_width=100.0", "tire.base_width=100.0",
-          "drum.radius=300.0", "operation.load=500.0", "mesh.fine_half_angle=0.1"]
+ROLLER = [
+    SOLVER,
+    "mesh.plane_strain=true",
+    "mesh.half_model=false",
+    "tire.outer_radius=100.0",
+    "tire.inner_radius=80.0",
+    "tire.tread_width=100.0",
+    "tire.base_width=100.0",
+    "drum.radius=300.0",
+    "operation.load=500.0",
+    "mesh.fine_half_angle=0.1",
+]
 FINE = ["mesh.n_fine=80", "mesh.n_radial=12", "mesh.growth=1.2", "mesh.radial_ratio=4.0"]
 COARSE = ["mesh.n_fine=40", "mesh.n_radial=8", "mesh.growth=1.25", "mesh.radial_ratio=3.0"]
 
@@ -87,28 +96,45 @@ def main(fast=False):
     rolling = solve_rolling(load_scene(overrides=ROLLER + mesh))
 
     b_over_omega = [1e-4, 1e-1, 1e1, 1e4] if fast else list(np.logspace(-4, 4, 17))
-    sweep = [solve_rolling(load_scene(overrides=ROLLER + COARSE + [f"rubber.b_over_omega={b}"]))["rolling"]
-             for b in b_over_omega]
+    sweep = [
+        solve_rolling(load_scene(overrides=ROLLER + COARSE + [f"rubber.b_over_omega={b}"]))["rolling"]
+        for b in b_over_omega
+    ]
     F_R = np.array([s["rolling_resistance_N"] for s in sweep])
     k = int(np.argmax(F_R))
-    slopes = (np.log(F_R[1] / F_R[0]) / np.log(b_over_omega[1] / b_over_omega[0]),
-              np.log(F_R[-1] / F_R[-2]) / np.log(b_over_omega[-1] / b_over_omega[-2]))
+    slopes = (
+        np.log(F_R[1] / F_R[0]) / np.log(b_over_omega[1] / b_over_omega[0]),
+        np.log(F_R[-1] / F_R[-2]) / np.log(b_over_omega[-1] / b_over_omega[-2]),
+    )
 
     ro = rolling["rolling"]
     out = {
-        "static": {"length_mm": relaxed["contact"]["length_mm"], "peak_MPa": relaxed["contact"]["peak_pressure_MPa"],
-                   "centroid_mm": centroid(relaxed), "profile": relaxed["profile"]},
-        "static_instantaneous": {"length_mm": instantaneous["contact"]["length_mm"],
-                                 "peak_MPa": instantaneous["contact"]["peak_pressure_MPa"],
-                                 "profile": instantaneous["profile"]},
-        "rolling": {"length_mm": rolling["contact"]["length_mm"], "peak_MPa": rolling["contact"]["peak_pressure_MPa"],
-                    "peak_x2_mm": rolling["contact"]["peak_pressure_x2_mm"], "centroid_mm": centroid(rolling),
-                    "entry_x2_mm": rolling["contact"]["entry_x2_mm"], "exit_x2_mm": rolling["contact"]["exit_x2_mm"],
-                    "rolling_resistance_N": ro["rolling_resistance_N"],
-                    "rolling_resistance_drum_N": ro["rolling_resistance_drum_N"],
-                    "energy_balance_error": float(ro["energy_balance_error"]), "coefficient": ro["coefficient"],
-                    "slip_mm_per_rad": ro["slip_mm_per_rad"], "iterations": rolling["solver"]["iterations"],
-                    "profile": rolling["profile"]},
+        "static": {
+            "length_mm": relaxed["contact"]["length_mm"],
+            "peak_MPa": relaxed["contact"]["peak_pressure_MPa"],
+            "centroid_mm": centroid(relaxed),
+            "profile": relaxed["profile"],
+        },
+        "static_instantaneous": {
+            "length_mm": instantaneous["contact"]["length_mm"],
+            "peak_MPa": instantaneous["contact"]["peak_pressure_MPa"],
+            "profile": instantaneous["profile"],
+        },
+        "rolling": {
+            "length_mm": rolling["contact"]["length_mm"],
+            "peak_MPa": rolling["contact"]["peak_pressure_MPa"],
+            "peak_x2_mm": rolling["contact"]["peak_pressure_x2_mm"],
+            "centroid_mm": centroid(rolling),
+            "entry_x2_mm": rolling["contact"]["entry_x2_mm"],
+            "exit_x2_mm": rolling["contact"]["exit_x2_mm"],
+            "rolling_resistance_N": ro["rolling_resistance_N"],
+            "rolling_resistance_drum_N": ro["rolling_resistance_drum_N"],
+            "energy_balance_error": float(ro["energy_balance_error"]),
+            "coefficient": ro["coefficient"],
+            "slip_mm_per_rad": ro["slip_mm_per_rad"],
+            "iterations": rolling["solver"]["iterations"],
+            "profile": rolling["profile"],
+        },
         "b_over_omega": b_over_omega,
         "rolling_resistance_N": F_R.tolist(),
         "energy_balance_error": [float(s["energy_balance_error"]) for s in sweep],
@@ -118,20 +144,28 @@ def main(fast=False):
     }
     s, si, r = out["static"], out["static_instantaneous"], out["rolling"]
     print("plane-strain roller R0 = 100, Ri = 80, width 100 mm, 500 N on a 300 mm drum, paper's rubber")
-    print(f"  static, relaxed G:        length {s['length_mm']:6.2f} mm, peak {s['peak_MPa']:.4f} MPa, "
-          f"centroid {s['centroid_mm']:+.3f} mm")
+    print(
+        f"  static, relaxed G:        length {s['length_mm']:6.2f} mm, peak {s['peak_MPa']:.4f} MPa, "
+        f"centroid {s['centroid_mm']:+.3f} mm"
+    )
     print(f"  static, instantaneous:    length {si['length_mm']:6.2f} mm, peak {si['peak_MPa']:.4f} MPa")
-    print(f"  rolling (B/w = 0.147):    length {r['length_mm']:6.2f} mm (x2 from {r['entry_x2_mm']:.2f} to "
-          f"{r['exit_x2_mm']:.2f}), peak {r['peak_MPa']:.4f} MPa at x2 = {r['peak_x2_mm']:+.2f} mm, "
-          f"centroid {r['centroid_mm']:+.3f} mm")
-    print(f"  F_R = {r['rolling_resistance_N']:.4f} N (drum drag {r['rolling_resistance_drum_N']:.4f} N, energy "
-          f"balance error {100 * r['energy_balance_error']:.2f} %), F_R/F1 = {r['coefficient']:.5f}, "
-          f"slip {r['slip_mm_per_rad']:.4f} mm/rad, {r['iterations']} iterations")
+    print(
+        f"  rolling (B/w = 0.147):    length {r['length_mm']:6.2f} mm (x2 from {r['entry_x2_mm']:.2f} to "
+        f"{r['exit_x2_mm']:.2f}), peak {r['peak_MPa']:.4f} MPa at x2 = {r['peak_x2_mm']:+.2f} mm, "
+        f"centroid {r['centroid_mm']:+.3f} mm"
+    )
+    print(
+        f"  F_R = {r['rolling_resistance_N']:.4f} N (drum drag {r['rolling_resistance_drum_N']:.4f} N, energy "
+        f"balance error {100 * r['energy_balance_error']:.2f} %), F_R/F1 = {r['coefficient']:.5f}, "
+        f"slip {r['slip_mm_per_rad']:.4f} mm/rad, {r['iterations']} iterations"
+    )
     print("rolling resistance against B/omega (coarse mesh):")
     for b, f, e in zip(b_over_omega, F_R, out["energy_balance_error"]):
         print(f"  B/w = {b:9.3g} MPa^-2: F_R = {f:9.5f} N  (energy balance error {100 * e:5.2f} %)")
-    print(f"  maximum {F_R[k]:.4f} N at B/w = {b_over_omega[k]:.3g} (strictly inside: {out['max_inside']}); "
-          f"flank exponents {slopes[0]:+.3f} (slow) and {slopes[1]:+.3f} (fast)")
+    print(
+        f"  maximum {F_R[k]:.4f} N at B/w = {b_over_omega[k]:.3g} (strictly inside: {out['max_inside']}); "
+        f"flank exponents {slopes[0]:+.3f} (slow) and {slopes[1]:+.3f} (fast)"
+    )
     return out
 
 
@@ -139,22 +173,29 @@ if __name__ == "__main__":
     from pathlib import Path
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out = main()
     fig, ax = plt.subplots(1, 2, figsize=(13, 4.8))
-    for key, label, style in (("static", "static, relaxed (G)", "k--"),
-                              ("static_instantaneous", "static, instantaneous (G + G*)", "k:"),
-                              ("rolling", "rolling, pressure", "C0.-")):
+    for key, label, style in (
+        ("static", "static, relaxed (G)", "k--"),
+        ("static_instantaneous", "static, instantaneous (G + G*)", "k:"),
+        ("rolling", "rolling, pressure", "C0.-"),
+    ):
         p = out[key]["profile"]
         ax[0].plot(p["x2_mm"], p["pressure_MPa"], style, ms=4, label=label)
     p = out["rolling"]["profile"]
     ax[0].plot(p["x2_mm"], p["shear_MPa"], "C3.-", ms=4, label="rolling, adhesion shear $p_{t2}$")
     ax[0].axvline(out["rolling"]["centroid_mm"], color="C0", lw=0.8, label="rolling, pressure centroid")
     ax[0].annotate("inlet", (-6.5, 0.05)), ax[0].annotate("outlet", (5, 0.05))
-    ax[0].set(xlim=(-8, 8), xlabel="$x_2$ (mm)  (material enters at negative $x_2$)", ylabel="stress (MPa)",
-              title="contact stresses, 500 N on a 300 mm drum")
+    ax[0].set(
+        xlim=(-8, 8),
+        xlabel="$x_2$ (mm)  (material enters at negative $x_2$)",
+        ylabel="stress (MPa)",
+        title="contact stresses, 500 N on a 300 mm drum",
+    )
     ax[0].legend(fontsize=8)
     b, f = np.array(out["b_over_omega"]), np.array(out["rolling_resistance_N"])
     ax[1].loglog(b, f, "o-", label="$F_R$ (dissipation)")
@@ -162,7 +203,11 @@ if __name__ == "__main__":
         ax[1].loglog(b, f[i] * (b / b[i]) ** exponent, "k:", lw=0.8)
     ax[1].annotate(r"$\propto B/\omega$", (1e-3, 8e-3)), ax[1].annotate(r"$\propto (B/\omega)^{-1/2}$", (3e2, 0.8))
     ax[1].axvline(0.147, color="0.6", ls="--", lw=0.8)
-    ax[1].set(ylim=(f.min() / 3, 3 * f.max()), xlabel=r"$B/\omega$ (MPa$^{-2}$)", ylabel="rolling resistance $F_R$ (N)",
-              title="rolling resistance against the relaxation rate")
+    ax[1].set(
+        ylim=(f.min() / 3, 3 * f.max()),
+        xlabel=r"$B/\omega$ (MPa$^{-2}$)",
+        ylabel="rolling resistance $F_R$ (N)",
+        title="rolling resistance against the relaxation rate",
+    )
     fig.tight_layout()
     fig.savefig(Path(__file__).with_suffix(".png"), dpi=120)

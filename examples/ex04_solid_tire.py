@@ -120,8 +120,12 @@ def solve():
     """The three solves of the example: static on a flat plate, static on the drum, rolling on the drum."""
     flat = load_scene(overrides=COARSE + ["drum.radius=inf"])
     drum = load_scene(overrides=COARSE)
-    return {"scene": drum, "static_flat": solve_static(flat), "static_drum": solve_static(drum),
-            "rolling": solve_rolling(drum)}
+    return {
+        "scene": drum,
+        "static_flat": solve_static(flat),
+        "static_drum": solve_static(drum),
+        "rolling": solve_rolling(drum),
+    }
 
 
 def main(fast=False, results=None):
@@ -141,10 +145,23 @@ def main(fast=False, results=None):
         "static_flat": {k: static_flat["contact"][k] for k in FOOTPRINT} | {"approach_mm": static_flat["approach_mm"]},
         "static_drum": {k: static_drum["contact"][k] for k in FOOTPRINT} | {"approach_mm": static_drum["approach_mm"]},
         "rolling": {k: rolling["contact"][k] for k in FOOTPRINT + ("peak_pressure_x2_mm", "entry_x2_mm", "exit_x2_mm")}
-        | {"approach_mm": rolling["approach_mm"], "iterations": rolling["solver"]["iterations"],
-           "wall_time_s": rolling["solver"]["wall_time_s"]}
-        | {k: float(ro[k]) for k in ("rolling_resistance_N", "rolling_resistance_drum_N", "energy_out_N",
-                                     "energy_balance_error", "coefficient", "slip_mm_per_rad", "dissipated_power_W")},
+        | {
+            "approach_mm": rolling["approach_mm"],
+            "iterations": rolling["solver"]["iterations"],
+            "wall_time_s": rolling["solver"]["wall_time_s"],
+        }
+        | {
+            k: float(ro[k])
+            for k in (
+                "rolling_resistance_N",
+                "rolling_resistance_drum_N",
+                "energy_out_N",
+                "energy_balance_error",
+                "coefficient",
+                "slip_mm_per_rad",
+                "dissipated_power_W",
+            )
+        },
         "row_phi_rad": phi.tolist(),
         "row_max_viscous_strain": float(np.abs(ev).max()),
         "row_viscous_strain_at_outlet": float(np.sqrt((ev[:, -1] ** 2 * [1, 1, 1, 2, 2, 2]).sum())),
@@ -153,22 +170,35 @@ def main(fast=False, results=None):
         "heat_total_W": heat_W,
     }
     print("paper's tire, 11.5 kN, 60 km/h, coarse 3D mesh (24 x 4 x 3 elements, half model)")
-    for key, label in (("static_flat", "static, flat plate"), ("static_drum", "static, 1000 mm drum"),
-                       ("rolling", "rolling, 1000 mm drum")):
+    for key, label in (
+        ("static_flat", "static, flat plate"),
+        ("static_drum", "static, 1000 mm drum"),
+        ("rolling", "rolling, 1000 mm drum"),
+    ):
         c = out[key]
-        print(f"  {label:22s}: u0 {c['approach_mm']:.3f} mm, length {c['length_mm']:5.1f} mm, "
-              f"width {c['width_mm']:5.1f} mm, "
-              f"area {c['area_mm2']:7.0f} mm^2, peak {c['peak_pressure_MPa']:.3f} MPa")
+        print(
+            f"  {label:22s}: u0 {c['approach_mm']:.3f} mm, length {c['length_mm']:5.1f} mm, "
+            f"width {c['width_mm']:5.1f} mm, "
+            f"area {c['area_mm2']:7.0f} mm^2, peak {c['peak_pressure_MPa']:.3f} MPa"
+        )
     r = out["rolling"]
-    print(f"  rolling: peak at x2 = {r['peak_pressure_x2_mm']:+.1f} mm, contact from {r['entry_x2_mm']:.1f} to "
-          f"{r['exit_x2_mm']:.1f} mm, {r['iterations']} iterations, {r['wall_time_s']:.2f} s")
-    print(f"  F_R = {r['rolling_resistance_N']:.2f} N (F_R/F1 = {r['coefficient']:.4f}), drum drag "
-          f"{r['rolling_resistance_drum_N']:.2f} N, outflow {r['energy_out_N']:.3f} N, energy balance error "
-          f"{100 * r['energy_balance_error']:.2f} %, slip {r['slip_mm_per_rad']:.3f} mm/rad")
-    print(f"  central point row: max |e^v| component {out['row_max_viscous_strain']:.4f}, |e^v| at the outlet "
-          f"{out['row_viscous_strain_at_outlet']:.2e}; recomputed march vs solver field: {diff:.1e}")
-    print(f"  heat source: max {out['heat_source_max_W_m3'] / 1e3:.1f} kW/m^3, integral {heat_W:.1f} W "
-          f"(F_R V = {r['dissipated_power_W']:.1f} W)")
+    print(
+        f"  rolling: peak at x2 = {r['peak_pressure_x2_mm']:+.1f} mm, contact from {r['entry_x2_mm']:.1f} to "
+        f"{r['exit_x2_mm']:.1f} mm, {r['iterations']} iterations, {r['wall_time_s']:.2f} s"
+    )
+    print(
+        f"  F_R = {r['rolling_resistance_N']:.2f} N (F_R/F1 = {r['coefficient']:.4f}), drum drag "
+        f"{r['rolling_resistance_drum_N']:.2f} N, outflow {r['energy_out_N']:.3f} N, energy balance error "
+        f"{100 * r['energy_balance_error']:.2f} %, slip {r['slip_mm_per_rad']:.3f} mm/rad"
+    )
+    print(
+        f"  central point row: max |e^v| component {out['row_max_viscous_strain']:.4f}, |e^v| at the outlet "
+        f"{out['row_viscous_strain_at_outlet']:.2e}; recomputed march vs solver field: {diff:.1e}"
+    )
+    print(
+        f"  heat source: max {out['heat_source_max_W_m3'] / 1e3:.1f} kW/m^3, integral {heat_W:.1f} W "
+        f"(F_R V = {r['dissipated_power_W']:.1f} W)"
+    )
     res["row"] = (phi, e, ev)
     return out
 
@@ -177,6 +207,7 @@ if __name__ == "__main__":
     from pathlib import Path
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -185,8 +216,10 @@ if __name__ == "__main__":
     fig = plt.figure(figsize=(14, 9))
     grid = fig.add_gridspec(2, 3)
     vmax = max(res[k]["contact"]["peak_pressure_MPa"] for k in ("static_flat", "rolling"))
-    for col, key, title in ((0, "static_flat", "static footprint, flat plate"),
-                            (1, "rolling", "rolling footprint, 1000 mm drum")):
+    for col, key, title in (
+        (0, "static_flat", "static footprint, flat plate"),
+        (1, "rolling", "rolling footprint, 1000 mm drum"),
+    ):
         ax = fig.add_subplot(grid[0, col])
         x2, x3, p = tread_map(res[key])
         for sign in (1, -1):  # the half model, mirrored about x3 = 0
@@ -195,23 +228,33 @@ if __name__ == "__main__":
         fig.colorbar(im, ax=ax, orientation="horizontal", label="contact pressure (MPa)", shrink=0.9)
 
     ax = fig.add_subplot(grid[0, 2])
-    for key, label, style in (("static_flat", "static, flat plate", "k--"), ("static_drum", "static, drum", "k:"),
-                              ("rolling", "rolling, pressure", "C0o-")):
+    for key, label, style in (
+        ("static_flat", "static, flat plate", "k--"),
+        ("static_drum", "static, drum", "k:"),
+        ("rolling", "rolling, pressure", "C0o-"),
+    ):
         p = res[key]["profile"]
         ax.plot(p["x2_mm"], p["pressure_MPa"], style, ms=3, label=label)
     ax.plot(p["x2_mm"], p["shear_MPa"], "C3s-", ms=3, label="rolling, adhesion shear")
-    ax.set(xlim=(-60, 60), xlabel="$x_2$ (mm)  (inlet at negative $x_2$)", ylabel="stress (MPa)",
-           title="profiles along $x_3$ = 0")
+    ax.set(
+        xlim=(-60, 60),
+        xlabel="$x_2$ (mm)  (inlet at negative $x_2$)",
+        ylabel="stress (MPa)",
+        title="profiles along $x_3$ = 0",
+    )
     ax.legend(fontsize=8)
 
     ax = fig.add_subplot(grid[1, :2])
     phi, e, ev = res["row"]
     names = {0: "rr", 1: r"\varphi\varphi", 5: r"r\varphi"}
     for c, name in names.items():
-        line, = ax.plot(np.degrees(phi), 100 * ev[c], "-", label=f"$e^v_{{{name}}}$")
+        (line,) = ax.plot(np.degrees(phi), 100 * ev[c], "-", label=f"$e^v_{{{name}}}$")
         ax.plot(np.degrees(phi), 100 * e[c], "--", color=line.get_color(), lw=0.8, label=f"$e_{{{name}}}$")
-    ax.set(xlabel=r"$\varphi$ (degrees)  (material moves to the right)", ylabel="strain (%)",
-           title="viscous (solid) and total deviatoric (dashed) strain along the point row under the tread centre")
+    ax.set(
+        xlabel=r"$\varphi$ (degrees)  (material moves to the right)",
+        ylabel="strain (%)",
+        title="viscous (solid) and total deviatoric (dashed) strain along the point row under the tread centre",
+    )
     ax.legend(ncol=3, fontsize=8)
 
     ax = fig.add_subplot(grid[1, 2])

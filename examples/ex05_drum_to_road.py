@@ -61,9 +61,15 @@ def rolling_resistance(drum_radius, load):
     """(F_R, drum drag, energy balance error, contact length) for one free-rolling solve."""
     r = solve_rolling(load_scene(overrides=COARSE + [f"drum.radius={drum_radius}", f"operation.load={load}"]))
     ro = r["rolling"]
-    return {"drum_radius_mm": float(drum_radius), "load_N": load, "F_R_N": ro["rolling_resistance_N"],
-            "drum_drag_N": ro["rolling_resistance_drum_N"], "energy_balance_error": float(ro["energy_balance_error"]),
-            "coefficient": ro["coefficient"], "length_mm": r["contact"]["length_mm"]}
+    return {
+        "drum_radius_mm": float(drum_radius),
+        "load_N": load,
+        "F_R_N": ro["rolling_resistance_N"],
+        "drum_drag_N": ro["rolling_resistance_drum_N"],
+        "energy_balance_error": float(ro["energy_balance_error"]),
+        "coefficient": ro["coefficient"],
+        "length_mm": r["contact"]["length_mm"],
+    }
 
 
 def clark(drum_radius, outer_radius=R0):
@@ -78,33 +84,55 @@ def main(fast=False):
     drum = [rolling_resistance(1000.0, F) for F in loads]
     road = [rolling_resistance(np.inf, F) for F in loads]
     ratio_vs_load = [r["F_R_N"] / d["F_R_N"] for r, d in zip(road, drum)]
-    exponent = {name: float(np.polyfit(np.log(loads), np.log([c["F_R_N"] for c in cases]), 1)[0])
-                for name, cases in (("drum", drum), ("road", road))}
+    exponent = {
+        name: float(np.polyfit(np.log(loads), np.log([c["F_R_N"] for c in cases]), 1)[0])
+        for name, cases in (("drum", drum), ("road", road))
+    }
 
     # the correction against the drum radius at the reference load (the middle load)
     F_ref = loads[len(loads) // 2]
     road_ref = road[len(loads) // 2]["F_R_N"]
     on_radius = {1000.0: drum[len(loads) // 2]}
     on_radius.update({Rd: rolling_resistance(Rd, F_ref) for Rd in radii})
-    correction = [{"drum_radius_mm": Rd, "F_R_N": c["F_R_N"], "ratio": road_ref / c["F_R_N"], "clark": float(clark(Rd)),
-                   "energy_balance_error": c["energy_balance_error"]} for Rd, c in sorted(on_radius.items())]
+    correction = [
+        {
+            "drum_radius_mm": Rd,
+            "F_R_N": c["F_R_N"],
+            "ratio": road_ref / c["F_R_N"],
+            "clark": float(clark(Rd)),
+            "energy_balance_error": c["energy_balance_error"],
+        }
+        for Rd, c in sorted(on_radius.items())
+    ]
 
-    out = {"loads_N": loads, "drum_1000": drum, "road": road, "road_over_drum_by_load": ratio_vs_load,
-           "load_exponent": exponent, "reference_load_N": F_ref, "correction": correction,
-           "ratio_at_1000": road_ref / on_radius[1000.0]["F_R_N"], "clark_at_1000": float(clark(1000.0))}
+    out = {
+        "loads_N": loads,
+        "drum_1000": drum,
+        "road": road,
+        "road_over_drum_by_load": ratio_vs_load,
+        "load_exponent": exponent,
+        "reference_load_N": F_ref,
+        "correction": correction,
+        "ratio_at_1000": road_ref / on_radius[1000.0]["F_R_N"],
+        "clark_at_1000": float(clark(1000.0)),
+    }
     print("paper's tire on the coarse 3D mesh, 60 km/h")
     for name, cases in (("drum 1000 mm", drum), ("flat road", road)):
         for c in cases:
-            print(f"  {name:12s} F1 = {c['load_N']:7.0f} N: F_R = {c['F_R_N']:7.2f} N "
-                  f"(F_R/F1 = {c['coefficient']:.4f}), drum drag {c['drum_drag_N']:7.2f} N, "
-                  f"energy balance error {100 * c['energy_balance_error']:4.2f} %, "
-                  f"contact length {c['length_mm']:5.1f} mm")
+            print(
+                f"  {name:12s} F1 = {c['load_N']:7.0f} N: F_R = {c['F_R_N']:7.2f} N "
+                f"(F_R/F1 = {c['coefficient']:.4f}), drum drag {c['drum_drag_N']:7.2f} N, "
+                f"energy balance error {100 * c['energy_balance_error']:4.2f} %, "
+                f"contact length {c['length_mm']:5.1f} mm"
+            )
     print(f"  F_R ~ F1^k: k = {exponent['drum']:.3f} on the drum, {exponent['road']:.3f} on the road")
     print("  road/drum at each load:", ", ".join(f"{q:.3f}" for q in ratio_vs_load))
     print(f"correction F_R_inf/F_R at F1 = {F_ref:.0f} N:")
     for c in correction:
-        print(f"  Rd = {c['drum_radius_mm']:6.0f} mm: F_R = {c['F_R_N']:7.2f} N, ratio {c['ratio']:.3f}, "
-              f"Clark {c['clark']:.3f}")
+        print(
+            f"  Rd = {c['drum_radius_mm']:6.0f} mm: F_R = {c['F_R_N']:7.2f} N, ratio {c['ratio']:.3f}, "
+            f"Clark {c['clark']:.3f}"
+        )
     return out
 
 
@@ -112,6 +140,7 @@ if __name__ == "__main__":
     from pathlib import Path
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -123,8 +152,7 @@ if __name__ == "__main__":
     for k in (0.015, 0.018):
         ax[0].plot(loads, k * loads * 1e3, ":", color="0.5", lw=0.8)
         ax[0].annotate(f"$F_R/F_1$ = {k}", (loads[-1], k * loads[-1] * 1e3), fontsize=8, ha="right", va="bottom")
-    ax[0].set(xlabel="load $F_1$ (kN)", ylabel="rolling resistance $F_R$ (N)",
-              title="rolling resistance against load")
+    ax[0].set(xlabel="load $F_1$ (kN)", ylabel="rolling resistance $F_R$ (N)", title="rolling resistance against load")
     ax[0].legend()
     Rd = np.array([c["drum_radius_mm"] for c in out["correction"]])
     ax[1].semilogx(Rd, [c["ratio"] for c in out["correction"]], "o-", label=r"skroll, $F_{R\infty}/F_R$")
@@ -134,8 +162,12 @@ if __name__ == "__main__":
     ticks = [200, 400, 700, 1000, 2000, 3000, 5000]
     ax[1].set_xticks(ticks, [str(t) for t in ticks])
     ax[1].minorticks_off()
-    ax[1].set(ylim=(0.5, 1.0), xlabel="drum radius $R_d$ (mm)", ylabel="road / drum",
-              title=f"drum-to-road correction, $F_1$ = {out['reference_load_N'] / 1e3:g} kN")
+    ax[1].set(
+        ylim=(0.5, 1.0),
+        xlabel="drum radius $R_d$ (mm)",
+        ylabel="road / drum",
+        title=f"drum-to-road correction, $F_1$ = {out['reference_load_N'] / 1e3:g} kN",
+    )
     ax[1].legend()
     fig.tight_layout()
     fig.savefig(Path(__file__).with_suffix(".png"), dpi=120)

@@ -54,8 +54,9 @@ STATS = {"points": 0, "solved": 0, "rolling_solve_times_s": []}
 
 def sweep(base, variations, out_dir, name, jobs=None, mode="roll", quiet=False):
     """run_sweep into out_dir/runs/name; returns (ok rows, failed rows)."""
-    rows = run_sweep(base, variations, mode=mode, jobs=jobs, out=Path(out_dir) / "runs" / name,
-                     keep_fields=False, progress=not quiet)
+    rows = run_sweep(
+        base, variations, mode=mode, jobs=jobs, out=Path(out_dir) / "runs" / name, keep_fields=False, progress=not quiet
+    )
     STATS["points"] += len(rows)
     STATS["solved"] += sum(r["solved"] for r in rows)
     if mode == "roll":  # each point's own solve time, stored in its results.json (resume-independent)

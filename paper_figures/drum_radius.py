@@ -27,8 +27,9 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     radii = SMOKE_RADII if smoke else RADII
-    ok, failed = common.sweep(base, {"operation.load": [LOAD], "drum.radius": radii}, out_dir, "drum_radius",
-                              jobs=jobs, quiet=quiet)
+    ok, failed = common.sweep(
+        base, {"operation.load": [LOAD], "drum.radius": radii}, out_dir, "drum_radius", jobs=jobs, quiet=quiet
+    )
     R0 = base["tire"]["outer_radius"]
     by = {r["drum.radius"]: r for r in ok}
     flat = by.get(math.inf)
@@ -38,10 +39,18 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
         if r is None:
             continue
         ratio = flat["F_R"] / r["F_R"] if flat else math.nan
-        rows.append({"drum_radius_mm": rd, "F_R_N": r["F_R"], "coefficient": r["coefficient"],
-                     "flat_over_drum": ratio, "clark_ratio": common.clark_ratio(rd, R0),
-                     "approach_mm": r["approach_mm"], "contact_length_mm": r["summary"]["contact"]["length_mm"],
-                     "energy_balance_error": r["energy_balance_error"]})
+        rows.append(
+            {
+                "drum_radius_mm": rd,
+                "F_R_N": r["F_R"],
+                "coefficient": r["coefficient"],
+                "flat_over_drum": ratio,
+                "clark_ratio": common.clark_ratio(rd, R0),
+                "approach_mm": r["approach_mm"],
+                "contact_length_mm": r["summary"]["contact"]["length_mm"],
+                "energy_balance_error": r["energy_balance_error"],
+            }
+        )
     header = list(rows[0]) if rows else ["drum_radius_mm"]
     csv_path = common.write_table(out_dir / "drum_radius.csv", header, [[r[k] for k in header] for r in rows])
     ratio_1000 = next((r["flat_over_drum"] for r in rows if r["drum_radius_mm"] == 1000.0), math.nan)
@@ -55,9 +64,15 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     if flat:
         a1.axhline(flat["F_R"], color="C2", ls="--", label=f"skroll, flat road (Rd = ∞): {flat['F_R']:.1f} N")
         grid = np.geomspace(rd.min() * 0.9, rd.max() * 1.1, 100)
-        a1.plot(grid, flat["F_R"] / np.sqrt(grid / (grid + R0)), ":", color="C3",
-                label="flat-road value / Clark √(Rd/(Rd+R0))")
+        a1.plot(
+            grid,
+            flat["F_R"] / np.sqrt(grid / (grid + R0)),
+            ":",
+            color="C3",
+            label="flat-road value / Clark √(Rd/(Rd+R0))",
+        )
     from matplotlib.ticker import NullFormatter, ScalarFormatter
+
     a1.set_xscale("log")
     a1.set_xlabel("drum radius $R_d$ (mm)")
     a1.set_ylabel("rolling resistance $F_R$ (N)")
@@ -67,10 +82,14 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     grid = np.geomspace(rd.min() * 0.9, rd.max() * 1.1, 100)
     a2.plot(rd, [r["flat_over_drum"] for r in finite], "o-", color="C0", label="skroll $F_R∞/F_R$")
     a2.plot(grid, np.sqrt(grid / (grid + R0)), ":", color="C3", label="ISO 28580 / SAE (Clark) √(Rd/(Rd+R0))")
-    a2.plot([1000.0], [common.PAPER["flat_over_drum"]], "*", ms=14, color="C1",
-            label="paper: 0.75 at Rd = 1000 mm")
-    a2.annotate(f"skroll {ratio_1000:.3f}\nClark {common.clark_ratio(1000.0, R0):.3f}", (1000.0, ratio_1000),
-                textcoords="offset points", xytext=(10, -25), fontsize=8)
+    a2.plot([1000.0], [common.PAPER["flat_over_drum"]], "*", ms=14, color="C1", label="paper: 0.75 at Rd = 1000 mm")
+    a2.annotate(
+        f"skroll {ratio_1000:.3f}\nClark {common.clark_ratio(1000.0, R0):.3f}",
+        (1000.0, ratio_1000),
+        textcoords="offset points",
+        xytext=(10, -25),
+        fontsize=8,
+    )
     a2.axhline(1.0, color="k", lw=0.5)
     a2.set_xscale("log")
     for a in (a1, a2):
@@ -82,15 +101,27 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     a2.set_title("drum-to-road correction", fontsize=9)
     a2.legend(fontsize=8, loc="lower right")
     a2.grid(alpha=0.3, which="both")
-    fig.text(0.01, 0.01, f"R0 = {R0:g} mm, {base['operation']['speed_kmh']:g} km/h, mesh {common.mesh_label(base)}",
-             fontsize=7)
+    fig.text(
+        0.01,
+        0.01,
+        f"R0 = {R0:g} mm, {base['operation']['speed_kmh']:g} km/h, mesh {common.mesh_label(base)}",
+        fontsize=7,
+    )
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     png = out_dir / "drum_radius.png"
     fig.savefig(png, dpi=130)
     plt.close(fig)
-    return {"png": str(png), "csv": str(csv_path), "mesh": common.mesh_label(base), "scene": base, "rows": rows,
-            "flat_over_drum_1000": ratio_1000, "clark_1000": common.clark_ratio(1000.0, R0),
-            "failed": [r["point"] for r in failed], "wall_time_s": common.wall_time(ok)}
+    return {
+        "png": str(png),
+        "csv": str(csv_path),
+        "mesh": common.mesh_label(base),
+        "scene": base,
+        "rows": rows,
+        "flat_over_drum_1000": ratio_1000,
+        "clark_1000": common.clark_ratio(1000.0, R0),
+        "failed": [r["point"] for r in failed],
+        "wall_time_s": common.wall_time(ok),
+    }
 
 
 def cli(argv=None):

@@ -66,17 +66,18 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     point = {"operation.load": LOAD, "operation.speed_kmh": SPEED}
-    rolling, failed_r = common.sweep(base, [{**point, "drum.radius": base["drum"]["radius"]}], out_dir,
-                                     "fig3_rolling", jobs=1, quiet=quiet)
-    static, failed_s = common.sweep(base, [{**point, "drum.radius": math.inf}], out_dir, "fig3_static",
-                                    jobs=1, mode="static", quiet=quiet)
+    rolling, failed_r = common.sweep(
+        base, [{**point, "drum.radius": base["drum"]["radius"]}], out_dir, "fig3_rolling", jobs=1, quiet=quiet
+    )
+    static, failed_s = common.sweep(
+        base, [{**point, "drum.radius": math.inf}], out_dir, "fig3_static", jobs=1, mode="static", quiet=quiet
+    )
     if failed_r or failed_s:
         raise RuntimeError("fig3: " + "; ".join(r["error"] for r in failed_r + failed_s))
     roll, stat = rolling[0]["summary"], static[0]["summary"]
     xr, pr, tr = _profile(roll)
     xs, ps, _ = _profile(stat)
-    rows = [("rolling", a, b, c) for a, b, c in zip(xr, pr, tr)] + [("static_flat", a, b, 0.0)
-                                                                      for a, b in zip(xs, ps)]
+    rows = [("rolling", a, b, c) for a, b, c in zip(xr, pr, tr)] + [("static_flat", a, b, 0.0) for a, b in zip(xs, ps)]
     csv_path = common.write_table(out_dir / "fig3.csv", ["case", "x2_mm", "pressure_MPa", "shear_MPa"], rows)
 
     import matplotlib.pyplot as plt
@@ -99,24 +100,36 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     ax.annotate("outlet", xy=(0.98, 0.04), xycoords="axes fraction", ha="right")
     ax.set_xlabel("circumferential coordinate $x_2$ (mm)   (material enters at $x_2 < 0$)")
     ax.set_ylabel("contact stress (MPa)")
-    ax.set_title(f"Fig. 3: central section, {LOAD / 1000:g} kN, {SPEED:g} km/h "
-                 f"(peak: rolling x2 = {mr['peak_pressure_x2_mm']:.1f} mm, static {ms['peak_pressure_x2_mm']:.1f} mm)",
-                 fontsize=9)
+    ax.set_title(
+        f"Fig. 3: central section, {LOAD / 1000:g} kN, {SPEED:g} km/h "
+        f"(peak: rolling x2 = {mr['peak_pressure_x2_mm']:.1f} mm, static {ms['peak_pressure_x2_mm']:.1f} mm)",
+        fontsize=9,
+    )
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3)
-    fig.text(0.01, 0.005, f"mesh {common.mesh_label(base)}; paper: the rolling peak moves toward the inlet",
-             fontsize=7)
+    fig.text(0.01, 0.005, f"mesh {common.mesh_label(base)}; paper: the rolling peak moves toward the inlet", fontsize=7)
     fig.tight_layout(rect=(0, 0.02, 1, 1))
     png = out_dir / "fig3.png"
     fig.savefig(png, dpi=130)
     plt.close(fig)
-    return {"png": str(png), "csv": str(csv_path), "mesh": common.mesh_label(base),
-            "scene": base, "load_N": LOAD, "speed_kmh": SPEED,
-            "rolling": {"x2_mm": xr, "pressure_MPa": pr, "shear_MPa": tr, **mr,
-                        "F_R": roll["rolling"]["rolling_resistance_N"],
-                        "energy_balance_error": roll["rolling"]["energy_balance_error"],
-                        "wall_time_s": roll["solver"]["wall_time_s"]},
-            "static": {"x2_mm": xs, "pressure_MPa": ps, **ms, "wall_time_s": stat["solver"]["wall_time_s"]}}
+    return {
+        "png": str(png),
+        "csv": str(csv_path),
+        "mesh": common.mesh_label(base),
+        "scene": base,
+        "load_N": LOAD,
+        "speed_kmh": SPEED,
+        "rolling": {
+            "x2_mm": xr,
+            "pressure_MPa": pr,
+            "shear_MPa": tr,
+            **mr,
+            "F_R": roll["rolling"]["rolling_resistance_N"],
+            "energy_balance_error": roll["rolling"]["energy_balance_error"],
+            "wall_time_s": roll["solver"]["wall_time_s"],
+        },
+        "static": {"x2_mm": xs, "pressure_MPa": ps, **ms, "wall_time_s": stat["solver"]["wall_time_s"]},
+    }
 
 
 def cli(argv=None):

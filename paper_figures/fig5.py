@@ -27,19 +27,29 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     loads = SMOKE_LOADS if smoke else LOADS
-    ok, failed = common.sweep(base, {"operation.load": loads, "drum.radius": [DRUM, math.inf]}, out_dir, "fig5",
-                              jobs=jobs, quiet=quiet)
+    ok, failed = common.sweep(
+        base, {"operation.load": loads, "drum.radius": [DRUM, math.inf]}, out_dir, "fig5", jobs=jobs, quiet=quiet
+    )
     by = {(r["operation.load"], r["drum.radius"]): r for r in ok}
     rows = []
     for load in loads:
         d, f = by.get((load, DRUM)), by.get((load, math.inf))
         if d is None or f is None:
             continue
-        rows.append({"load_N": load, "F_R_drum_N": d["F_R"], "F_R_flat_N": f["F_R"],
-                     "coefficient_drum": d["coefficient"], "coefficient_flat": f["coefficient"],
-                     "flat_over_drum": f["F_R"] / d["F_R"], "approach_drum_mm": d["approach_mm"],
-                     "approach_flat_mm": f["approach_mm"], "energy_balance_error_drum": d["energy_balance_error"],
-                     "energy_balance_error_flat": f["energy_balance_error"]})
+        rows.append(
+            {
+                "load_N": load,
+                "F_R_drum_N": d["F_R"],
+                "F_R_flat_N": f["F_R"],
+                "coefficient_drum": d["coefficient"],
+                "coefficient_flat": f["coefficient"],
+                "flat_over_drum": f["F_R"] / d["F_R"],
+                "approach_drum_mm": d["approach_mm"],
+                "approach_flat_mm": f["approach_mm"],
+                "energy_balance_error_drum": d["energy_balance_error"],
+                "energy_balance_error_flat": f["energy_balance_error"],
+            }
+        )
     header = list(rows[0]) if rows else ["load_N"]
     csv_path = common.write_table(out_dir / "fig5.csv", header, [[r[k] for k in header] for r in rows])
     F1 = np.array([r["load_N"] for r in rows])
@@ -61,35 +71,67 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
     xs = np.linspace(0.0, max(loads) * 1.05, 50)
     lo, hi = common.PAPER["measured_band"]
-    ax.fill_between(xs, lo * xs, hi * xs, color="C1", alpha=0.18, lw=0,
-                    label=f"paper, measured $F_R/F_1$ = {lo}–{hi}")
+    ax.fill_between(xs, lo * xs, hi * xs, color="C1", alpha=0.18, lw=0, label=f"paper, measured $F_R/F_1$ = {lo}–{hi}")
     lo, hi = common.PAPER["computed_band"]
-    ax.fill_between(xs, lo * xs, hi * xs, facecolor="none", edgecolor="C7", hatch="///", lw=0.0,
-                    label=f"paper, computed $F_R/F_1$ = {lo}–{hi}")
+    ax.fill_between(
+        xs,
+        lo * xs,
+        hi * xs,
+        facecolor="none",
+        edgecolor="C7",
+        hatch="///",
+        lw=0.0,
+        label=f"paper, computed $F_R/F_1$ = {lo}–{hi}",
+    )
     ax.plot(F1, [r["F_R_drum_N"] for r in rows], "o-", color="C0", label=f"skroll, drum $R_d$ = {DRUM:g} mm")
     ax.plot(F1, [r["F_R_flat_N"] for r in rows], "s--", color="C2", label="skroll, flat road $R_d$ = ∞")
     ax.set_xlabel("load $F_1$ (N)")
     ax.set_ylabel("rolling resistance $F_R$ (N)")
     ax.set_xlim(0.9 * min(loads) - 500, max(loads) * 1.05)
     ax.set_ylim(0, max(0.0195 * max(loads), max((r["F_R_drum_N"] for r in rows), default=0)) * 1.05)
-    ax.set_title(f"Fig. 5: $F_R$ against $F_1$; $F_R∞/F_R$ at {rows[-1]['load_N'] / 1000:g} kN = {ratio_at_max:.3f} "
-                 f"(paper 0.75, Clark √(Rd/(Rd+R0)) = {clark:.3f})" if rows else "Fig. 5", fontsize=9)
+    ax.set_title(
+        f"Fig. 5: $F_R$ against $F_1$; $F_R∞/F_R$ at {rows[-1]['load_N'] / 1000:g} kN = {ratio_at_max:.3f} "
+        f"(paper 0.75, Clark √(Rd/(Rd+R0)) = {clark:.3f})"
+        if rows
+        else "Fig. 5",
+        fontsize=9,
+    )
     for r in rows:
-        ax.annotate(f"{r['flat_over_drum']:.2f}", (r["load_N"], r["F_R_flat_N"]), textcoords="offset points",
-                    xytext=(0, -12), ha="center", fontsize=7, color="C2")
+        ax.annotate(
+            f"{r['flat_over_drum']:.2f}",
+            (r["load_N"], r["F_R_flat_N"]),
+            textcoords="offset points",
+            xytext=(0, -12),
+            ha="center",
+            fontsize=7,
+            color="C2",
+        )
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
-    fig.text(0.01, 0.01, f"numbers under the flat-road points: F_R∞/F_R at that load; mesh {common.mesh_label(base)}",
-             fontsize=7)
+    fig.text(
+        0.01,
+        0.01,
+        f"numbers under the flat-road points: F_R∞/F_R at that load; mesh {common.mesh_label(base)}",
+        fontsize=7,
+    )
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     png = out_dir / "fig5.png"
     fig.savefig(png, dpi=130)
     plt.close(fig)
-    return {"png": str(png), "csv": str(csv_path), "mesh": common.mesh_label(base), "scene": base,
-            "rows": rows, "fits": fits, "clark_ratio": clark, "flat_over_drum_at_max_load": ratio_at_max,
-            "failed": [r["point"] for r in failed], "wall_time_s": common.wall_time(ok),
-            "max_compression_fraction": max((r["approach_drum_mm"] for r in rows), default=math.nan)
-            / (R0 - base["tire"]["inner_radius"])}
+    return {
+        "png": str(png),
+        "csv": str(csv_path),
+        "mesh": common.mesh_label(base),
+        "scene": base,
+        "rows": rows,
+        "fits": fits,
+        "clark_ratio": clark,
+        "flat_over_drum_at_max_load": ratio_at_max,
+        "failed": [r["point"] for r in failed],
+        "wall_time_s": common.wall_time(ok),
+        "max_compression_fraction": max((r["approach_drum_mm"] for r in rows), default=math.nan)
+        / (R0 - base["tire"]["inner_radius"]),
+    }
 
 
 def cli(argv=None):

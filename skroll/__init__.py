@@ -19,5 +19,16 @@ from .scene import SceneError, load_scene
 from .scope import ScopeError
 from .static import solve_static
 
-__all__ = ["load_scene", "solve_static", "solve_rolling", "write_results", "Result", "SceneError", "ScopeError",
-           "NotConverged", "ContactNotConverged", "RollingNotConverged", "LinearSolveError"]
+__all__ = [
+    "load_scene",
+    "solve_static",
+    "solve_rolling",
+    "write_results",
+    "Result",
+    "SceneError",
+    "ScopeError",
+    "NotConverged",
+    "ContactNotConverged",
+    "RollingNotConverged",
+    "LinearSolveError",
+]

@@ -80,8 +80,9 @@ class ContactSystem:
 
     def __init__(self, disc):
         opts = disc.scene["solver"]
-        self._options = dict(method=opts["linear"], rtol=opts["rtol"], maxiter=opts["max_cg_iterations"],
-                             near_nullspace=disc.rigid_modes)
+        self._options = dict(
+            method=opts["linear"], rtol=opts["rtol"], maxiter=opts["max_cg_iterations"], near_nullspace=disc.rigid_modes
+        )
         self._solver = None
         self.stats = {"linear_solves": 0, "factorizations": 0, "cg_iterations": []}
         self.setup_s = self.solve_s = 0.0

@@ -169,8 +169,10 @@ def weighted_gram(K, operators):
     # compact maps over the few touched entries: an assembly costs a copy of K's data, not a pass over it
     touched, where = np.unique(np.concatenate([m[0] for m in maps]), return_inverse=True)
     offsets = np.cumsum([0] + [m[0].size for m in maps])
-    maps = [sp.csr_matrix((v, (where[offsets[k]:offsets[k + 1]], i)), shape=(touched.size, X.shape[0]))
-            for k, ((_, i, v), X) in enumerate(zip(maps, operators))]
+    maps = [
+        sp.csr_matrix((v, (where[offsets[k] : offsets[k + 1]], i)), shape=(touched.size, X.shape[0]))
+        for k, ((_, i, v), X) in enumerate(zip(maps, operators))
+    ]
 
     def assemble(*weights):
         data = base.copy()

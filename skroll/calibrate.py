@@ -88,29 +88,61 @@ class _Model:
         if key in self.cache:
             return self.cache[key]
         points = [{**{k: float(v) for k, v in values.items()}, "operation.load": load} for load in self.loads]
-        rows = run_sweep(self.base, points, jobs=self.jobs, out=self.work_dir, scheduler=self.scheduler,
-                         executor=self.executor, progress=False)
+        rows = run_sweep(
+            self.base,
+            points,
+            jobs=self.jobs,
+            out=self.work_dir,
+            scheduler=self.scheduler,
+            executor=self.executor,
+            progress=False,
+        )
         self.solves += sum(r["solved"] for r in rows)
         failed = [r for r in rows if r["status"] != "ok"]
         if failed:
-            raise CalibrationError(f"evaluation at {dict(key)} failed: " + "; ".join(
-                f"{r['point']}: {r['error']}" for r in failed))
+            raise CalibrationError(
+                f"evaluation at {dict(key)} failed: " + "; ".join(f"{r['point']}: {r['error']}" for r in failed)
+            )
         F = np.array([r["F_R"] for r in rows], float)
         residual = residuals(F, self.loads, self.target)
         self.cache[key] = F
-        self.history.append({**dict(key), "F_R_N": F.tolist(), "residual": residual.tolist(),
-                             "rms": float(np.sqrt(np.mean(residual**2)))})
+        self.history.append(
+            {
+                **dict(key),
+                "F_R_N": F.tolist(),
+                "residual": residual.tolist(),
+                "rms": float(np.sqrt(np.mean(residual**2))),
+            }
+        )
         if self.progress:
             vals = ", ".join(f"{k} = {v:.6g}" for k, v in dict(key).items())
-            print(f"[calibrate] {len(self.history)}: {vals}: F_R/F1 = "
-                  + ", ".join(f"{f / l:.5f}" for f, l in zip(F, self.loads))
-                  + f", rms log residual {self.history[-1]['rms']:.4f}", file=sys.stderr, flush=True)
+            print(
+                f"[calibrate] {len(self.history)}: {vals}: F_R/F1 = "
+                + ", ".join(f"{f / load:.5f}" for f, load in zip(F, self.loads))
+                + f", rms log residual {self.history[-1]['rms']:.4f}",
+                file=sys.stderr,
+                flush=True,
+            )
         return F
 
 
-def calibrate(base_scene=None, loads=DEFAULT_LOADS, target=None, measured=None, band=None, fit=None,
-              fit_b_over_omega=False, bounds=None, scan=0, jobs=None, work_dir=None, scheduler=None,
-              max_evaluations=20, xtol=1e-3, progress=True):
+def calibrate(
+    base_scene=None,
+    loads=DEFAULT_LOADS,
+    target=None,
+    measured=None,
+    band=None,
+    fit=None,
+    fit_b_over_omega=False,
+    bounds=None,
+    scan=0,
+    jobs=None,
+    work_dir=None,
+    scheduler=None,
+    max_evaluations=20,
+    xtol=1e-3,
+    progress=True,
+):
     """Fit the flow-law parameters (default ε0) so that F_R/F1 at the loads matches the target.
 
     base_scene : scene dict, TOML path or None (the paper's scene), see :func:`skroll.scene.as_scene`;
@@ -191,13 +223,23 @@ def calibrate(base_scene=None, loads=DEFAULT_LOADS, target=None, measured=None, 
             x0 = min(scanned, key=lambda s: s[0])[1]
         # keep the start strictly inside the bounds (least_squares requires it)
         x0 = np.minimum(np.maximum(x0, lo + 1e-9), hi - 1e-9)
-        sol = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", xtol=xtol, ftol=1e-10, gtol=1e-10,
-                            max_nfev=max_evaluations, x_scale=1.0)
+        sol = least_squares(
+            fun,
+            x0,
+            jac=jac,
+            bounds=(lo, hi),
+            method="trf",
+            xtol=xtol,
+            ftol=1e-10,
+            gtol=1e-10,
+            max_nfev=max_evaluations,
+            x_scale=1.0,
+        )
         fitted = values(sol.x)
         F = model.F_R(fitted)
         residual = residuals(F, loads, goal)
         sens = jac_columns(sol.x, probed)  # fitted ones first, then ε0 and B/ω if not fitted
-    J = sens[:, :len(names)]
+    J = sens[:, : len(names)]
     cond = float(np.linalg.cond(J)) if J.shape[1] > 1 else 1.0
     at_bound = [n for n, xi, a, b in zip(names, sol.x, lo, hi) if xi - a < 1e-6 or b - xi < 1e-6]
     scene = model.scene({n: fitted[n] for n in names})
@@ -205,11 +247,18 @@ def calibrate(base_scene=None, loads=DEFAULT_LOADS, target=None, measured=None, 
     rows = []
     for k, load in enumerate(loads):
         c = F[k] / load
-        rows.append({"load_N": load, "F_R_N": float(F[k]), "coefficient": float(c), "target_F_R_N": float(targets[k]),
-                     "log_residual": float(residual[k]),
-                     "in_measured_band": MEASURED_BAND[0] <= c <= MEASURED_BAND[1],
-                     "in_computed_band": COMPUTED_BAND[0] <= c <= COMPUTED_BAND[1],
-                     **{f"dlnFR_dln_{n.split('.')[1]}": float(sens[k, j]) for j, n in enumerate(probed)}})
+        rows.append(
+            {
+                "load_N": load,
+                "F_R_N": float(F[k]),
+                "coefficient": float(c),
+                "target_F_R_N": float(targets[k]),
+                "log_residual": float(residual[k]),
+                "in_measured_band": MEASURED_BAND[0] <= c <= MEASURED_BAND[1],
+                "in_computed_band": COMPUTED_BAND[0] <= c <= COMPUTED_BAND[1],
+                **{f"dlnFR_dln_{n.split('.')[1]}": float(sens[k, j]) for j, n in enumerate(probed)},
+            }
+        )
     report = {
         "fitted": {n: fitted[n] for n in names},
         "initial": {n: start[n] for n in names},
@@ -222,8 +271,12 @@ def calibrate(base_scene=None, loads=DEFAULT_LOADS, target=None, measured=None, 
         "sensitivity": {n: float(np.mean(sens[:, j])) for j, n in enumerate(probed)},
         "jacobian_condition": cond,
         "at_bound": at_bound,
-        "optimizer": {"status": int(sol.status), "message": sol.message, "nfev": int(sol.nfev),
-                      "njev": int(sol.njev or 0)},
+        "optimizer": {
+            "status": int(sol.status),
+            "message": sol.message,
+            "nfev": int(sol.nfev),
+            "njev": int(sol.njev or 0),
+        },
         "evaluations": len(model.history),
         "solves": model.solves,
         "history": model.history,
@@ -243,15 +296,16 @@ def _notes(report):
         if kind == "measured":
             notes.append("the measured values are not met at every load (residual above 1 %)")
         else:
-            notes.append(("the band is" if kind == "band" else "the target is") + " not met at every load: the "
-                         "computed F_R/F1 keeps a load dependence the fitted parameters cannot remove, or F_R has "
-                         "a maximum over ε0 below the target")
+            notes.append(
+                ("the band is" if kind == "band" else "the target is") + " not met at every load: the "
+                "computed F_R/F1 keeps a load dependence the fitted parameters cannot remove, or F_R has "
+                "a maximum over ε0 below the target"
+            )
     if report["at_bound"]:
         notes.append(f"the fit ended at the bound of {', '.join(report['at_bound'])}: widen --bounds")
     s = report["sensitivity"]
     if abs(s[EPS0] + s[B_OMEGA]) < 0.1 * max(abs(s[EPS0]), 1e-12):
-        notes.append("d ln F_R/d ln ε0 ≈ −d ln F_R/d ln(B/ω): only the ratio (B/ω)/ε0 is identifiable "
-                     "(λ_ch − 1 ≪ ε0)")
+        notes.append("d ln F_R/d ln ε0 ≈ −d ln F_R/d ln(B/ω): only the ratio (B/ω)/ε0 is identifiable (λ_ch − 1 ≪ ε0)")
     return notes
 
 
@@ -262,8 +316,10 @@ def write_outputs(report, out_dir, scene_path=None):
     scene_path = Path(scene_path) if scene_path is not None else out / "calibrated.toml"
     scene_path.parent.mkdir(parents=True, exist_ok=True)
     fitted = ", ".join(f"{k} = {v:.6g}" for k, v in report["fitted"].items())
-    scene_path.write_text(f"# skroll calibrate: {fitted}; rms log residual {report['residual_rms']:.3g}\n"
-                          + scene_to_toml(report["scene"]))
+    scene_path.write_text(
+        f"# skroll calibrate: {fitted}; rms log residual {report['residual_rms']:.3g}\n"
+        + scene_to_toml(report["scene"])
+    )
     body = {k: v for k, v in report.items() if k != "scene"}
     body["scene_file"] = str(scene_path)
     write_json(out / "calibration.json", body)

@@ -33,7 +33,7 @@ def normal_operator(interpolation, x2, drum_radius):
     """Sparse (n_points × n_dofs) map u ↦ u_n = n_d · u at the surface points."""
     n = interpolation.shape[0] // 3
     nd = drum_normal(x2.ravel(), drum_radius)
-    return sum(sp.diags(nd[c]) @ interpolation[c * n:(c + 1) * n] for c in range(2))
+    return sum(sp.diags(nd[c]) @ interpolation[c * n : (c + 1) * n] for c in range(2))
 
 
 def patch_extent(s, overlap, s_min, s_max):

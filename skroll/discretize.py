@@ -108,10 +108,13 @@ class Discretization:
         ne, nq = basis.dx.shape
         x = basis.mapping.F(basis.X).reshape(3, -1)
         last = self.sector.element_rows[:, -1]
-        return PointGeometry(phi=np.arctan2(x[1], x[0]), dx=basis.dx.ravel(),
-                             rows=point_rows(self.sector.element_rows, nq),
-                             outlet=(last[:, None] * nq + np.arange(nq)).ravel(),
-                             outlet_step=float(np.diff(self.sector.phi)[-1]))
+        return PointGeometry(
+            phi=np.arctan2(x[1], x[0]),
+            dx=basis.dx.ravel(),
+            rows=point_rows(self.sector.element_rows, nq),
+            outlet=(last[:, None] * nq + np.arange(nq)).ravel(),
+            outlet_step=float(np.diff(self.sector.phi)[-1]),
+        )
 
     @cached_property
     def tread(self):
@@ -119,11 +122,16 @@ class Discretization:
         surf, n, tire = self.surface, self.surface.n_points, self.scene["tire"]
         shape = surf.weight.shape
         x1, x2 = surf.x[0].ravel(), surf.x[1].ravel()
-        return TreadLines(x1=x1, x2=x2, w=surf.weight.ravel(), phi=np.arctan2(surf.x[1], surf.x[0]),
-                          line=np.repeat(np.arange(shape[0]), shape[1]),
-                          gap_shape=initial_penetration(x2, 0.0, tire["outer_radius"], self.scene["drum"]["radius"],
-                                                        x1),
-                          T2=self.interpolation[n:2 * n], T3=self.interpolation[2 * n:])
+        return TreadLines(
+            x1=x1,
+            x2=x2,
+            w=surf.weight.ravel(),
+            phi=np.arctan2(surf.x[1], surf.x[0]),
+            line=np.repeat(np.arange(shape[0]), shape[1]),
+            gap_shape=initial_penetration(x2, 0.0, tire["outer_radius"], self.scene["drum"]["radius"], x1),
+            T2=self.interpolation[n : 2 * n],
+            T3=self.interpolation[2 * n :],
+        )
 
     def internal_force(self, stress):
         """Constrained nodal forces ∫ Bᵀ σ dV (N) of a stress (6, n_points) at the points (MPa)."""
@@ -152,7 +160,11 @@ def discretize(scene, sector=None):
     mirror = 2.0 if m["half_model"] and not m["plane_strain"] else 1.0
     log.info(
         "mesh: %d elements, %d nodes, %d dofs (%d free), %d tread points [%.2f s]",
-        sector.mesh.nelements, sector.mesh.p.shape[1], sector.fixed.size,
-        int((~sector.fixed).sum()), surface.n_points, time.perf_counter() - t,
+        sector.mesh.nelements,
+        sector.mesh.p.shape[1],
+        sector.fixed.size,
+        int((~sector.fixed).sum()),
+        surface.n_points,
+        time.perf_counter() - t,
     )
     return Discretization(scene, sector, basis, surface, interpolation, normal, modes, mirror)

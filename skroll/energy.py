@@ -42,8 +42,9 @@ def stress_power(disc, rubber, theta, e, ev):
     rows = pts.rows
     phi = pts.phi[rows]
     e_r, th_r = e[:, rows], theta[rows]
-    density = (rubber.bulk_modulus * th_r * row_derivative(th_r, phi)
-               + double_dot(material.deviatoric_stress(e_r, ev[:, rows], rubber), row_derivative(e_r, phi)))
+    density = rubber.bulk_modulus * th_r * row_derivative(th_r, phi) + double_dot(
+        material.deviatoric_stress(e_r, ev[:, rows], rubber), row_derivative(e_r, phi)
+    )
     return disc.mirror * float((density * pts.dx[rows]).sum())
 
 
@@ -55,10 +56,12 @@ def contact_forces(disc, p_n, p_t2, u):
     """
     tread, mirror, Rd = disc.tread, disc.mirror, disc.scene["drum"]["radius"]
     y1, y2 = deformed_tread(disc, u)
-    return {"load": mirror * (tread.w @ p_n),
-            "drum_force": mirror * float(tread.w @ p_t2),
-            "torque": mirror * (tread.w @ (p_n * y2 * (y1 / Rd + 1.0) + p_t2 * y1)),
-            "axle_force_x2": mirror * float(tread.w @ (p_n * tread.x2 / Rd + p_t2))}
+    return {
+        "load": mirror * (tread.w @ p_n),
+        "drum_force": mirror * float(tread.w @ p_t2),
+        "torque": mirror * (tread.w @ (p_n * y2 * (y1 / Rd + 1.0) + p_t2 * y1)),
+        "axle_force_x2": mirror * float(tread.w @ (p_n * tread.x2 / Rd + p_t2)),
+    }
 
 
 def deformed_tread(disc, u):
@@ -78,8 +81,9 @@ def row_derivative(f, phi):
     """∂f/∂φ along the last axis, second order on the non-uniform point spacing of each row."""
     d = np.empty_like(f)
     h1, h2 = phi[..., 1:-1] - phi[..., :-2], phi[..., 2:] - phi[..., 1:-1]
-    d[..., 1:-1] = (-h2 / (h1 * (h1 + h2)) * f[..., :-2] + (h2 - h1) / (h1 * h2) * f[..., 1:-1]
-                    + h1 / (h2 * (h1 + h2)) * f[..., 2:])
+    d[..., 1:-1] = (
+        -h2 / (h1 * (h1 + h2)) * f[..., :-2] + (h2 - h1) / (h1 * h2) * f[..., 1:-1] + h1 / (h2 * (h1 + h2)) * f[..., 2:]
+    )
     d[..., 0] = (f[..., 1] - f[..., 0]) / (phi[..., 1] - phi[..., 0])
     d[..., -1] = (f[..., -1] - f[..., -2]) / (phi[..., -1] - phi[..., -2])
     return d

@@ -40,6 +40,7 @@ Methods:
 Timings of each method and why PARDISO is the default: docs/numerics.md#linear-solver.
 
 """
+
 import contextlib
 import ctypes
 import glob
@@ -53,7 +54,6 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from pyamg import smoothed_aggregation_solver
-
 
 # AUTO_PARDISO_MIN_DOFS: docs/numerics.md#the-auto-order; AMG_OPTIONS: docs/numerics.md#amg-options
 AUTO_PARDISO_MIN_DOFS = 4_000
@@ -142,8 +142,12 @@ def _setup_direct(A):
     L.sort_indices()
     try:
         factor = cholespy.CholeskySolverD(
-            A.shape[0], L.indptr.astype(np.int32), L.indices.astype(np.int32),
-            L.data.astype(np.float64), cholespy.MatrixType.CSR)
+            A.shape[0],
+            L.indptr.astype(np.int32),
+            L.indices.astype(np.int32),
+            L.data.astype(np.float64),
+            cholespy.MatrixType.CSR,
+        )
     except ValueError as err:  # CHOLMOD's "not positive definite"
         raise LinearSolveError(f"cholmod: factorization failed: {err}") from err
 
@@ -258,8 +262,7 @@ def _upper_entries(A):
 
 
 def _same_pattern(a, b):
-    return (a.shape == b.shape and np.array_equal(a.indptr, b.indptr)
-            and np.array_equal(a.indices, b.indices))
+    return a.shape == b.shape and np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
 
 
 def _setup_superlu(A):
@@ -277,8 +280,7 @@ def _setup_superlu(A):
 def _setup_amg(A, rtol, maxiter, near_nullspace):
     # BSR with the nodal 3x3 blocks lets the aggregation treat a node as a
     # unit; the Dirichlet rows keep the blocks intact.
-    ml = smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=near_nullspace,
-                                     **AMG_OPTIONS)
+    ml = smoothed_aggregation_solver(A.tobsr(blocksize=(3, 3)), B=near_nullspace, **AMG_OPTIONS)
     M = ml.aspreconditioner()
 
     def cg1(b, x0):
@@ -296,15 +298,16 @@ def _setup_amg(A, rtol, maxiter, near_nullspace):
         # instead of rejected.
         while True:
             before = count[0]
-            x, info = spla.cg(A, b, x0=x, rtol=rtol, maxiter=maxiter - count[0],
-                              M=M, callback=callback)
+            x, info = spla.cg(A, b, x0=x, rtol=rtol, maxiter=maxiter - count[0], M=M, callback=callback)
             res = np.linalg.norm(b - A @ x) / (bn if bn > 0 else 1.0)
             if res <= rtol or info != 0 or count[0] == before or count[0] >= maxiter:
                 break
         if not res <= rtol:  # also catches NaN
-            raise LinearSolveError(f"amg: CG did not converge in {count[0]} iterations "
-                                   f"(maxiter={maxiter}): residual {res:.2e} > "
-                                   f"rtol={rtol:.1e}")
+            raise LinearSolveError(
+                f"amg: CG did not converge in {count[0]} iterations "
+                f"(maxiter={maxiter}): residual {res:.2e} > "
+                f"rtol={rtol:.1e}"
+            )
         return x, count[0]
 
     def apply(b, x0):
@@ -347,8 +350,9 @@ class _Solve:
             self._finalizer.detach()
 
         def superseded(b, x0):
-            raise LinearSolveError(f"{self.method}: this factorization was replaced by a later "
-                                   "linear_solver(..., reuse=...)")
+            raise LinearSolveError(
+                f"{self.method}: this factorization was replaced by a later linear_solver(..., reuse=...)"
+            )
 
         self._apply = superseded
 
@@ -367,9 +371,11 @@ class _Solve:
                     break
                 x = x + self._apply(r, None)[0]
             if not res <= self._rtol:  # also catches NaN
-                raise LinearSolveError(f"{self.method}: residual {res:.2e} > "
-                                       f"rtol={self._rtol:.1e} after {REFINEMENT_STEPS} refinement steps; "
-                                       "the matrix is singular or too ill-conditioned")
+                raise LinearSolveError(
+                    f"{self.method}: residual {res:.2e} > "
+                    f"rtol={self._rtol:.1e} after {REFINEMENT_STEPS} refinement steps; "
+                    "the matrix is singular or too ill-conditioned"
+                )
         else:
             self.iterations.append(iterations)
         self.solves += 1
@@ -436,8 +442,7 @@ def linear_solver(A, method="auto", *, rtol=1e-10, maxiter=2000, near_nullspace=
     elif method == "amg":
         apply = _setup_amg(A, rtol, maxiter, near_nullspace)
     else:
-        raise ValueError(f"unknown method {method!r}; "
-                         f"expected 'auto' or one of {available_methods()}")
+        raise ValueError(f"unknown method {method!r}; expected 'auto' or one of {available_methods()}")
     solve = _Solve(A, method, apply, rtol, time.perf_counter() - start)
     if hasattr(apply, "finalize"):
         solve._finalizer = weakref.finalize(solve, apply.finalize)

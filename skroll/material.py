@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .tensor import double_dot, identity, trace, deviator
+from .tensor import deviator, double_dot, identity, trace
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,7 @@ class Rubber:
     def from_scene(cls, scene):
         """The rubber of a validated scene."""
         return cls(**scene["rubber"])
+
 
 def viscous_stress(e, ev, rubber):
     """S^v = 2 G* (e − e^v) (MPa), the deviatoric stress of the viscous branch."""
@@ -67,8 +68,11 @@ def stress(eps, ev, rubber, volumetric_strain=None):
 def strain_energy(theta, e, ev, rubber):
     """W = ½ K Θ² + G e:e + G* (e − e^v):(e − e^v) (MPa = N·mm/mm³), stored in both branches."""
     d = e - ev
-    return (0.5 * rubber.bulk_modulus * theta**2 + rubber.shear_modulus * double_dot(e, e)
-            + rubber.viscous_shear_modulus * double_dot(d, d))
+    return (
+        0.5 * rubber.bulk_modulus * theta**2
+        + rubber.shear_modulus * double_dot(e, e)
+        + rubber.viscous_shear_modulus * double_dot(d, d)
+    )
 
 
 def stress_intensity(S):
@@ -109,8 +113,14 @@ def flow_coefficient(S, ev, rubber):
 
     de^v/dφ = f̃ S^v with S = S^v (6, ...) and ev = e^v (6, ...).
     """
-    return flow_law(stress_intensity(S), stretch_excess(double_dot(ev, ev)), rubber.b_over_omega,
-                    rubber.flow_exponent_m, rubber.flow_exponent_n, rubber.epsilon0)
+    return flow_law(
+        stress_intensity(S),
+        stretch_excess(double_dot(ev, ev)),
+        rubber.b_over_omega,
+        rubber.flow_exponent_m,
+        rubber.flow_exponent_n,
+        rubber.epsilon0,
+    )
 
 
 def _flow(e, ev, rubber):

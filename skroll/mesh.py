@@ -132,8 +132,7 @@ def build_mesh(scene):
         xi = np.linspace(0.0, 1.0, m["n_axial"] + 1)
     else:
         xi = np.linspace(-1.0, 1.0, 2 * m["n_axial"] + 1)
-    return sector_mesh(r, phi, xi, tire, half_model=m["half_model"], plane_strain=m["plane_strain"],
-                       periodic=periodic)
+    return sector_mesh(r, phi, xi, tire, half_model=m["half_model"], plane_strain=m["plane_strain"], periodic=periodic)
 
 
 def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic=False):
@@ -154,9 +153,7 @@ def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic
             return 0.5 * H0 * p[2]
         return 0.5 * p[2] * (Hi + (H0 - Hi) * (p[0] - Ri) / (R0 - Ri))
 
-    mesh = MeshHex.init_tensor(r, phi, xi).morphed(
-        lambda p: p[0] * np.cos(p[1]), lambda p: p[0] * np.sin(p[1]), x3
-    )
+    mesh = MeshHex.init_tensor(r, phi, xi).morphed(lambda p: p[0] * np.cos(p[1]), lambda p: p[0] * np.sin(p[1]), x3)
     nphi, nr, nz = len(phi), len(r), len(xi)
     iphi, ir, iz = np.meshgrid(np.arange(nphi), np.arange(nr), np.arange(nz), indexing="ij")
     iphi, ir, iz = iphi.ravel(), ir.ravel(), iz.ravel()
@@ -174,5 +171,6 @@ def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic
         fixed[:, 2] = True
     elif half_model:
         fixed[node[iz == 0], 2] = True
-    return SectorMesh(mesh, np.asarray(r), np.asarray(phi), np.asarray(xi), half_model, plane_strain, fixed.ravel(),
-                      periodic)
+    return SectorMesh(
+        mesh, np.asarray(r), np.asarray(phi), np.asarray(xi), half_model, plane_strain, fixed.ravel(), periodic
+    )

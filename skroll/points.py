@@ -13,8 +13,20 @@ from .output import jsonable
 from .scene import SCHEMA, parse_value
 
 #: columns of sweep.csv after the varied fields
-CSV_COLUMNS = ["point", "status", "error", "solved", "load_N", "approach_mm", "F_R", "F_R_drum", "coefficient",
-               "energy_balance_error", "iterations", "wall_time_s"]
+CSV_COLUMNS = [
+    "point",
+    "status",
+    "error",
+    "solved",
+    "load_N",
+    "approach_mm",
+    "F_R",
+    "F_R_drum",
+    "coefficient",
+    "energy_balance_error",
+    "iterations",
+    "wall_time_s",
+]
 
 
 class SweepError(ValueError):
@@ -53,8 +65,11 @@ def parse_range(spec):
     if len(parts) != 3 or not all(isinstance(p, (int, float)) and not isinstance(p, bool) for p in parts):
         raise SweepError(f"--range {spec!r}: expected section.key=start:stop:step with numbers")
     start, stop, step = parts
-    if not (math.isfinite(start) and math.isfinite(stop) and math.isfinite(step)) or step == 0 \
-            or (stop - start) * step < 0:
+    if (
+        not (math.isfinite(start) and math.isfinite(stop) and math.isfinite(step))
+        or step == 0
+        or (stop - start) * step < 0
+    ):
         raise SweepError(f"--range {spec!r}: the step must be finite, non-zero and lead from start to stop")
     count = int(math.floor((stop - start) / step + 1e-9)) + 1
     if all(isinstance(p, int) for p in parts):
@@ -141,5 +156,7 @@ def read_csv(path):
     """Rows of a sweep.csv as dicts, numbers converted back (empty cells become None)."""
     text_columns = ("point", "status", "error")
     with open(path, newline="") as file:
-        return [{k: v if k in text_columns else (parse_value(v) if v != "" else None) for k, v in row.items()}
-                for row in csv.DictReader(file)]
+        return [
+            {k: v if k in text_columns else (parse_value(v) if v != "" else None) for k, v in row.items()}
+            for row in csv.DictReader(file)
+        ]

@@ -22,6 +22,7 @@ from .tensor import element_mean, to_cartesian, to_tensor, trace
 
 KMH = 1e6 / 3600.0  # mm/s per km/h
 
+
 @dataclass
 class Result:
     """A solve's outcome: ``summary`` (the content of results.json) and VTU fields."""
@@ -37,10 +38,19 @@ class Result:
     @classmethod
     def of(cls, scene, disc, summary, u, pressure, cell_data):
         mesh = disc.sector.mesh
-        head = {"mode": summary.pop("mode"), "converged": summary.pop("converged"), "scene": scene,
-                "mesh": {"elements": int(mesh.nelements), "nodes": int(mesh.p.shape[1]), "dofs": int(u.size),
-                         "free_dofs": int((~disc.sector.fixed).sum()), "tread_points": int(disc.surface.n_points),
-                         "half_model": disc.mirror == 2.0}}
+        head = {
+            "mode": summary.pop("mode"),
+            "converged": summary.pop("converged"),
+            "scene": scene,
+            "mesh": {
+                "elements": int(mesh.nelements),
+                "nodes": int(mesh.p.shape[1]),
+                "dofs": int(u.size),
+                "free_dofs": int((~disc.sector.fixed).sum()),
+                "tread_points": int(disc.surface.n_points),
+                "half_model": disc.mirror == 2.0,
+            },
+        }
         point_data = {"displacement": u.reshape(-1, 3), "contact_pressure": nodal_pressure(disc, pressure)}
         return cls({**head, **summary}, disc.sector, point_data, cell_data)
 
@@ -137,8 +147,9 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     wrong_side = (overlap > 0) != out.active
     contact["active_set_frozen"] = bool(state.frozen)
     contact["inconsistent_points"] = int(wrong_side.sum())
-    contact["inconsistent_pressure_MPa"] = float(
-        scene["contact"]["normal_penalty"] * np.abs(overlap[wrong_side]).max()) if wrong_side.any() else 0.0
+    contact["inconsistent_pressure_MPa"] = (
+        float(scene["contact"]["normal_penalty"] * np.abs(overlap[wrong_side]).max()) if wrong_side.any() else 0.0
+    )
     contact["entry_x2_mm"] = contact["x2_start_mm"]
     contact["exit_x2_mm"] = contact["x2_end_mm"]
     profile["shear_MPa"] = central_line_values(disc, out.p_t2)[1].tolist()
@@ -163,11 +174,24 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         "periodicity_error": float(info.get("periodicity_error", 0.0)),
     }
     stats = {**state.system.stats, **state.marches}
-    stats.update(iterations=iterations, wall_time_s=state.timing["total_s"], peak_memory_mb=peak_memory_mb(),
-                 timing=state.timing, history=history)
-    summary = {"mode": "rolling", "converged": converged, **({} if converged else {"reason": reason}),
-               "load_N": mirror * float(tread.w @ out.p_n), "approach_mm": approach, "contact": contact,
-               "profile": profile, "rolling": rolling, "solver": stats}
+    stats.update(
+        iterations=iterations,
+        wall_time_s=state.timing["total_s"],
+        peak_memory_mb=peak_memory_mb(),
+        timing=state.timing,
+        history=history,
+    )
+    summary = {
+        "mode": "rolling",
+        "converged": converged,
+        **({} if converged else {"reason": reason}),
+        "load_N": mirror * float(tread.w @ out.p_n),
+        "approach_mm": approach,
+        "contact": contact,
+        "profile": profile,
+        "rolling": rolling,
+        "solver": stats,
+    }
     return Result.of(scene, disc, summary, u, out.p_n, _rolling_cell_fields(disc, rubber, eps, out.e, out.ev, omega))
 
 

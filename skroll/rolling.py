@@ -126,11 +126,17 @@ def _setup(scene, disc):
     disc.strain(np.zeros(disc.n_dofs))  # the shape-function gradients, once
     tread = disc.tread
     axial = not disc.sector.plane_strain
-    ops = RollingOperators(scene, disc, rubber, K, weighted_gram(K, [disc.normal, tread.T2] + ([tread.T3] * axial)),
-                           axial)
+    ops = RollingOperators(
+        scene, disc, rubber, K, weighted_gram(K, [disc.normal, tread.T2] + ([tread.T3] * axial)), axial
+    )
     state = RollingState(active=initial_active_set(disc), system=ContactSystem(disc))
-    state.timing = {"assembly_s": t_asm - t, "operators_s": time.perf_counter() - t_asm, "setup_s": 0.0,
-                    "solve_s": 0.0, "row_integration_s": 0.0}
+    state.timing = {
+        "assembly_s": t_asm - t,
+        "operators_s": time.perf_counter() - t_asm,
+        "setup_s": 0.0,
+        "solve_s": 0.0,
+        "row_integration_s": 0.0,
+    }
     return ops, state
 
 
@@ -147,15 +153,23 @@ def _solve(scene, disc, t_start):
         previous_map = out.info.get("integrator") if out is not None else None
         out = _iterate(ops, state, x)
         rel_prev, rel = rel, _relative_change(out.u, x, disc.n_dofs)
-        same_map = x is not None and not (out.changes or x.size != out.x.size
-                                          or (previous_map is not None and out.info.get("integrator") != previous_map))
+        same_map = x is not None and not (
+            out.changes
+            or x.size != out.x.size
+            or (previous_map is not None and out.info.get("integrator") != previous_map)
+        )
         remaining = estimated_error(rel, rel_prev, same_map)[1]
         history.append(_record(it, rel, remaining, out, opts["integrator"]))
         reason = _diverged(out, it, scene)
         if reason:
             break
-        if (small_enough(rel, remaining, opts["tolerance"]) and out.changes == 0 and _balanced(out, scene)
-                and x is not None and out.info["integrator"] == opts["integrator"]):
+        if (
+            small_enough(rel, remaining, opts["tolerance"])
+            and out.changes == 0
+            and _balanced(out, scene)
+            and x is not None
+            and out.info["integrator"] == opts["integrator"]
+        ):
             converged = True
             break
         if out.changes and state.history.repeats(out.active):
@@ -168,16 +182,21 @@ def _solve(scene, disc, t_start):
         else:
             x = anderson.update(x, out.x) if x is not None else out.x
     else:
-        reason = (f"not converged after rolling.max_iterations = {opts['max_iterations']} iterations "
-                  f"(last relative displacement change {history[-1]['displacement_change']:.2e})")
+        reason = (
+            f"not converged after rolling.max_iterations = {opts['max_iterations']} iterations "
+            f"(last relative displacement change {history[-1]['displacement_change']:.2e})"
+        )
     if not converged:
         if opts["integrator"] == "rk4" and out.info.get("rk4_stability_exceeded"):
-            reason += (f"; rk4 steps exceeded their stability limit (max h·λ = {out.info['max_step_stiffness']:.3g}"
-                       " near or past 2.785): use rolling.integrator = \"implicit\" or a finer φ mesh")
+            reason += (
+                f"; rk4 steps exceeded their stability limit (max h·λ = {out.info['max_step_stiffness']:.3g}"
+                ' near or past 2.785): use rolling.integrator = "implicit" or a finer φ mesh'
+            )
         not_converged(RollingNotConverged, f"rolling solve failed: {reason}", history, opts["keep_unconverged"])
     state.system.close()
-    state.timing.update(setup_s=state.system.setup_s, solve_s=state.system.solve_s,
-                        total_s=time.perf_counter() - t_start)
+    state.timing.update(
+        setup_s=state.system.setup_s, solve_s=state.system.solve_s, total_s=time.perf_counter() - t_start
+    )
     return rolling_result(ops, state, out, converged, reason, history, it)
 
 
@@ -188,9 +207,11 @@ def _relative_change(u, x, n):
 
 def _balanced(out, scene):
     target = scene["operation"]["load"]
-    return (abs(out.load_error) < 1e-6 * target
-            and abs(out.torque) < 1e-6 * target * scene["tire"]["outer_radius"]
-            and out.info.get("periodicity_error", 0.0) < scene["rolling"]["tolerance"])
+    return (
+        abs(out.load_error) < 1e-6 * target
+        and abs(out.torque) < 1e-6 * target * scene["tire"]["outer_radius"]
+        and out.info.get("periodicity_error", 0.0) < scene["rolling"]["tolerance"]
+    )
 
 
 def _diverged(out, it, scene):
@@ -198,18 +219,32 @@ def _diverged(out, it, scene):
     largest = np.abs(out.u).max()
     if np.all(np.isfinite(out.z)) and largest <= thickness:  # (a NaN fails the comparison)
         return None
-    return (f"the iteration diverged at iteration {it}: displacement {largest:.3g} mm against a rubber "
-            f"thickness of {thickness:g} mm")
+    return (
+        f"the iteration diverged at iteration {it}: displacement {largest:.3g} mm against a rubber "
+        f"thickness of {thickness:g} mm"
+    )
 
 
 def _record(it, rel, remaining, out, integrator):
-    log.info("rolling %2d: du %.2e, |F1 - target| %.2e N, |M_t| %.2e Nmm, active changes %d, F_R %.6g N%s",
-             it, rel, abs(out.load_error), abs(out.torque), out.changes, out.rolling_resistance,
-             " (rk4 march)" if out.info.get("integrator", integrator) != integrator else "")
-    return {"iteration": it, "displacement_change": float(rel),
-            "estimated_error": float(remaining) if math.isfinite(remaining) else None,
-            "load_error_N": out.load_error, "axle_torque_Nmm": out.torque,
-            "active_set_changes": out.changes, "rolling_resistance_N": out.rolling_resistance}
+    log.info(
+        "rolling %2d: du %.2e, |F1 - target| %.2e N, |M_t| %.2e Nmm, active changes %d, F_R %.6g N%s",
+        it,
+        rel,
+        abs(out.load_error),
+        abs(out.torque),
+        out.changes,
+        out.rolling_resistance,
+        " (rk4 march)" if out.info.get("integrator", integrator) != integrator else "",
+    )
+    return {
+        "iteration": it,
+        "displacement_change": float(rel),
+        "estimated_error": float(remaining) if math.isfinite(remaining) else None,
+        "load_error_N": out.load_error,
+        "axle_torque_Nmm": out.torque,
+        "active_set_changes": out.changes,
+        "rolling_resistance_N": out.rolling_resistance,
+    }
 
 
 def _iterate(ops, state, x):
@@ -223,7 +258,7 @@ def _iterate(ops, state, x):
         e = ev = np.zeros((6, disc.points.dx.size))
         info, active, changes = {}, state.active, 0
     else:
-        u, u0 = x[:disc.n_dofs], x[disc.n_dofs]
+        u, u0 = x[: disc.n_dofs], x[disc.n_dofs]
         e, ev, info = _viscous_strain(ops, state, u)
         active = state.active if state.frozen else tread.gap_shape + u0 - C @ u > 0
         changes = int((active != state.active).sum())
@@ -246,17 +281,32 @@ def _iterate(ops, state, x):
     z = bordered_solve(ua, U, _conditions(ops, u, Wn, Wt, phi_rel, E, lines, start))
     if start:
         z = np.concatenate([z, np.zeros((1 + ops.axial_closure) * len(lines))])
-    u_new = ua + U @ z[:U.shape[1]]
+    u_new = ua + U @ z[: U.shape[1]]
     # diagnostics from the new state, with the e^v it was solved for
     p_n = Wn * (tread.gap_shape + z[0] - C @ u_new) / np.maximum(tread.w, 1e-300)
     c_of = np.zeros(len(phi0))
-    c_of[lines] = z[2:2 + len(lines)]
+    c_of[lines] = z[2 : 2 + len(lines)]
     p_t2 = kt * active * (z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u_new)
     forces = energy.contact_forces(disc, p_n, p_t2, u_new)
-    F_R = energy.dissipated_power(disc, info["dissipation"]) / (scene["tire"]["outer_radius"] + z[1]) if not start \
+    F_R = (
+        energy.dissipated_power(disc, info["dissipation"]) / (scene["tire"]["outer_radius"] + z[1])
+        if not start
         else 0.0
-    return Iterate(u_new, z, changes, active, e, ev, info, p_n, p_t2, forces["load"] - scene["operation"]["load"],
-                   float(forces["torque"]), F_R)
+    )
+    return Iterate(
+        u_new,
+        z,
+        changes,
+        active,
+        e,
+        ev,
+        info,
+        p_n,
+        p_t2,
+        forces["load"] - scene["operation"]["load"],
+        float(forces["torque"]),
+        F_R,
+    )
 
 
 def _frozen_set_solves(ops, state, r_a, Wn, Wt, phi0, phi_rel, start):
@@ -267,12 +317,14 @@ def _frozen_set_solves(ops, state, r_a, Wn, Wt, phi0, phi_rel, start):
         X = system(np.column_stack([r_a, C.T @ Wn, tread.T2.T @ (Wt * phi_rel)]))
         return X[:, 0], X[:, 1:]
     if state.columns is None:
-        cols = [C.T @ Wn, tread.T2.T @ (Wt * tread.phi.ravel())] + [tread.T2.T @ (Wt * (tread.line == l)) for l in lines]
+        cols = [C.T @ Wn, tread.T2.T @ (Wt * tread.phi.ravel())] + [
+            tread.T2.T @ (Wt * (tread.line == k)) for k in lines
+        ]
         if ops.axial_closure:
-            cols += [tread.T3.T @ (Wt * (tread.line == l)) for l in lines]
+            cols += [tread.T3.T @ (Wt * (tread.line == k)) for k in lines]
         state.columns = system(np.column_stack(cols))
     columns, nl = state.columns, len(lines)
-    us = columns[:, 1] - columns[:, 2:2 + nl] @ phi0[lines]
+    us = columns[:, 1] - columns[:, 2 : 2 + nl] @ phi0[lines]
     return system(r_a), np.column_stack([columns[:, 0], us, columns[:, 2:]])
 
 
@@ -289,12 +341,15 @@ def _conditions(ops, u, Wn, Wt, phi_rel, E, lines, start):
     tn, tt = Wn * (y2 * (y1 / disc.scene["drum"]["radius"] + 1.0)), Wt * y1  # deformed arms, n_d at y2
     b_torque = np.zeros(nz)
     b_torque[:2] = tn.sum(), tt @ phi_rel
-    for j, l in enumerate(lines[:nl]):
-        b_torque[2 + j] = tt[tread.line == l].sum()
-    conditions = [(a_load, b_load, c_load), (-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, -(tn @ tread.gap_shape))]
-    for k, T in enumerate([tread.T2, tread.T3][:(1 + ops.axial_closure) * (nl > 0)]):
+    for j, k in enumerate(lines[:nl]):
+        b_torque[2 + j] = tt[tread.line == k].sum()
+    conditions = [
+        (a_load, b_load, c_load),
+        (-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, -(tn @ tread.gap_shape)),
+    ]
+    for k, T in enumerate([tread.T2, tread.T3][: (1 + ops.axial_closure) * (nl > 0)]):
         b = np.zeros((nl, nz))  # closures: E u2 − c_l = 0, E u3 − d_l = 0
-        b[:, 2 + k * nl:2 + (k + 1) * nl] = -np.eye(nl)
+        b[:, 2 + k * nl : 2 + (k + 1) * nl] = -np.eye(nl)
         conditions.append((E[lines] @ T, b, np.zeros(nl)))
     return conditions
 
@@ -307,8 +362,10 @@ def _viscous_strain(ops, state, u):
     e_rows, phi_rows = e[:, pts.rows], pts.phi[pts.rows]
     ev_rows, info = _march_rows(ops, state, e_rows, phi_rows, state.integrator)
     if info["integrator"] != wanted and info["rk4_stability_exceeded"]:
-        log.info("rolling: an rk4 march was past its stability limit (h·λ up to %.3g): implicit from here",
-                 info["max_step_stiffness"])
+        log.info(
+            "rolling: an rk4 march was past its stability limit (h·λ up to %.3g): implicit from here",
+            info["max_step_stiffness"],
+        )
         state.integrator = wanted
         ev_rows, info = _march_rows(ops, state, e_rows, phi_rows, wanted)
     state.marches["explicit_marches" if info["integrator"] == "rk4" else "implicit_marches"] += 1
@@ -330,7 +387,8 @@ def _march_rows(ops, state, e_rows, phi_rows, integrator):
         else:
             # closed ring: the remaining mismatch is carried to the next iteration and checked at convergence
             ev_last = state.ev_last if state.ev_last is not None else np.zeros((6, e_rows.shape[1]))
-            ev_rows, info, state.ev_last = march_ring(e_rows, phi_rows, ops.rubber, integrator, ev_last,
-                                                      PERIODIC_PASSES, warn=warn, dissipation=density)
+            ev_rows, info, state.ev_last = march_ring(
+                e_rows, phi_rows, ops.rubber, integrator, ev_last, PERIODIC_PASSES, warn=warn, dissipation=density
+            )
     info["dissipation"] = density
     return ev_rows, info

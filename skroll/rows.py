@@ -65,8 +65,12 @@ def _esdirk4_table():
     A[2, 1] = (1 - r2) / 8
     A[3, 1:3] = (5 - 7 * r2) / 64, 7 * (1 + r2) / 32
     A[4, 1:4] = (-13796 - 54539 * r2) / 125000, (506605 + 132109 * r2) / 437500, 166 * (-97 + 376 * r2) / 109375
-    A[5, 1:5] = ((1181 - 987 * r2) / 13782, 47 * (-267 + 1783 * r2) / 273343,
-                 -16 * (-22922 + 3525 * r2) / 571953, -15625 * (97 + 376 * r2) / 90749876)
+    A[5, 1:5] = (
+        (1181 - 987 * r2) / 13782,
+        47 * (-267 + 1783 * r2) / 273343,
+        -16 * (-22922 + 3525 * r2) / 571953,
+        -15625 * (97 + 376 * r2) / 90749876,
+    )
     for i in range(2, 6):
         A[i, i] = g
     # the first column makes each row sum to its node c_i
@@ -79,8 +83,13 @@ ESDIRK4_A, ESDIRK4_C = _esdirk4_table()
 
 def _constants(rubber):
     """(2G*, B/ω, m, n, ε0) of the flow law."""
-    return (2.0 * rubber.viscous_shear_modulus, rubber.b_over_omega, rubber.flow_exponent_m,
-            rubber.flow_exponent_n, rubber.epsilon0)
+    return (
+        2.0 * rubber.viscous_shear_modulus,
+        rubber.b_over_omega,
+        rubber.flow_exponent_m,
+        rubber.flow_exponent_n,
+        rubber.epsilon0,
+    )
 
 
 def _norm2(frame, p, q):
@@ -201,8 +210,18 @@ def _point_flow(dd, ee, ed, law, rubber):
     return g2 * f, material.flow_stiffness(f, excess, g2 * (ed - dd), rubber)
 
 
-def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_newton=50, start=None,
-          warn=True, dissipation=None):
+def march(
+    e,
+    phi,
+    rubber,
+    integrator="implicit",
+    out=None,
+    newton_tol=1e-5,
+    max_newton=50,
+    start=None,
+    warn=True,
+    dissipation=None,
+):
     """Viscous strain e^v at the points of each row by an upwind march in φ.
 
     e: (6, n_rows, n_phi) deviatoric strain, cylindrical components; phi:
@@ -242,8 +261,7 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     e, phi = np.asarray(e, dtype=float), np.asarray(phi, dtype=float)
     n_rows, n_phi = phi.shape
     if e.shape != (6, n_rows, n_phi) or n_phi < 2:
-        raise ValueError(f"e must be (6, n_rows, n_phi) with n_phi >= 2 matching phi {phi.shape}, "
-                         f"got {e.shape}")
+        raise ValueError(f"e must be (6, n_rows, n_phi) with n_phi >= 2 matching phi {phi.shape}, got {e.shape}")
     # steps h_k as (n_phi, n_rows), the first from the fictitious point φ_0 − (φ_1 − φ_0)
     steps = np.empty((n_phi, n_rows))
     steps[1:] = (phi[:, 1:] - phi[:, :-1]).T
@@ -305,9 +323,14 @@ def march(e, phi, rubber, integrator="implicit", out=None, newton_tol=1e-5, max_
     if not converged:
         log.warning("rows: implicit stage Newton iteration not converged in %d sweeps somewhere", max_newton)
     if warn and integrator == "rk4" and info["rk4_stability_exceeded"]:
-        log.warning("rows: RK4 step stiffness h·λ up to %.3g is past 80 %% of the stability limit %.4g on %d of %d "
-                    "rows; the viscous strain may be wrong (use integrator='implicit' or finer steps)",
-                    info["max_step_stiffness"], RK4_STABILITY_LIMIT, info["rows_beyond_rk4_limit"], n_rows)
+        log.warning(
+            "rows: RK4 step stiffness h·λ up to %.3g is past 80 %% of the stability limit %.4g on %d of %d "
+            "rows; the viscous strain may be wrong (use integrator='implicit' or finer steps)",
+            info["max_step_stiffness"],
+            RK4_STABILITY_LIMIT,
+            info["rows_beyond_rk4_limit"],
+            n_rows,
+        )
     return out, info
 
 
@@ -322,8 +345,7 @@ def march_ring(e, phi, rubber, integrator, ev_last, passes, warn=True, dissipati
     Returns (ev, info, ev_last) with the new end state.
     """
     for _ in range(passes):
-        ev, info = march(e, phi, rubber, integrator, start=(e[:, :, -1], ev_last), warn=warn,
-                         dissipation=dissipation)
+        ev, info = march(e, phi, rubber, integrator, start=(e[:, :, -1], ev_last), warn=warn, dissipation=dissipation)
         mismatch = np.abs(ev[:, :, -1] - ev_last).max() / max(np.abs(ev).max(), 1e-300)
         ev_last = np.array(ev[:, :, -1])
         if mismatch < 1e-10:

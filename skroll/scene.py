@@ -37,22 +37,31 @@ SCHEMA = {
     },
     "rubber": {
         "bulk_modulus": {"default": 108.0, "type": "float", "gt": 0, "doc": "K, bulk modulus, MPa"},
-        "shear_modulus": {"default": 3.9, "type": "float", "ge": 0,
-                          "doc": "G, equilibrium shear modulus, MPa"},
-        "viscous_shear_modulus": {"default": 3.2, "type": "float", "ge": 0,
-                                  "doc": "G*, shear modulus of the viscous branch, MPa"},
-        "flow_exponent_m": {"default": 1.0, "type": "float", "ge": 0,
-                            "doc": "m, stress exponent of the flow law, 1"},
-        "flow_exponent_n": {"default": 1.0, "type": "float", "ge": 0,
-                            "doc": "n, stretch exponent of the flow law, 1"},
-        "b_over_omega": {"default": 0.147, "type": "float", "ge": 0,
-                         "doc": "B/omega of the flow law, MPa^-(m+1)"},
-        "epsilon0": {"default": 0.01, "type": "float", "gt": 0,
-                     "doc": "eps0 of the flow law (provisional, to be calibrated), 1"},
+        "shear_modulus": {"default": 3.9, "type": "float", "ge": 0, "doc": "G, equilibrium shear modulus, MPa"},
+        "viscous_shear_modulus": {
+            "default": 3.2,
+            "type": "float",
+            "ge": 0,
+            "doc": "G*, shear modulus of the viscous branch, MPa",
+        },
+        "flow_exponent_m": {"default": 1.0, "type": "float", "ge": 0, "doc": "m, stress exponent of the flow law, 1"},
+        "flow_exponent_n": {"default": 1.0, "type": "float", "ge": 0, "doc": "n, stretch exponent of the flow law, 1"},
+        "b_over_omega": {"default": 0.147, "type": "float", "ge": 0, "doc": "B/omega of the flow law, MPa^-(m+1)"},
+        "epsilon0": {
+            "default": 0.01,
+            "type": "float",
+            "gt": 0,
+            "doc": "eps0 of the flow law (provisional, to be calibrated), 1",
+        },
     },
     "drum": {
-        "radius": {"default": 1000.0, "type": "float", "gt": 0, "allow_inf": True,
-                   "doc": "Rd, drum radius (inf = flat road), mm"},
+        "radius": {
+            "default": 1000.0,
+            "type": "float",
+            "gt": 0,
+            "allow_inf": True,
+            "doc": "Rd, drum radius (inf = flat road), mm",
+        },
     },
     "operation": {
         "load": {"default": 11500.0, "type": "float", "gt": 0, "doc": "F1, radial load on the axle, N"},
@@ -60,73 +69,133 @@ SCHEMA = {
     },
     "contact": {
         "normal_penalty": {"default": 2000.0, "type": "float", "gt": 0, "doc": "kn, normal penalty, MPa/mm"},
-        "tangential_penalty": {"default": 2000.0, "type": "float", "gt": 0,
-                               "doc": "kt, tangential penalty, MPa/mm"},
-        "quadrature": {"default": "nodal", "type": ("nodal", "gauss"),
-                       "doc": "contact points: tread nodes (lumped areas) or facet Gauss points"},
-        "static_tangential": {"default": "frictionless", "type": ("frictionless", "stick"),
-                              "doc": "tangential contact law of the immovable tire"},
+        "tangential_penalty": {"default": 2000.0, "type": "float", "gt": 0, "doc": "kt, tangential penalty, MPa/mm"},
+        "quadrature": {
+            "default": "nodal",
+            "type": ("nodal", "gauss"),
+            "doc": "contact points: tread nodes (lumped areas) or facet Gauss points",
+        },
+        "static_tangential": {
+            "default": "frictionless",
+            "type": ("frictionless", "stick"),
+            "doc": "tangential contact law of the immovable tire",
+        },
     },
     "mesh": {
-        "phi_minus": {"default": -math.pi / 3, "type": "float", "ge": -math.pi, "lt": 0,
-                      "doc": "phi-, inlet end of the sector, rad"},
-        "phi_plus": {"default": math.pi / 3, "type": "float", "gt": 0, "le": math.pi,
-                     "doc": "phi+, outlet end of the sector, rad"},
-        "fine_half_angle": {"default": 0.3, "type": "float", "gt": 0,
-                            "doc": "a, half-angle of the uniformly fine zone around phi = 0, rad"},
+        "phi_minus": {
+            "default": -math.pi / 3,
+            "type": "float",
+            "ge": -math.pi,
+            "lt": 0,
+            "doc": "phi-, inlet end of the sector, rad",
+        },
+        "phi_plus": {
+            "default": math.pi / 3,
+            "type": "float",
+            "gt": 0,
+            "le": math.pi,
+            "doc": "phi+, outlet end of the sector, rad",
+        },
+        "fine_half_angle": {
+            "default": 0.3,
+            "type": "float",
+            "gt": 0,
+            "doc": "a, half-angle of the uniformly fine zone around phi = 0, rad",
+        },
         "n_fine": {"default": 48, "type": "int", "ge": 1, "doc": "elements across the fine zone [-a, a]"},
-        "growth": {"default": 1.15, "type": "float", "ge": 1, "le": 2,
-                   "doc": "ratio of consecutive element sizes outside the fine zone, 1"},
+        "growth": {
+            "default": 1.15,
+            "type": "float",
+            "ge": 1,
+            "le": 2,
+            "doc": "ratio of consecutive element sizes outside the fine zone, 1",
+        },
         "n_radial": {"default": 8, "type": "int", "ge": 1, "doc": "elements through the rubber thickness"},
-        "radial_ratio": {"default": 1.0, "type": "float", "gt": 0,
-                         "doc": "innermost over outermost radial element thickness"
-                                " (1 = uniform, > 1 grades toward the tread), 1"},
+        "radial_ratio": {
+            "default": 1.0,
+            "type": "float",
+            "gt": 0,
+            "doc": "innermost over outermost radial element thickness (1 = uniform, > 1 grades toward the tread), 1",
+        },
         "n_axial": {"default": 6, "type": "int", "ge": 1, "doc": "elements across HALF the width"},
-        "full_revolution": {"default": False, "type": "bool",
-                            "doc": "the whole 360 deg ring, viscous strain periodic (mesh.phi_minus/phi_plus unused)"},
+        "full_revolution": {
+            "default": False,
+            "type": "bool",
+            "doc": "the whole 360 deg ring, viscous strain periodic (mesh.phi_minus/phi_plus unused)",
+        },
         "half_model": {"default": True, "type": "bool", "doc": "model x3 >= 0 only, with u3 = 0 on x3 = 0"},
         "plane_strain": {"default": False, "type": "bool", "doc": "one element layer, u3 = 0 everywhere"},
-        "quadrature": {"default": 2, "type": "int", "ge": 2, "le": 3,
-                       "doc": "Gauss points per direction (2 or 3)"},
-        "volumetric": {"default": "bbar", "type": ("bbar", "full"),
-                       "doc": "mean-dilatation B-bar (no volumetric locking) or full integration (the paper's)"},
+        "quadrature": {"default": 2, "type": "int", "ge": 2, "le": 3, "doc": "Gauss points per direction (2 or 3)"},
+        "volumetric": {
+            "default": "bbar",
+            "type": ("bbar", "full"),
+            "doc": "mean-dilatation B-bar (no volumetric locking) or full integration (the paper's)",
+        },
     },
     "static": {
-        "modulus": {"default": "relaxed", "type": ("relaxed", "instantaneous"),
-                    "doc": "shear modulus of the immovable tire: G (relaxed) or G + G* (instantaneous)"},
-        "load_steps": {"default": 4, "type": "int", "ge": 1,
-                       "doc": "load increments for the stick tangential law"},
-        "keep_unconverged": {"default": False, "type": "bool",
-                             "doc": "write results marked converged = false instead of stopping with an error"},
+        "modulus": {
+            "default": "relaxed",
+            "type": ("relaxed", "instantaneous"),
+            "doc": "shear modulus of the immovable tire: G (relaxed) or G + G* (instantaneous)",
+        },
+        "load_steps": {"default": 4, "type": "int", "ge": 1, "doc": "load increments for the stick tangential law"},
+        "keep_unconverged": {
+            "default": False,
+            "type": "bool",
+            "doc": "write results marked converged = false instead of stopping with an error",
+        },
     },
     "solver": {
         "linear": {"default": "auto", "type": ("auto", "pardiso", "cholmod", "amg", "superlu"), "doc": "linear solver"},
-        "rtol": {"default": 1e-10, "type": "float", "gt": 0, "lt": 1e-3,
-                 "doc": "relative residual tolerance of a linear solve, 1"},
-        "max_cg_iterations": {"default": 2000, "type": "int", "ge": 1,
-                              "doc": "iteration cap of one CG solve"},
+        "rtol": {
+            "default": 1e-10,
+            "type": "float",
+            "gt": 0,
+            "lt": 1e-3,
+            "doc": "relative residual tolerance of a linear solve, 1",
+        },
+        "max_cg_iterations": {"default": 2000, "type": "int", "ge": 1, "doc": "iteration cap of one CG solve"},
         "max_iterations": {"default": 50, "type": "int", "ge": 1, "doc": "outer (active-set) iterations"},
     },
     "rolling": {
-        "integrator": {"default": "implicit", "type": ("implicit", "rk4"),
-                       "doc": "row integrator of the viscous strain (rk4 = the paper's scheme)"},
+        "integrator": {
+            "default": "implicit",
+            "type": ("implicit", "rk4"),
+            "doc": "row integrator of the viscous strain (rk4 = the paper's scheme)",
+        },
         # measured: docs/numerics.md#outer-iteration-rk4-start-and-stop-rule
-        "explicit_until": {"default": 1e-3, "type": "float", "ge": 0, "lt": 1,
-                           "doc": "with integrator = implicit, march rk4 (3x cheaper) while the relative "
-                                  "displacement change is above this and rk4 stays stable; 0 = implicit throughout"},
-        "tolerance": {"default": 1e-6, "type": "float", "gt": 0, "lt": 1e-2,
-                      "doc": "convergence: estimated relative error of u left, change · ρ/(1 − ρ) with ρ the "
-                             "observed contraction of the change, 1"},
+        "explicit_until": {
+            "default": 1e-3,
+            "type": "float",
+            "ge": 0,
+            "lt": 1,
+            "doc": "with integrator = implicit, march rk4 (3x cheaper) while the relative "
+            "displacement change is above this and rk4 stays stable; 0 = implicit throughout",
+        },
+        "tolerance": {
+            "default": 1e-6,
+            "type": "float",
+            "gt": 0,
+            "lt": 1e-2,
+            "doc": "convergence: estimated relative error of u left, change · ρ/(1 − ρ) with ρ the "
+            "observed contraction of the change, 1",
+        },
         "max_iterations": {"default": 80, "type": "int", "ge": 1, "doc": "outer fixed-point iterations"},
-        "anderson_depth": {"default": 6, "type": "int", "ge": 0,
-                           "doc": "iterates kept by the Anderson acceleration (0 = plain fixed point)"},
-        "keep_unconverged": {"default": False, "type": "bool",
-                             "doc": "write results marked converged = false instead of stopping with an error"},
+        "anderson_depth": {
+            "default": 6,
+            "type": "int",
+            "ge": 0,
+            "doc": "iterates kept by the Anderson acceleration (0 = plain fixed point)",
+        },
+        "keep_unconverged": {
+            "default": False,
+            "type": "bool",
+            "doc": "write results marked converged = false instead of stopping with an error",
+        },
     },
 }
 
-_BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge),
-           ("lt", "<", operator.lt), ("le", "<=", operator.le))
+_BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge), ("lt", "<", operator.lt), ("le", "<=", operator.le))
 
 
 class SceneError(ValueError):
@@ -197,8 +266,7 @@ def _some_shear_stiffness(scene):
     # with K alone the deviatoric part of the stiffness matrix is singular.
     g, g_star = scene["rubber"]["shear_modulus"], scene["rubber"]["viscous_shear_modulus"]
     if not g + g_star > 0:
-        return (f"rubber.shear_modulus + rubber.viscous_shear_modulus = {_fmt(g)} + {_fmt(g_star)}: "
-                "must be > 0")
+        return f"rubber.shear_modulus + rubber.viscous_shear_modulus = {_fmt(g)} + {_fmt(g_star)}: must be > 0"
     return None
 
 
@@ -206,15 +274,19 @@ def _fine_zone_inside_sector(scene):
     mesh = scene["mesh"]
     limit = min(-mesh["phi_minus"], mesh["phi_plus"])
     if not mesh["fine_half_angle"] < limit:
-        return (f"mesh.fine_half_angle = {_fmt(mesh['fine_half_angle'])}: "
-                f"must be < min(-mesh.phi_minus, mesh.phi_plus) ({_fmt(limit)})")
+        return (
+            f"mesh.fine_half_angle = {_fmt(mesh['fine_half_angle'])}: "
+            f"must be < min(-mesh.phi_minus, mesh.phi_plus) ({_fmt(limit)})"
+        )
     return None
 
 
 def _half_model_needs_depth(scene):
     if scene["mesh"]["half_model"] and scene["mesh"]["plane_strain"]:
-        return ("mesh.half_model = true: plane strain has no x3 symmetry to exploit: "
-                "set mesh.half_model = false (mesh.plane_strain = true)")
+        return (
+            "mesh.half_model = true: plane strain has no x3 symmetry to exploit: "
+            "set mesh.half_model = false (mesh.plane_strain = true)"
+        )
     return None
 
 
@@ -225,8 +297,7 @@ CROSS_CHECKS = [_rim_inside_tread, _some_shear_stiffness, _fine_zone_inside_sect
 
 def default_scene():
     """A fresh copy of the paper's scene (docs/model.md §1), in the units of :data:`SCHEMA`."""
-    return {section: {key: field["default"] for key, field in fields.items()}
-            for section, fields in SCHEMA.items()}
+    return {section: {key: field["default"] for key, field in fields.items()} for section, fields in SCHEMA.items()}
 
 
 def validate(scene):
@@ -260,8 +331,11 @@ def validate(scene):
         for key, value in table.items():
             if key not in fields:
                 match = difflib.get_close_matches(key, list(fields), n=1)
-                hint = (f" (did you mean {section}.{match[0]}?)" if match
-                        else f"; known keys in [{section}]: {', '.join(fields)}")
+                hint = (
+                    f" (did you mean {section}.{match[0]}?)"
+                    if match
+                    else f"; known keys in [{section}]: {', '.join(fields)}"
+                )
                 raise SceneError(f"{section}.{key} = {_fmt(value)}: unknown key{hint}")
         resolved[section] = {}
         for key, field in fields.items():

@@ -28,4 +28,3 @@ def check_scope(scene, approach, overlap, disc):
             f"the contact patch reaches the sector edge (mesh.phi_minus = {scene['mesh']['phi_minus']:g}, "
             f"mesh.phi_plus = {scene['mesh']['phi_plus']:g} rad): widen the sector"
         )
-

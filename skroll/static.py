@@ -42,7 +42,7 @@ def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
     if G <= 0.0:
         raise ScopeError(
             f"rubber.shear_modulus = {rubber.shear_modulus:g}: the relaxed static footprint needs G > 0 "
-            "(or static.modulus = \"instantaneous\")"
+            '(or static.modulus = "instantaneous")'
         )
     stick = scene["contact"]["static_tangential"] == "stick"
     steps = scene["static"]["load_steps"] if stick else 1
@@ -55,24 +55,31 @@ def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
     system, history, reason = ContactSystem(disc), [], None
     for step in range(1, steps + 1):
         u_prev = u
-        u, approach, active, reason = _active_set_loop(disc, assemble, system, tangential, target * step / steps,
-                                                       anchor, history)
+        u, approach, active, reason = _active_set_loop(
+            disc, assemble, system, tangential, target * step / steps, anchor, history
+        )
         if stick:
             touched = active & np.isnan(anchor[0])
             moved = (disc.interpolation @ u_prev).reshape(3, n)[1:]
             anchor[:, touched] = moved[:, touched]
             anchor[:, ~active] = np.nan
         if reason is not None:
-            not_converged(ContactNotConverged, f"static solve failed: {reason}", history,
-                          scene["static"]["keep_unconverged"])
+            not_converged(
+                ContactNotConverged, f"static solve failed: {reason}", history, scene["static"]["keep_unconverged"]
+            )
             break
     system.close()
     overlap = disc.tread.gap_shape + approach - disc.normal @ u
     pressure = normal_pressure(overlap, scene["contact"]["normal_penalty"])
     check_scope(scene, approach, overlap, disc)
-    stats = {"iterations": len(history), **system.stats, "setup_time_s": system.setup_s,
-             "solve_time_s": system.solve_s, "wall_time_s": time.perf_counter() - t_start,
-             "peak_memory_mb": peak_memory_mb()}
+    stats = {
+        "iterations": len(history),
+        **system.stats,
+        "setup_time_s": system.setup_s,
+        "solve_time_s": system.solve_s,
+        "wall_time_s": time.perf_counter() - t_start,
+        "peak_memory_mb": peak_memory_mb(),
+    }
     contact_measures, profile = contact_summary(disc, overlap, pressure)
     summary = {
         "mode": "static",
@@ -117,14 +124,25 @@ def _active_set_loop(disc, assemble, system, tangential, target, anchor, history
         u = X[:, 0] + approach * X[:, 1]
         new_active = tread.gap_shape + approach - C @ u > 0
         changes = int((new_active != active).sum())
-        history.append({"iteration": len(history) + 1, "approach_mm": approach,
-                        "contact_points": int(new_active.sum()), "active_set_changes": changes})
-        log.info("active set %2d: u0 = %.6f mm, contact points %d, changes %d", it, approach,
-                 int(new_active.sum()), changes)
+        history.append(
+            {
+                "iteration": len(history) + 1,
+                "approach_mm": approach,
+                "contact_points": int(new_active.sum()),
+                "active_set_changes": changes,
+            }
+        )
+        log.info(
+            "active set %2d: u0 = %.6f mm, contact points %d, changes %d", it, approach, int(new_active.sum()), changes
+        )
         if changes == 0:
             return u, approach, active, None
         if sets.repeats(new_active):
             return u, approach, active, f"the active set cycles (iteration {it}, {changes} points flip)"
         active = new_active
-    return u, approach, active, (f"the active set still changed by {changes} points after "
-                                 f"solver.max_iterations = {max_iterations} iterations")
+    return (
+        u,
+        approach,
+        active,
+        (f"the active set still changed by {changes} points after solver.max_iterations = {max_iterations} iterations"),
+    )

@@ -54,7 +54,12 @@ def tread_surface(sector, points_per_direction=2, rule="gauss"):
     p = sector.mesh.p
     ip, iz = np.meshgrid(np.arange(nphi), np.arange(nz), indexing="ij")
     corners = np.stack(
-        [sector.node(nr, ip, iz), sector.node(nr, ip + 1, iz), sector.node(nr, ip, iz + 1), sector.node(nr, ip + 1, iz + 1)]
+        [
+            sector.node(nr, ip, iz),
+            sector.node(nr, ip + 1, iz),
+            sector.node(nr, ip, iz + 1),
+            sector.node(nr, ip + 1, iz + 1),
+        ]
     )  # (4, nphi, nz)
     s, ws = gauss_rule(points_per_direction)
     # bilinear shape functions at (s_phi, s_z): N[a, qphi, qz]

@@ -41,6 +41,7 @@ _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS
 
 # ----------------------------------------------------------------------------- one point
 
+
 def _limit_threads(threads):
     """Worker initializer: one point per process, so cap each process's BLAS/OpenMP threads."""
     for var in _THREAD_VARIABLES:
@@ -85,9 +86,11 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
                 (out / stale).unlink(missing_ok=True)
         if mode == "roll":
             from .rolling import solve_rolling
+
             result = solve_rolling(scene)
         elif mode == "static":
             from .static import solve_static
+
             result = solve_static(scene)
         else:
             raise SweepError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
@@ -152,6 +155,7 @@ def _reuse(point_dir, digest, mode):
 
 # ----------------------------------------------------------------------------- the sweep
 
+
 class _Progress:
     def __init__(self, total, stream):
         self.total, self.stream = total, stream
@@ -173,8 +177,12 @@ class _Progress:
             eta = "?"
         what = "reused" if not row["solved"] else row["status"]
         if self.stream is not None:
-            print(f"[sweep] {finished}/{self.total} {name}: {what} | done {self.done}, failed {self.failed}, "
-                  f"remaining {remaining} | elapsed {elapsed:.0f}s, ETA {eta}", file=self.stream, flush=True)
+            print(
+                f"[sweep] {finished}/{self.total} {name}: {what} | done {self.done}, failed {self.failed}, "
+                f"remaining {remaining} | elapsed {elapsed:.0f}s, ETA {eta}",
+                file=self.stream,
+                flush=True,
+            )
 
 
 def _dask_client(scheduler):
@@ -187,8 +195,17 @@ def _dask_client(scheduler):
     return Client(scheduler), True  # an address, or a cluster object (LocalCluster, ...)
 
 
-def run_sweep(base_scene, variations, mode="roll", jobs=None, out=None, scheduler=None, keep_fields=False,
-              progress=True, executor=None):
+def run_sweep(
+    base_scene,
+    variations,
+    mode="roll",
+    jobs=None,
+    out=None,
+    scheduler=None,
+    keep_fields=False,
+    progress=True,
+    executor=None,
+):
     """Solve base_scene at every point of the Cartesian product of variations.
 
     base_scene : a scene dict, a TOML path or None (the paper's scene), see :func:`skroll.scene.as_scene`.
@@ -245,8 +262,11 @@ def run_sweep(base_scene, variations, mode="roll", jobs=None, out=None, schedule
         client, owned = _dask_client(scheduler)
         try:
             from dask.distributed import as_completed
-            futures = {client.submit(solve_point, *a, pure=False, key=f"skroll-{labels[i]}-{time.time_ns()}"): i
-                       for i, a in zip(todo, args)}
+
+            futures = {
+                client.submit(solve_point, *a, pure=False, key=f"skroll-{labels[i]}-{time.time_ns()}"): i
+                for i, a in zip(todo, args)
+            }
             for future in as_completed(futures):
                 i = futures[future]
                 try:
@@ -279,8 +299,12 @@ def process_pool(jobs=None):
     """A pool of ``jobs`` local worker processes (spawned; BLAS threads capped at cores / jobs)."""
     jobs = jobs or os.cpu_count() or 1
     threads = max(1, (os.cpu_count() or 1) // jobs)
-    return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                                  initializer=_limit_threads, initargs=(threads,))
+    return cf.ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_limit_threads,
+        initargs=(threads,),
+    )
 
 
 def _run_on(pool, todo, args, finish):

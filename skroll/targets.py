@@ -45,8 +45,10 @@ def read_measured(path):
     i_load, i_fr = 0, 1
     if not numeric(table[0]):
         header = [c.strip().lower() for c in table.pop(0)]
-        for names, pick in (({"load_n", "f1", "f1_n", "load"}, "load"),
-                            ({"rolling_resistance_n", "f_r", "f_r_n", "fr", "rolling_resistance"}, "fr")):
+        for names, pick in (
+            ({"load_n", "f1", "f1_n", "load"}, "load"),
+            ({"rolling_resistance_n", "f_r", "f_r_n", "fr", "rolling_resistance"}, "fr"),
+        ):
             hits = [k for k, h in enumerate(header) if h in names]
             if hits and pick == "load":
                 i_load = hits[0]

@@ -71,11 +71,13 @@ def _rotate(v, angle):
     """Components Qᵀ T Q of the (6, ...) tensor T in the basis turned by ``angle`` about x3."""
     c, s = np.cos(angle), np.sin(angle)
     t11, t22, t33, t23, t13, t12 = v
-    return np.stack([
-        c * c * t11 + 2 * c * s * t12 + s * s * t22,
-        s * s * t11 - 2 * c * s * t12 + c * c * t22,
-        t33 + 0.0 * c,  # broadcast like the other components
-        c * t23 - s * t13,
-        c * t13 + s * t23,
-        c * s * (t22 - t11) + (c * c - s * s) * t12,
-    ])
+    return np.stack(
+        [
+            c * c * t11 + 2 * c * s * t12 + s * s * t22,
+            s * s * t11 - 2 * c * s * t12 + c * c * t22,
+            t33 + 0.0 * c,  # broadcast like the other components
+            c * t23 - s * t13,
+            c * t13 + s * t23,
+            c * s * (t22 - t11) + (c * c - s * s) * t12,
+        ]
+    )

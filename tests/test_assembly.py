@@ -5,10 +5,18 @@ import pytest
 import scipy.sparse as sp
 from skfem import MeshHex
 
-from skroll.assembly import element_dofs, element_gradients, internal_force, quadrature_basis, stiffness, strain, weighted_gram
-from skroll.tensor import VOIGT, VOIGT_WEIGHT, to_tensor, to_voigt
+from skroll.assembly import (
+    element_dofs,
+    element_gradients,
+    internal_force,
+    quadrature_basis,
+    stiffness,
+    strain,
+    weighted_gram,
+)
 from skroll.mesh import build_mesh
 from skroll.scene import load_scene
+from skroll.tensor import VOIGT, VOIGT_WEIGHT, to_tensor, to_voigt
 
 
 @pytest.fixture(scope="module")

@@ -8,9 +8,9 @@ import pytest
 from skroll import calibrate
 from skroll.calibrate import fit_names
 from skroll.cli import main as skroll
-from skroll.targets import CalibrationError, residuals
 from skroll.scene import load_scene
 from skroll.sweep import run_sweep
+from skroll.targets import CalibrationError, residuals
 
 TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
 LOADS = [6000.0, 11500.0]
@@ -52,8 +52,19 @@ def test_fit_recovers_viscous_shear_modulus(synthetic, tmp_path, capsys):
     path = tmp_path / "measured.csv"
     path.write_text("load_N,rolling_resistance_N\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(*synthetic)))
     out = tmp_path / "cal"
-    argv = ["--measured", str(path), "--fit", "viscous_shear_modulus", "--bounds", "viscous_shear_modulus=2:8",
-            "--jobs", "1", "--out", str(out), "--quiet"] + [a for s in TINY for a in ("--set", s)]
+    argv = [
+        "--measured",
+        str(path),
+        "--fit",
+        "viscous_shear_modulus",
+        "--bounds",
+        "viscous_shear_modulus=2:8",
+        "--jobs",
+        "1",
+        "--out",
+        str(out),
+        "--quiet",
+    ] + [a for s in TINY for a in ("--set", s)]
     assert skroll(["calibrate", *argv]) == 0
     assert "calibrated rubber.viscous_shear_modulus = 4" in capsys.readouterr().out
     report = json.loads((out / "calibration.json").read_text())
@@ -74,15 +85,32 @@ def test_two_parameter_fit_on_a_band(tmp_path):
     Jacobian condition number for the two columns, and a start inside the band is kept as it is."""
     base = load_scene(None, TINY)
     band = (0.0138, 0.019)  # the tiny mesh gives 0.0130, 0.0174 at the paper's values
-    report = calibrate.calibrate(base, loads=LOADS, band=band, fit="epsilon0,viscous_shear_modulus", jobs=1,
-                                 work_dir=tmp_path, max_evaluations=6, progress=False)
+    report = calibrate.calibrate(
+        base,
+        loads=LOADS,
+        band=band,
+        fit="epsilon0,viscous_shear_modulus",
+        jobs=1,
+        work_dir=tmp_path,
+        max_evaluations=6,
+        progress=False,
+    )
     c = [r["coefficient"] for r in report["rows"]]
     assert report["history"][0]["rms"] > 0.02  # the start was outside the band
     assert report["residual_max"] < 2e-3 and all(0.998 * band[0] <= x <= 1.002 * band[1] for x in c)
     assert report["target"] == {"kind": "band", "band": list(band), "measured_band": [0.017, 0.019]}
-    assert report["jacobian_condition"] > 1 and set(report["fitted"]) == {"rubber.epsilon0",
-                                                                       "rubber.viscous_shear_modulus"}
+    assert report["jacobian_condition"] > 1 and set(report["fitted"]) == {
+        "rubber.epsilon0",
+        "rubber.viscous_shear_modulus",
+    }
     wider = (0.99 * band[0], band[1])
-    again = calibrate.calibrate(report["scene"], loads=LOADS, band=wider, fit="epsilon0,viscous_shear_modulus",
-                                jobs=1, work_dir=tmp_path, progress=False)
+    again = calibrate.calibrate(
+        report["scene"],
+        loads=LOADS,
+        band=wider,
+        fit="epsilon0,viscous_shear_modulus",
+        jobs=1,
+        work_dir=tmp_path,
+        progress=False,
+    )
     assert again["fitted"] == report["fitted"] and again["solves"] == 0

@@ -3,12 +3,21 @@
 import json
 
 import meshio
-import pytest
 
 from skroll.cli import main
 
-FAST = ["--set", "mesh.n_fine=12", "--set", "mesh.n_radial=2", "--set", "mesh.n_axial=2",
-        "--set", "mesh.growth=1.5", "--set", "mesh.fine_half_angle=0.2"]
+FAST = [
+    "--set",
+    "mesh.n_fine=12",
+    "--set",
+    "mesh.n_radial=2",
+    "--set",
+    "mesh.n_axial=2",
+    "--set",
+    "mesh.growth=1.5",
+    "--set",
+    "mesh.fine_half_angle=0.2",
+]
 
 
 def test_static_writes_results_and_fields(tmp_path, capsys):
@@ -45,8 +54,21 @@ def test_overload_refused_as_beyond_small_strain(tmp_path, capsys):
 
 
 def test_patch_reaching_sector_edge_refused(tmp_path, capsys):
-    code = main(["static", *FAST, "--set", "mesh.phi_minus=-0.06", "--set", "mesh.phi_plus=0.06",
-                 "--set", "mesh.fine_half_angle=0.04", "--out", str(tmp_path), "--quiet"])
+    code = main(
+        [
+            "static",
+            *FAST,
+            "--set",
+            "mesh.phi_minus=-0.06",
+            "--set",
+            "mesh.phi_plus=0.06",
+            "--set",
+            "mesh.fine_half_angle=0.04",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
     assert code == 2
     assert "sector edge" in capsys.readouterr().err
 

@@ -15,8 +15,14 @@ from skroll.discretize import discretize
 from skroll.scene import load_scene
 from skroll.static import solve_static
 
-COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2", "mesh.phi_minus=-0.6", "mesh.phi_plus=0.6",
-          "mesh.fine_half_angle=0.3"]
+COARSE = [
+    "mesh.n_fine=12",
+    "mesh.n_radial=2",
+    "mesh.n_axial=2",
+    "mesh.phi_minus=-0.6",
+    "mesh.phi_plus=0.6",
+    "mesh.fine_half_angle=0.3",
+]
 INTORDER = {2: 3, 3: 5}  # n Gauss points per direction = skfem intorder 2n − 1
 
 
@@ -67,7 +73,7 @@ ROUNDOFF = 1e-14
 
 @pytest.mark.parametrize("volumetric", ["bbar", "full"])
 def test_element_mean_stress_from_the_displacement(volumetric):
-    sc, disc, r = solved(f"mesh.volumetric=\"{volumetric}\"")
+    sc, disc, r = solved(f'mesh.volumetric="{volumetric}"')
     u = r.point_data["displacement"]
     assert u.shape == (disc.sector.mesh.p.shape[1], 3)
     assert np.all(u.ravel()[disc.sector.fixed] == 0.0)  # Dirichlet dofs are zero in the field
@@ -80,7 +86,7 @@ def test_element_mean_stress_from_the_displacement(volumetric):
 @pytest.mark.parametrize("volumetric", ["bbar", "full"])
 def test_discretization_strain_equals_the_skfem_gradient(volumetric):
     """disc.strain(u): sym ∇u in Voigt order [11, 22, 33, 23, 13, 12], its trace the element mean under B̄."""
-    sc, disc, r = solved(f"mesh.volumetric=\"{volumetric}\"")
+    sc, disc, r = solved(f'mesh.volumetric="{volumetric}"')
     u = r.point_data["displacement"]
     grad, dx = displacement_gradient(disc, u)
     eps = 0.5 * (grad + grad.transpose(1, 0, 2, 3))
@@ -118,7 +124,7 @@ def tread_nodes(disc):
 def test_elements_under_the_patch_are_in_compression(rule):
     """The drum presses the tread: in every tread-layer element touching a loaded node, p = −tr σ/3 > 0
     (nearly incompressible rubber confined under the patch), and the radial stress is compressive."""
-    sc, disc, r = solved(f"contact.quadrature=\"{rule}\"")
+    sc, disc, r = solved(f'contact.quadrature="{rule}"')
     mesh = disc.sector.mesh
     on_tread, loaded = tread_nodes(disc)[mesh.t], (r.point_data["contact_pressure"] > 0)[mesh.t]
     under = (on_tread.sum(0) == 4) & loaded.any(0)
@@ -146,8 +152,9 @@ def lumped_tread_areas(disc):
     d.sort(axis=0)
     assert np.allclose(d[0] ** 2 + d[1] ** 2, d[2] ** 2, rtol=1e-10)  # rectangles
     area = d[0] * d[1]
-    return np.bincount(facets.ravel(), weights=np.repeat(area[None] / 4.0, 4, axis=0).ravel(),
-                       minlength=mesh.p.shape[1]), tread
+    return np.bincount(
+        facets.ravel(), weights=np.repeat(area[None] / 4.0, 4, axis=0).ravel(), minlength=mesh.p.shape[1]
+    ), tread
 
 
 # graded: the patch spans facets of growing length (growth 1.5 from φ = ±0.05), so the point
@@ -155,8 +162,11 @@ def lumped_tread_areas(disc):
 GRADED = ("mesh.fine_half_angle=0.05", "mesh.n_fine=4", "mesh.growth=1.5")
 
 
-@pytest.mark.parametrize("rule, mesh", [("nodal", ()), ("gauss", ()), ("nodal", GRADED), ("gauss", GRADED)],
-                         ids=["nodal", "gauss", "nodal-graded", "gauss-graded"])
+@pytest.mark.parametrize(
+    "rule, mesh",
+    [("nodal", ()), ("gauss", ()), ("nodal", GRADED), ("gauss", GRADED)],
+    ids=["nodal", "gauss", "nodal-graded", "gauss-graded"],
+)
 def test_nodal_contact_pressure_integrates_to_the_load(rule, mesh):
     """Σ_nodes m_n P_n · mirror = F1.
 
@@ -166,7 +176,7 @@ def test_nodal_contact_pressure_integrates_to_the_load(rule, mesh):
     converged active set, so load_N = F1 to roundoff as well: measured 1.3e-13, the
     cancellation in (F1 − F_a)/F_b; bound 1e-12.
     """
-    sc, disc, r = solved(f"contact.quadrature=\"{rule}\"", *mesh)
+    sc, disc, r = solved(f'contact.quadrature="{rule}"', *mesh)
     assert r["converged"]
     area, tread = lumped_tread_areas(disc)
     P = r.point_data["contact_pressure"]

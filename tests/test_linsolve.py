@@ -1,4 +1,5 @@
 """Tests of skroll.linsolve on a small clamped elastic box with a stiff penalty."""
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -6,8 +7,15 @@ import scipy.sparse.linalg as spla
 from skfem import Basis, ElementHex1, ElementVector, MeshHex, asm
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-from skroll.linsolve import (REFINEMENT_STEPS, LinearSolveError, _Solve, available_methods,
-                             linear_solver, pardiso_threads, rigid_body_modes)
+from skroll.linsolve import (
+    REFINEMENT_STEPS,
+    LinearSolveError,
+    _Solve,
+    available_methods,
+    linear_solver,
+    pardiso_threads,
+    rigid_body_modes,
+)
 
 E = 10.0
 
@@ -20,8 +28,7 @@ def problem():
     of the tire model; the Dirichlet condition zeroes rows and columns and
     puts 1 on the diagonal, as the callers of linsolve do.
     """
-    m = MeshHex.init_tensor(np.linspace(0, 10, 11), np.linspace(0, 6, 7),
-                            np.linspace(0, 4, 5))
+    m = MeshHex.init_tensor(np.linspace(0, 10, 11), np.linspace(0, 6, 7), np.linspace(0, 4, 5))
     basis = Basis(m, ElementVector(ElementHex1()), intorder=3)
     K = asm(linear_elasticity(*lame_parameters(E, 0.45)), basis).tocsr()
     d = basis.nodal_dofs
@@ -38,8 +45,7 @@ def problem():
     b = rng.standard_normal((n, 3))
     b[fixed] = 0.0
     x = spla.spsolve(A.tocsc(), b)
-    return {"K": K, "A": A, "b": b, "x": x, "fixed": fixed,
-            "B": rigid_body_modes(m.p.T, fixed), "coords": m.p.T}
+    return {"K": K, "A": A, "b": b, "x": x, "fixed": fixed, "B": rigid_body_modes(m.p.T, fixed), "coords": m.p.T}
 
 
 def relerr(x, y):
@@ -71,6 +77,7 @@ def test_several_right_hand_sides(problem, method):
 
 def test_auto_prefers_a_direct_solver(problem, monkeypatch):
     import sys
+
     pytest.importorskip("cholespy")
     monkeypatch.setitem(sys.modules, "pypardiso", None)
     assert linear_solver(problem["A"]).method == "cholmod"
@@ -140,6 +147,7 @@ def test_unknown_method(problem):
 
 def test_auto_falls_back_to_amg_without_cholespy(problem, monkeypatch):
     import sys
+
     # A None entry in sys.modules makes `import cholespy` raise ImportError.
     monkeypatch.setitem(sys.modules, "cholespy", None)
     monkeypatch.setitem(sys.modules, "pypardiso", None)
@@ -191,6 +199,7 @@ def test_a_direct_solve_short_of_rtol_is_refined_or_rejected(problem, perturbati
 def test_pardiso_threads_sets_and_restores_the_mkl_thread_count(problem):
     import ctypes
     import os
+
     linear_solver(problem["A"], "pardiso")  # finds MKL (PYPARDISO_MKL_RT)
     mkl = ctypes.CDLL(os.environ["PYPARDISO_MKL_RT"])
     before = mkl.MKL_Get_Max_Threads()

@@ -1,15 +1,23 @@
 """Bergström–Boyce rubber: invariants by hand, flow law, dissipation, stiffness, stress."""
 
 from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from skroll import material
-from skroll.tensor import to_tensor
 from skroll.material import Rubber
+from skroll.tensor import to_tensor
 
-RUBBER = Rubber(bulk_modulus=108.0, shear_modulus=3.9, viscous_shear_modulus=3.2, flow_exponent_m=1.0,
-                flow_exponent_n=1.0, b_over_omega=0.147, epsilon0=0.01)
+RUBBER = Rubber(
+    bulk_modulus=108.0,
+    shear_modulus=3.9,
+    viscous_shear_modulus=3.2,
+    flow_exponent_m=1.0,
+    flow_exponent_n=1.0,
+    b_over_omega=0.147,
+    epsilon0=0.01,
+)
 
 
 def random_deviators(rng, n, size):
@@ -49,11 +57,13 @@ def test_chain_stretch_by_hand():
 
 
 def test_flow_coefficient_by_hand():
-    S = np.array([0, 0, 0, 0, 0, 0.1])            # σ_v = 0.1 √3
-    ev = np.array([0, 0, 0, 0.02, 0, 0])          # λ_ch − 1 = sqrt(1 + 2·0.02²/3) − 1
+    S = np.array([0, 0, 0, 0, 0, 0.1])  # σ_v = 0.1 √3
+    ev = np.array([0, 0, 0, 0.02, 0, 0])  # λ_ch − 1 = sqrt(1 + 2·0.02²/3) − 1
     excess = np.sqrt(1 + 2 * 0.02**2 / 3) - 1
     expected = 0.147 * (0.1 * np.sqrt(3)) ** 1.5 / (excess + 0.01) ** 2
-    assert np.isclose(material.flow_coefficient(S, ev, replace(RUBBER, flow_exponent_m=1.5, flow_exponent_n=2.0)), expected)
+    assert np.isclose(
+        material.flow_coefficient(S, ev, replace(RUBBER, flow_exponent_m=1.5, flow_exponent_n=2.0)), expected
+    )
 
 
 @pytest.mark.parametrize("m", [0.0, 0.5, 1.0, 2.0])
@@ -88,8 +98,9 @@ def jacobian_fd(e, ev, rubber, delta=1e-7):
     for j in range(6):
         step = np.zeros(6)
         step[j] = delta
-        J[:, j] = (material.viscous_rate(e, ev + step, rubber)
-                   - material.viscous_rate(e, ev - step, rubber)) / (2 * delta)
+        J[:, j] = (material.viscous_rate(e, ev + step, rubber) - material.viscous_rate(e, ev - step, rubber)) / (
+            2 * delta
+        )
     return J
 
 
@@ -113,8 +124,9 @@ def test_relaxation_rate_along_S_and_the_m_plus_1_factor(m, n):
     for ev in (np.zeros(6), 0.4 * e):  # loading: e^v:S ≥ 0, the λ_ch term adds to λ
         S = G2 * (e - ev)
         delta = 1e-6
-        along = (material.viscous_rate(e, ev + delta * S, rubber)
-                 - material.viscous_rate(e, ev - delta * S, rubber)) / (2 * delta)
+        along = (
+            material.viscous_rate(e, ev + delta * S, rubber) - material.viscous_rate(e, ev - delta * S, rubber)
+        ) / (2 * delta)
         lam = material.relaxation_rate(e, ev, rubber)
         assert np.allclose(along, -lam * S, rtol=1e-6, atol=1e-12)
     f0 = material.flow_coefficient(G2 * e, np.zeros(6), rubber)

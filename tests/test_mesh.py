@@ -68,8 +68,15 @@ def test_element_index_matches_geometry():
 
 def test_point_rows_hold_same_name_points():
     """Along a point row on a uniform φ mesh, (r, x3) are equal and φ steps by Δφ."""
-    sm = build_mesh(small_scene("mesh.growth=1.0", "mesh.fine_half_angle=0.5", "mesh.phi_minus=-0.5",
-                                "mesh.phi_plus=0.5", "mesh.fine_half_angle=0.4"))
+    sm = build_mesh(
+        small_scene(
+            "mesh.growth=1.0",
+            "mesh.fine_half_angle=0.5",
+            "mesh.phi_minus=-0.5",
+            "mesh.phi_plus=0.5",
+            "mesh.fine_half_angle=0.4",
+        )
+    )
     basis = quadrature_basis(sm.mesh, 2)
     x = basis.mapping.F(basis.X).reshape(3, -1)
     rows = point_rows(sm.element_rows, basis.X.shape[1])
@@ -92,8 +99,9 @@ def test_full_revolution_closes_the_ring():
     # every node layer but the duplicate at +π is used; the duplicate is unused and constrained
     assert used.size == nphi * (nr + 1) * (nz + 1)
     last = sm.node(np.arange(nr + 1)[:, None], np.full((nr + 1, 1), nphi), np.arange(nz + 1)[None, :])
-    assert np.array_equal(last, sm.node(np.arange(nr + 1)[:, None], np.zeros((nr + 1, 1), int),
-                                        np.arange(nz + 1)[None, :]))
+    assert np.array_equal(
+        last, sm.node(np.arange(nr + 1)[:, None], np.zeros((nr + 1, 1), int), np.arange(nz + 1)[None, :])
+    )
     fixed = sm.fixed.reshape(-1, 3)
     r = np.hypot(sm.mesh.p[0], sm.mesh.p[1])
     assert not fixed[used, :2][~np.isclose(r[used], 272.8)].any()  # no φ faces: only the rim holds u1, u2

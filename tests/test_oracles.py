@@ -19,8 +19,14 @@ from skroll.post import central_line_values
 from skroll.scene import load_scene
 from skroll.static import solve_static
 
-COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2", "mesh.phi_minus=-0.6", "mesh.phi_plus=0.6",
-          "mesh.fine_half_angle=0.3"]
+COARSE = [
+    "mesh.n_fine=12",
+    "mesh.n_radial=2",
+    "mesh.n_axial=2",
+    "mesh.phi_minus=-0.6",
+    "mesh.phi_plus=0.6",
+    "mesh.fine_half_angle=0.3",
+]
 K_MOD, G_MOD = 108.0, 3.9
 # skroll's rule of n Gauss points per direction is skfem's intorder 2n − 1
 INTORDER = {2: 3, 3: 5}
@@ -33,8 +39,9 @@ def coarse(*overrides):
 @pytest.fixture(scope="module")
 def sector_mesh():
     """A small half-model sector: curved, tapered (non-affine) hexahedra."""
-    return build_mesh(coarse("mesh.n_fine=4", "mesh.phi_minus=-0.3", "mesh.phi_plus=0.3",
-                             "mesh.fine_half_angle=0.2")).mesh
+    return build_mesh(
+        coarse("mesh.n_fine=4", "mesh.phi_minus=-0.3", "mesh.phi_plus=0.3", "mesh.fine_half_angle=0.2")
+    ).mesh
 
 
 def skroll_order(vector_basis):
@@ -98,15 +105,20 @@ def test_bbar_stiffness_equals_independent_mean_dilatation(sector_mesh, points_p
     K = stiffness(quadrature_basis(sector_mesh, points_per_direction), K_MOD, G_MOD, "bbar")
     assert relative_difference(K, reference) < ROUNDOFF
     # and B̄ is really different from full integration here (K/G ≈ 28: locking matters)
-    assert relative_difference(stiffness(quadrature_basis(sector_mesh, points_per_direction), K_MOD, G_MOD, "full"),
-                               reference) > 1e-3
+    assert (
+        relative_difference(
+            stiffness(quadrature_basis(sector_mesh, points_per_direction), K_MOD, G_MOD, "full"), reference
+        )
+        > 1e-3
+    )
 
 
 def test_instantaneous_modulus_is_a_relaxed_solve_with_the_summed_modulus():
     """static.modulus = "instantaneous" is the relaxed solve of G → G + G* with no viscous branch."""
     G, G_star = 3.9, 3.2
-    inst = solve_static(coarse(f"rubber.shear_modulus={G}", f"rubber.viscous_shear_modulus={G_star}",
-                               "static.modulus=\"instantaneous\""))
+    inst = solve_static(
+        coarse(f"rubber.shear_modulus={G}", f"rubber.viscous_shear_modulus={G_star}", 'static.modulus="instantaneous"')
+    )
     summed = solve_static(coarse(f"rubber.shear_modulus={G + G_star}", "rubber.viscous_shear_modulus=0.0"))
     relaxed = solve_static(coarse(f"rubber.shear_modulus={G}", f"rubber.viscous_shear_modulus={G_star}"))
     assert inst["converged"] and summed["converged"]
@@ -136,7 +148,7 @@ def even_profile(x2, x3):
 
 @pytest.mark.parametrize("half_model", ["true", "false"])
 def test_gauss_rule_extrapolates_even_profiles_exactly_to_the_central_plane(half_model):
-    disc = discretize(coarse("contact.quadrature=\"gauss\"", f"mesh.half_model={half_model}"))
+    disc = discretize(coarse('contact.quadrature="gauss"', f"mesh.half_model={half_model}"))
     x = disc.surface.x  # (3, n_lines, n_along)
     assert np.abs(x[2]).min() > 1.0  # no point line on x3 = 0: extrapolation is needed
     values, a = even_profile(x[1], x[2])
@@ -152,7 +164,7 @@ def test_gauss_rule_extrapolates_even_profiles_exactly_to_the_central_plane(half
 
 
 def test_nodal_rule_returns_the_central_line_as_is():
-    disc = discretize(coarse("contact.quadrature=\"nodal\""))
+    disc = discretize(coarse('contact.quadrature="nodal"'))
     x = disc.surface.x
     line = np.flatnonzero(np.abs(x[2][:, 0]) < 1e-9)
     assert line.size == 1
@@ -172,7 +184,7 @@ def test_gauss_and_nodal_contact_rules_give_the_same_central_peak():
     mesh = ["mesh.n_fine=24", "mesh.n_radial=3", "mesh.n_axial=3"]
     peak = {}
     for rule in ("nodal", "gauss"):
-        r = solve_static(coarse(*mesh, f"contact.quadrature=\"{rule}\""))
+        r = solve_static(coarse(*mesh, f'contact.quadrature="{rule}"'))
         assert r["converged"]
         profile = np.array(r["profile"]["pressure_MPa"])
         peak[rule] = profile.max()

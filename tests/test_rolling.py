@@ -34,7 +34,8 @@ def test_drum_torque_balances_dissipation_and_outflow():
     balance = r["rolling_resistance_N"] + r["energy_out_N"]
     assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.05)
     assert r["energy_balance_error"] == pytest.approx(
-        abs(balance - r["rolling_resistance_drum_N"]) / r["rolling_resistance_N"])
+        abs(balance - r["rolling_resistance_drum_N"]) / r["rolling_resistance_N"]
+    )
 
 
 def test_peak_pressure_moves_toward_inlet(paper):
@@ -48,13 +49,14 @@ def test_peak_pressure_moves_toward_inlet(paper):
 def test_elastic_rubber_rolls_without_resistance():
     r = solve_rolling(coarse("rubber.viscous_shear_modulus=0.0"))
     assert r["rolling"]["coefficient"] < 1e-4
-    x2, p = np.array(r["profile"]["x2_mm"]), np.array(r["profile"]["pressure_MPa"])
+    p = np.array(r["profile"]["pressure_MPa"])
     # symmetric about the contact centre (the node grid is symmetric about x2 = 0); adhesion
     # shear is not antisymmetric (stick accumulates from the inlet), which shifts p by ~1 %
     assert np.allclose(p, p[::-1], atol=0.02 * p.max())
     # the same footprint as the immovable tire pressed frictionless on the drum
-    static = solve_static(coarse("rubber.viscous_shear_modulus=0.0", "drum.radius=1000.0",
-                                 "static.modulus=\"instantaneous\""))
+    static = solve_static(
+        coarse("rubber.viscous_shear_modulus=0.0", "drum.radius=1000.0", 'static.modulus="instantaneous"')
+    )
     assert np.allclose(p, static["profile"]["pressure_MPa"], atol=0.03 * p.max())
     assert r["contact"]["length_mm"] == pytest.approx(static["contact"]["length_mm"], rel=0.1)
 
@@ -101,7 +103,8 @@ def test_stopping_error_estimate_bounds_the_error_left():
     u, u_tight = stopped.point_data["displacement"], tight.point_data["displacement"]
     assert np.abs(u - u_tight).max() / np.abs(u_tight).max() < 3e-7
     assert stopped["rolling"]["rolling_resistance_N"] == pytest.approx(
-        tight["rolling"]["rolling_resistance_N"], rel=1e-7)
+        tight["rolling"]["rolling_resistance_N"], rel=1e-7
+    )
     assert stopped["solver"]["history"][-1]["estimated_error"] < 1e-7
 
 
@@ -113,8 +116,15 @@ def test_half_model_equals_full_model(paper):
 
 
 def test_plane_strain_roller_rolls():
-    r = solve_rolling(coarse("mesh.half_model=false", "mesh.plane_strain=true", "operation.load=3000.0",
-                             "mesh.n_fine=48", "mesh.n_radial=8"))
+    r = solve_rolling(
+        coarse(
+            "mesh.half_model=false",
+            "mesh.plane_strain=true",
+            "operation.load=3000.0",
+            "mesh.n_fine=48",
+            "mesh.n_radial=8",
+        )
+    )
     assert r["converged"] and r["load_N"] == pytest.approx(3000.0, rel=1e-6)
     assert r["rolling"]["rolling_resistance_N"] > 0
     assert r["rolling"]["energy_balance_error"] < 0.01
@@ -140,9 +150,18 @@ def test_energy_balance_below_one_percent_on_default_mesh():
 
 def test_cycling_contact_set_is_frozen_and_reported():
     """Two tread points flip for ever here; the solve freezes the set and says what that costs."""
-    r = solve_rolling(load_scene(overrides=["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3",
-                                            "mesh.fine_half_angle=0.15", "drum.radius=inf",
-                                            "operation.load=17000"]))
+    r = solve_rolling(
+        load_scene(
+            overrides=[
+                "mesh.n_fine=24",
+                "mesh.n_radial=4",
+                "mesh.n_axial=3",
+                "mesh.fine_half_angle=0.15",
+                "drum.radius=inf",
+                "operation.load=17000",
+            ]
+        )
+    )
     c = r["contact"]
     assert r["converged"] and c["active_set_frozen"]
     assert 0 < c["inconsistent_points"] <= 4 and c["inconsistent_pressure_MPa"] > 0
@@ -162,6 +181,7 @@ def test_full_revolution_agrees_with_sector_when_the_flow_relaxes_in_it(paper):
 
 def test_unconverged_solve_stops_or_is_marked():
     from skroll.rolling import RollingNotConverged
+
     with pytest.raises(RollingNotConverged, match="max_iterations") as err:
         solve_rolling(coarse("rolling.max_iterations=3"))
     assert len(err.value.history) == 3

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from skroll.discretize import discretize
+from skroll.material import Rubber
 from skroll.rolling import solve_rolling
 from skroll.rows import march
 from skroll.scene import load_scene
-from skroll.material import Rubber
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
 # outlet 0.2 rad, just past the contact exit (≈ 0.075 rad): a large stored energy leaves the sector
@@ -50,6 +50,7 @@ def _mirror(scene):
 
 # --- 1. the tangential penalty -----------------------------------------------------------------
 
+
 def test_slip_falls_as_the_tangential_penalty_grows():
     """Stiffer tangential adhesion (kt), kn fixed: less micro-slip in the patch, so less slip s.
 
@@ -58,12 +59,14 @@ def test_slip_falls_as_the_tangential_penalty_grows():
     fixed kt, the other way and by as much: 5.565, 5.693, 5.776 at kn = 1000, 2000, 4000, so
     no kn-invariance is asserted.)
     """
-    slip = [_solve(f"contact.tangential_penalty={kt}")[1]["rolling"]["slip_mm_per_rad"]
-            for kt in (1000.0, 2000.0, 4000.0)]
-    assert slip[0] > 1.005 * slip[1] > 1.005 ** 2 * slip[2] > 0
+    slip = [
+        _solve(f"contact.tangential_penalty={kt}")[1]["rolling"]["slip_mm_per_rad"] for kt in (1000.0, 2000.0, 4000.0)
+    ]
+    assert slip[0] > 1.005 * slip[1] > 1.005**2 * slip[2] > 0
 
 
 # --- 2. the stored energy leaving through φ+ ---------------------------------------------------
+
 
 def _energy_out_reference(scene, result):
     """E_out = mirror ∫_(last element layer) W dV / Δφ_last / (R0 + s), recomputed here.
@@ -80,8 +83,11 @@ def _energy_out_reference(scene, result):
     e = eps - theta / 3.0 * np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])[:, None, None]
     ev = _voigt(result.cell_data["viscous_strain"].reshape(ne, 3, 3))[:, :, None]
     r = scene["rubber"]
-    W = (0.5 * r["bulk_modulus"] * theta**2 + r["shear_modulus"] * _ddot(e, e)
-         + r["viscous_shear_modulus"] * _ddot(e - ev, e - ev))
+    W = (
+        0.5 * r["bulk_modulus"] * theta**2
+        + r["shear_modulus"] * _ddot(e, e)
+        + r["viscous_shear_modulus"] * _ddot(e - ev, e - ev)
+    )
     mesh = result.sector.mesh
     centre = mesh.p[:, mesh.t].mean(1)
     phi_el = np.arctan2(centre[1], centre[0])
@@ -112,12 +118,17 @@ def test_half_model_energy_terms_equal_the_full_model(short):
     E_out is half the full one's."""
     _, half = short
     _, full = _solve(*SHORT, "mesh.half_model=false")
-    for key in ("energy_out_N", "rolling_resistance_N", "rolling_resistance_stress_power_N",
-                "rolling_resistance_drum_N"):
+    for key in (
+        "energy_out_N",
+        "rolling_resistance_N",
+        "rolling_resistance_stress_power_N",
+        "rolling_resistance_drum_N",
+    ):
         assert half["rolling"][key] == pytest.approx(full["rolling"][key], rel=1e-6)
 
 
 # --- 3. the stress power ------------------------------------------------------------------------
+
 
 def test_stress_power_equals_dissipation_plus_outflow():
     """∫ σ:∂ε/∂φ dV = [W]_out − [W]_in + ∫ S^v:∂e^v/∂φ dV, so F_stress = F_R + E_out.
@@ -138,6 +149,7 @@ def test_stress_power_equals_dissipation_plus_outflow():
 
 # --- 4. the periodic seam of a closed ring ------------------------------------------------------
 
+
 def test_periodic_march_across_a_nonuniform_seam():
     """Closed ring on a non-uniform φ grid over [−π, π), strain bump straddling ±π.
 
@@ -154,7 +166,7 @@ def test_periodic_march_across_a_nonuniform_seam():
     assert phi[1] - phi[0] > 5 * (phi[0] + 2 * np.pi - phi[-1])
     centre = np.pi - 0.05
     distance = np.angle(np.exp(1j * (phi - centre)))  # periodic distance to the bump's centre
-    bump = np.exp(-(distance / 0.1) ** 2)
+    bump = np.exp(-((distance / 0.1) ** 2))
     assert bump[0] > 0.5 and bump[-1] > 0.5  # the bump straddles the seam
     e = np.array([0.02, -0.01, -0.01, 0.0, 0.0, 0.015])[:, None, None] * bump[None, None, :]
     revolutions = 8
@@ -172,6 +184,7 @@ def test_periodic_march_across_a_nonuniform_seam():
 
 
 # --- 5. the level of F_R ------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def paper_phi72():
@@ -200,8 +213,9 @@ def test_drum_torque_pins_the_rolling_resistance_level(paper_phi72):
     total strain marched −0.06 % (not caught here: see the next test)."""
     _, r = paper_phi72
     ro = r["rolling"]
-    assert (ro["rolling_resistance_N"] + ro["energy_out_N"] - ro["rolling_resistance_drum_N"]
-            == pytest.approx(0.0, abs=0.005 * ro["rolling_resistance_N"]))
+    assert ro["rolling_resistance_N"] + ro["energy_out_N"] - ro["rolling_resistance_drum_N"] == pytest.approx(
+        0.0, abs=0.005 * ro["rolling_resistance_N"]
+    )
 
 
 def test_viscous_strain_is_deviatoric(paper_phi72):

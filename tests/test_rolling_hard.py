@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from skroll.linsolve import LinearSolveError
-from skroll.scope import ScopeError
 from skroll.rolling import RollingNotConverged, solve_rolling
 from skroll.scene import load_scene
+from skroll.scope import ScopeError
 
 pytestmark = pytest.mark.slow
 
@@ -37,15 +37,17 @@ HARD = {
 
 CLEAR_ERRORS = (ScopeError, RollingNotConverged, LinearSolveError)
 # a scene field (the thing to change) or the failure itself
-CAUSE = re.compile(r"\b(tire|rubber|drum|operation|contact|mesh|solver|rolling)\.[a-z_0-9]+\b"
-                   r"|non-finite|did not converge|not converged|singular|ill-conditioned|residual")
+CAUSE = re.compile(
+    r"\b(tire|rubber|drum|operation|contact|mesh|solver|rolling)\.[a-z_0-9]+\b"
+    r"|non-finite|did not converge|not converged|singular|ill-conditioned|residual"
+)
 
 
 def scene(*overrides):
     return load_scene(overrides=COARSE + list(overrides))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def outcome(overrides):
     """(result, None) or (None, exception) for a clear error; other exceptions propagate."""
     try:
@@ -116,7 +118,8 @@ def test_hard_case_converges_sensibly_or_fails_clearly(case, baseline):
         assert deviation <= ro["energy_balance_error"] + rb["energy_balance_error"] + 0.02, (
             f"F_R {ro['rolling_resistance_N']:.4g} N is {100 * deviation:.1f} % from the baseline "
             f"{rb['rolling_resistance_N']:.4g} N, but the energy residual is only "
-            f"{100 * ro['energy_balance_error']:.1f} %")
+            f"{100 * ro['energy_balance_error']:.1f} %"
+        )
 
 
 def test_flat_road_correction_and_drum_radius_order(baseline):
@@ -142,8 +145,11 @@ def test_implicit_reports_the_step_stiffness_past_the_rk4_limit():
     assert r["solver"]["implicit_marches"] == r["solver"]["iterations"] - 1
 
 
-@pytest.mark.parametrize("eps0, extra", [("1e-4", ()), ("1e-3", ()), ("1e-4", ("mesh.growth=1.15",))],
-                         ids=["eps0_1e-4", "eps0_1e-3", "eps0_1e-4_growth_1.15"])
+@pytest.mark.parametrize(
+    "eps0, extra",
+    [("1e-4", ()), ("1e-3", ()), ("1e-4", ("mesh.growth=1.15",))],
+    ids=["eps0_1e-4", "eps0_1e-3", "eps0_1e-4_growth_1.15"],
+)
 def test_rk4_on_stiff_flow_is_flagged_or_right(eps0, extra):
     """rk4 at small ε0: flags rk4_stability_exceeded, agrees with implicit to 2 %, or stops naming rk4."""
     implicit, exc = outcome((f"rubber.epsilon0={eps0}",) + extra)
@@ -159,4 +165,5 @@ def test_rk4_on_stiff_flow_is_flagged_or_right(eps0, extra):
     agrees = ro["rolling_resistance_N"] == pytest.approx(implicit["rolling"]["rolling_resistance_N"], rel=0.02)
     assert ro["rk4_stability_exceeded"] or agrees, (
         f"rk4 F_R = {ro['rolling_resistance_N']:.4g} N, implicit "
-        f"{implicit['rolling']['rolling_resistance_N']:.4g} N, and no stability flag")
+        f"{implicit['rolling']['rolling_resistance_N']:.4g} N, and no stability flag"
+    )

@@ -4,20 +4,27 @@ Timing (not a test): ``python tests/test_rows.py`` marches 50 000 rows × 200
 steps of the default scene with both integrators and prints the times.
 """
 
-from dataclasses import replace
 import logging
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from skroll import material, rows
-from skroll.tensor import to_cartesian, to_cylindrical, to_tensor, to_voigt
 from skroll.material import Rubber
+from skroll.tensor import to_cartesian, to_cylindrical, to_tensor, to_voigt
 
-RUBBER = Rubber(bulk_modulus=108.0, shear_modulus=3.9, viscous_shear_modulus=3.2, flow_exponent_m=1.0,
-                flow_exponent_n=1.0, b_over_omega=0.147, epsilon0=0.01)
+RUBBER = Rubber(
+    bulk_modulus=108.0,
+    shear_modulus=3.9,
+    viscous_shear_modulus=3.2,
+    flow_exponent_m=1.0,
+    flow_exponent_n=1.0,
+    b_over_omega=0.147,
+    epsilon0=0.01,
+)
 # a deviatoric strain amplitude of norm 0.03 (shear and normal components)
 A1 = np.array([0.0068, -0.0161, 0.0093, 0.0039, 0.0023, 0.0116])
 A1 = 0.03 * A1 / np.sqrt(material.double_dot(A1, A1))
@@ -41,8 +48,14 @@ def reference(phi, e, rubber, rtol=1e-10):
     ev, out = np.zeros(6), []
     for k in range(1, len(ph)):
         a, h, e0, de = ph[k - 1], ph[k] - ph[k - 1], ee[:, k - 1], ee[:, k] - ee[:, k - 1]
-        sol = solve_ivp(lambda t, y: material.viscous_rate(e0 + (t - a) / h * de, y, rubber), (a, a + h), ev,
-                        method="Radau", rtol=rtol, atol=1e-16)
+        sol = solve_ivp(
+            lambda t, y, a=a, h=h, e0=e0, de=de: material.viscous_rate(e0 + (t - a) / h * de, y, rubber),
+            (a, a + h),
+            ev,
+            method="Radau",
+            rtol=rtol,
+            atol=1e-16,
+        )
         ev = sol.y[:, -1]
         out.append(ev)
     return np.array(out).T
@@ -73,8 +86,16 @@ def test_esdirk4_table_order_stage_order_and_l_stability():
     A, c = rows.ESDIRK4_A, rows.ESDIRK4_C
     b = A[-1]
     assert np.allclose(A.sum(axis=1), c, atol=1e-15)
-    conditions = [b.sum() - 1, b @ c - 1 / 2, b @ c**2 - 1 / 3, b @ A @ c - 1 / 6, b @ c**3 - 1 / 4,
-                  b @ (c * (A @ c)) - 1 / 8, b @ A @ c**2 - 1 / 12, b @ A @ A @ c - 1 / 24]
+    conditions = [
+        b.sum() - 1,
+        b @ c - 1 / 2,
+        b @ c**2 - 1 / 3,
+        b @ A @ c - 1 / 6,
+        b @ c**3 - 1 / 4,
+        b @ (c * (A @ c)) - 1 / 8,
+        b @ A @ c**2 - 1 / 12,
+        b @ A @ A @ c - 1 / 24,
+    ]
     assert np.allclose(conditions, 0.0, atol=1e-14)
     assert np.allclose((A @ c)[1:], c[1:] ** 2 / 2, atol=1e-15)  # stage order 2
     # L-stability: the stability function R(z) = 1 + z bᵀ(I − zA)⁻¹1 decays like 1/|z|
@@ -162,6 +183,7 @@ def test_maxwell_order_four(integrator):
 
 # --- smooth nonlinear flow (m = n = 1) against Radau on the same piecewise-linear strain ---------------
 
+
 @pytest.fixture(scope="module")
 def smooth_case():
     """Coarse points 0.02 rad apart; a strain path in two directions keeps S^v away from 0,
@@ -208,6 +230,7 @@ def test_default_bump_implicit_agrees_with_rk4_and_reference(h, tolerance):
 
 # --- stiff flow --------------------------------------------------------------------------------
 
+
 def test_stiff_implicit_accurate_and_rk4_flagged(caplog):
     stiff = replace(RUBBER, epsilon0=1e-4)
     phi = sector(0.02)
@@ -242,6 +265,7 @@ def test_rk4_overflow_is_flagged():
 
 
 # --- objectivity and frames --------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("integrator", ["rk4", "implicit"])
 def test_zero_strain_gives_zero_viscous_strain(integrator):
@@ -283,12 +307,14 @@ def test_many_rows_equal_each_row_alone(integrator):
     rng = np.random.default_rng(3)
     n_rows, n_phi = 7, 90
     phi = np.cumsum(rng.uniform(0.006, 0.02, (n_rows, n_phi)), axis=1) - 0.8
-    e = np.stack([rng.uniform(0.3, 1.5) * bump(p, A1 if i % 2 else A2, rng.uniform(-0.1, 0.1))
-                  for i, p in enumerate(phi)], axis=1)
+    e = np.stack(
+        [rng.uniform(0.3, 1.5) * bump(p, A1 if i % 2 else A2, rng.uniform(-0.1, 0.1)) for i, p in enumerate(phi)],
+        axis=1,
+    )
     rubber = replace(RUBBER, epsilon0=1e-3)
     ev, info = rows.march(e, phi, rubber, integrator, newton_tol=1e-10)
     for i in range(n_rows):
-        alone, _ = rows.march(e[:, i:i + 1], phi[i:i + 1], rubber, integrator, newton_tol=1e-10)
+        alone, _ = rows.march(e[:, i : i + 1], phi[i : i + 1], rubber, integrator, newton_tol=1e-10)
         assert np.abs(ev[:, i] - alone[:, 0]).max() <= 1e-14 * np.abs(e).max()
     first = ev.copy()
     again, _ = rows.march(e, phi, rubber, integrator, out=ev, newton_tol=1e-10)
@@ -338,10 +364,14 @@ def benchmark(n_rows=50_000, n_phi=200):
         ev, info = rows.march(e, phi, RUBBER, integrator, out=ev)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         results[integrator] = ev.copy()
-        print(f"{integrator}: {wall:.2f} s ({cpu:.2f} s CPU), max h·λ {info['max_step_stiffness']:.3f}, "
-              f"Newton sweeps {info['newton_sweeps']} (worst stage {info['max_newton_sweeps']})")
-    print(f"max |implicit − rk4| / max |e^v| = "
-          f"{np.abs(results['implicit'] - results['rk4']).max() / np.abs(results['rk4']).max():.1e}")
+        print(
+            f"{integrator}: {wall:.2f} s ({cpu:.2f} s CPU), max h·λ {info['max_step_stiffness']:.3f}, "
+            f"Newton sweeps {info['newton_sweeps']} (worst stage {info['max_newton_sweeps']})"
+        )
+    print(
+        f"max |implicit − rk4| / max |e^v| = "
+        f"{np.abs(results['implicit'] - results['rk4']).max() / np.abs(results['rk4']).max():.1e}"
+    )
 
 
 if __name__ == "__main__":
@@ -351,10 +381,11 @@ if __name__ == "__main__":
 def test_periodic_start_gives_the_long_time_limit():
     """A closed ring marched from its own end state equals many revolutions marched from rest."""
     from skroll.rows import march
+
     rubber = replace(RUBBER, epsilon0=0.1)
     n = 120
     phi = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n
-    bump = np.exp(-(phi / 0.15) ** 2)
+    bump = np.exp(-((phi / 0.15) ** 2))
     e = np.array([0.02, -0.01, -0.01, 0.0, 0.0, 0.015])[:, None, None] * bump[None, None, :]
     revolutions = 12
     long_phi = (phi[None, :] + 2 * np.pi * np.arange(revolutions)[:, None]).reshape(1, -1)

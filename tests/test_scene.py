@@ -52,8 +52,7 @@ def test_validate_promotes_ints_and_leaves_its_argument_alone():
 
 def test_toml_file_merges_over_defaults(tmp_path):
     path = tmp_path / "scene.toml"
-    path.write_text('[tire]\nouter_radius = 320\n[drum]\nradius = inf\n'
-                    '[contact]\nstatic_tangential = "stick"\n')
+    path.write_text('[tire]\nouter_radius = 320\n[drum]\nradius = inf\n[contact]\nstatic_tangential = "stick"\n')
     scene = load_scene(path)
     assert scene["tire"]["outer_radius"] == 320.0
     assert type(scene["tire"]["outer_radius"]) is float
@@ -80,30 +79,41 @@ def test_invalid_toml_file(tmp_path):
         load_scene(path)
 
 
-@pytest.mark.parametrize("text, section, key, value", [
-    ("drum.radius=inf", "drum", "radius", math.inf),
-    ("drum.radius=+inf", "drum", "radius", math.inf),
-    ("mesh.half_model=false", "mesh", "half_model", False),
-    ("solver.rtol=1e-8", "solver", "rtol", 1e-8),
-    ("rubber.epsilon0=0.003", "rubber", "epsilon0", 0.003),
-    ("mesh.n_fine=12", "mesh", "n_fine", 12),
-    ("operation.load=9000", "operation", "load", 9000.0),
-    (" operation.load = 9000.5 ", "operation", "load", 9000.5),
-    ("contact.static_tangential=stick", "contact", "static_tangential", "stick"),
-    ('contact.static_tangential="stick"', "contact", "static_tangential", "stick"),
-])
+@pytest.mark.parametrize(
+    "text, section, key, value",
+    [
+        ("drum.radius=inf", "drum", "radius", math.inf),
+        ("drum.radius=+inf", "drum", "radius", math.inf),
+        ("mesh.half_model=false", "mesh", "half_model", False),
+        ("solver.rtol=1e-8", "solver", "rtol", 1e-8),
+        ("rubber.epsilon0=0.003", "rubber", "epsilon0", 0.003),
+        ("mesh.n_fine=12", "mesh", "n_fine", 12),
+        ("operation.load=9000", "operation", "load", 9000.0),
+        (" operation.load = 9000.5 ", "operation", "load", 9000.5),
+        ("contact.static_tangential=stick", "contact", "static_tangential", "stick"),
+        ('contact.static_tangential="stick"', "contact", "static_tangential", "stick"),
+    ],
+)
 def test_override_values(text, section, key, value):
     scene = load_scene(overrides=[text])
     assert scene[section][key] == value
     assert type(scene[section][key]) is type(value)
 
 
-@pytest.mark.parametrize("changes", [
-    {},
-    {("drum", "radius"): math.inf, ("mesh", "plane_strain"): True, ("mesh", "half_model"): False},
-    {("rubber", "epsilon0"): 0.0123456789012345, ("solver", "rtol"): 1e-12,
-     ("mesh", "phi_minus"): -math.pi, ("static", "modulus"): "instantaneous", ("mesh", "n_fine"): 7},
-])
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {("drum", "radius"): math.inf, ("mesh", "plane_strain"): True, ("mesh", "half_model"): False},
+        {
+            ("rubber", "epsilon0"): 0.0123456789012345,
+            ("solver", "rtol"): 1e-12,
+            ("mesh", "phi_minus"): -math.pi,
+            ("static", "modulus"): "instantaneous",
+            ("mesh", "n_fine"): 7,
+        },
+    ],
+)
 def test_round_trip(tmp_path, changes):
     scene = default_scene()
     for (section, key), value in changes.items():
@@ -116,6 +126,7 @@ def test_round_trip(tmp_path, changes):
 
 
 # One test for each class of bad input; each message names the field and the value or range.
+
 
 def test_inner_radius_not_below_outer():
     with raises("tire.inner_radius = 320.0", "must be < tire.outer_radius (312.8)"):
@@ -162,13 +173,18 @@ def test_load_not_positive(value):
         load_scene(overrides=[f"operation.load={value}"])
 
 
-@pytest.mark.parametrize("text, fragments", [
-    ("mesh.phi_minus=-3.2", ("mesh.phi_minus = -3.2", f"must be >= {-math.pi!r} and < 0")),
-    ("mesh.phi_plus=3.2", ("mesh.phi_plus = 3.2", f"must be > 0 and <= {math.pi!r}")),
-    ("mesh.phi_minus=0.5", ("mesh.phi_minus = 0.5", "< 0")),
-    ("mesh.fine_half_angle=1.5",
-     ("mesh.fine_half_angle = 1.5", f"must be < min(-mesh.phi_minus, mesh.phi_plus) ({math.pi / 3!r})")),
-])
+@pytest.mark.parametrize(
+    "text, fragments",
+    [
+        ("mesh.phi_minus=-3.2", ("mesh.phi_minus = -3.2", f"must be >= {-math.pi!r} and < 0")),
+        ("mesh.phi_plus=3.2", ("mesh.phi_plus = 3.2", f"must be > 0 and <= {math.pi!r}")),
+        ("mesh.phi_minus=0.5", ("mesh.phi_minus = 0.5", "< 0")),
+        (
+            "mesh.fine_half_angle=1.5",
+            ("mesh.fine_half_angle = 1.5", f"must be < min(-mesh.phi_minus, mesh.phi_plus) ({math.pi / 3!r})"),
+        ),
+    ],
+)
 def test_sector_angles(text, fragments):
     with raises(*fragments):
         load_scene(overrides=[text])
@@ -190,22 +206,26 @@ def test_unknown_key_suggests_the_closest():
 def test_unknown_section(tmp_path):
     path = tmp_path / "scene.toml"
     path.write_text("[tyre]\nouter_radius = 300.0\n")
-    with raises("tyre.outer_radius = 300.0", "unknown section [tyre]", "did you mean [tire]?",
-                "known sections: tire, rubber"):
+    with raises(
+        "tyre.outer_radius = 300.0", "unknown section [tyre]", "did you mean [tire]?", "known sections: tire, rubber"
+    ):
         load_scene(path)
     with raises("roling.slip = 0.1", "unknown section [roling]"):
         load_scene(overrides=["roling.slip=0.1"])
 
 
-@pytest.mark.parametrize("text, fragments", [
-    ("tire.outer_radius=abc", ('tire.outer_radius = "abc"', "must be a number")),
-    ("tire.outer_radius=[300]", ("tire.outer_radius = [300]", "must be a number")),
-    ("mesh.n_fine=4.5", ("mesh.n_fine = 4.5", "must be an integer")),
-    ("mesh.n_fine=48.0", ("mesh.n_fine = 48.0", "must be an integer")),
-    ("tire.outer_radius=true", ("tire.outer_radius = true", "must be a number, not a boolean")),
-    ("mesh.n_fine=true", ("mesh.n_fine = true", "must be an integer, not a boolean")),
-    ("mesh.half_model=1", ("mesh.half_model = 1", "must be true or false")),
-])
+@pytest.mark.parametrize(
+    "text, fragments",
+    [
+        ("tire.outer_radius=abc", ('tire.outer_radius = "abc"', "must be a number")),
+        ("tire.outer_radius=[300]", ("tire.outer_radius = [300]", "must be a number")),
+        ("mesh.n_fine=4.5", ("mesh.n_fine = 4.5", "must be an integer")),
+        ("mesh.n_fine=48.0", ("mesh.n_fine = 48.0", "must be an integer")),
+        ("tire.outer_radius=true", ("tire.outer_radius = true", "must be a number, not a boolean")),
+        ("mesh.n_fine=true", ("mesh.n_fine = true", "must be an integer, not a boolean")),
+        ("mesh.half_model=1", ("mesh.half_model = 1", "must be true or false")),
+    ],
+)
 def test_wrong_type(text, fragments):
     with raises(*fragments):
         load_scene(overrides=[text])
@@ -223,37 +243,42 @@ def test_inf_where_finite_needed(key):
         load_scene(overrides=[f"{key}=inf"])
 
 
-@pytest.mark.parametrize("value, message", [("-inf", "must be > 0"), ("nan", "not nan"),
-                                            ("0", "must be > 0")])
+@pytest.mark.parametrize("value, message", [("-inf", "must be > 0"), ("nan", "not nan"), ("0", "must be > 0")])
 def test_drum_radius_refused(value, message):
     with raises(f"drum.radius = {float(value)!r}", message):
         load_scene(overrides=[f"drum.radius={value}"])
 
 
-@pytest.mark.parametrize("text, fragments", [
-    ("contact.static_tangential=slip", ('contact.static_tangential = "slip"',
-                                        'must be one of "frictionless", "stick"')),
-    ("solver.linear=umfpack", ('solver.linear = "umfpack"', '"auto", "pardiso", "cholmod", "amg", "superlu"')),
-    ("mesh.volumetric=3", ("mesh.volumetric = 3", 'must be one of "bbar", "full"')),
-    ("mesh.quadrature=4", ("mesh.quadrature = 4", "must be >= 2 and <= 3")),
-])
+@pytest.mark.parametrize(
+    "text, fragments",
+    [
+        (
+            "contact.static_tangential=slip",
+            ('contact.static_tangential = "slip"', 'must be one of "frictionless", "stick"'),
+        ),
+        ("solver.linear=umfpack", ('solver.linear = "umfpack"', '"auto", "pardiso", "cholmod", "amg", "superlu"')),
+        ("mesh.volumetric=3", ("mesh.volumetric = 3", 'must be one of "bbar", "full"')),
+        ("mesh.quadrature=4", ("mesh.quadrature = 4", "must be >= 2 and <= 3")),
+    ],
+)
 def test_bad_choice(text, fragments):
     with raises(*fragments):
         load_scene(overrides=[text])
 
 
 def test_half_model_with_plane_strain():
-    with raises("mesh.half_model = true", "plane strain has no x3 symmetry",
-                "set mesh.half_model = false"):
+    with raises("mesh.half_model = true", "plane strain has no x3 symmetry", "set mesh.half_model = false"):
         load_scene(overrides=["mesh.plane_strain=true"])
     scene = load_scene(overrides=["mesh.plane_strain=true", "mesh.half_model=false"])
     assert scene["mesh"]["plane_strain"] and not scene["mesh"]["half_model"]
 
 
-@pytest.mark.parametrize("text", ["tire.outer_radius", "outer_radius=300", "=300", "tire.=300",
-                                  ".outer_radius=300", "tire.outer.radius=300", ""])
+@pytest.mark.parametrize(
+    "text",
+    ["tire.outer_radius", "outer_radius=300", "=300", "tire.=300", ".outer_radius=300", "tire.outer.radius=300", ""],
+)
 def test_malformed_override(text):
-    with raises(f"malformed override \"{text}\"", "expected section.key=value"):
+    with raises(f'malformed override "{text}"', "expected section.key=value"):
         load_scene(overrides=[text])
 
 

@@ -56,11 +56,25 @@ def hertz_scene(n_fine, n_radial):
     K = 2 * (1 + nu) * G / (3 * (1 - 2 * nu))
     e_star = 2 * G / (1 - nu)  # E/(1 − ν²)
     P = a**2 * np.pi * e_star / (4 * R)  # load per unit width for half-width a
-    sc = load_scene(overrides=[
-        f"tire.outer_radius={R}", "tire.inner_radius=20.0", f"tire.tread_width={H}", f"tire.base_width={H}",
-        f"rubber.bulk_modulus={K}", f"rubber.shear_modulus={G}", "drum.radius=inf", f"operation.load={P * H}",
-        "mesh.plane_strain=true", "mesh.half_model=false", "mesh.fine_half_angle=0.08", f"mesh.n_fine={n_fine}",
-        f"mesh.n_radial={n_radial}", "mesh.radial_ratio=60.0", "mesh.growth=1.2"])
+    sc = load_scene(
+        overrides=[
+            f"tire.outer_radius={R}",
+            "tire.inner_radius=20.0",
+            f"tire.tread_width={H}",
+            f"tire.base_width={H}",
+            f"rubber.bulk_modulus={K}",
+            f"rubber.shear_modulus={G}",
+            "drum.radius=inf",
+            f"operation.load={P * H}",
+            "mesh.plane_strain=true",
+            "mesh.half_model=false",
+            "mesh.fine_half_angle=0.08",
+            f"mesh.n_fine={n_fine}",
+            f"mesh.n_radial={n_radial}",
+            "mesh.radial_ratio=60.0",
+            "mesh.growth=1.2",
+        ]
+    )
     return sc, a, 2 * P / (np.pi * a)
 
 
@@ -91,8 +105,8 @@ def test_penetration_falls_like_inverse_penalty_and_approach_converges():
 
 @pytest.mark.skipif("cholmod" not in available_methods(), reason="cholespy not installed")
 def test_direct_and_amg_give_the_same_displacement():
-    d = solve_static(coarse("solver.linear=\"cholmod\""))
-    a = solve_static(coarse("solver.linear=\"amg\"", "solver.rtol=1e-11"))
+    d = solve_static(coarse('solver.linear="cholmod"'))
+    a = solve_static(coarse('solver.linear="amg"', "solver.rtol=1e-11"))
     ud, ua = d.point_data["displacement"], a.point_data["displacement"]
     assert np.abs(ud - ua).max() < 1e-6 * np.abs(ud).max()
     assert a["solver"]["cg_iterations"] and not d["solver"]["cg_iterations"]
@@ -100,7 +114,7 @@ def test_direct_and_amg_give_the_same_displacement():
 
 def test_stick_holds_contact_points_tangentially():
     free = solve_static(coarse())
-    stick = solve_static(coarse("contact.static_tangential=\"stick\""))
+    stick = solve_static(coarse('contact.static_tangential="stick"'))
     assert stick["load_N"] == pytest.approx(11500.0, rel=1e-6)
     # adhesion stiffens the tire: less approach for the same load
     assert stick["approach_mm"] < free["approach_mm"]

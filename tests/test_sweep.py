@@ -87,8 +87,19 @@ def test_failure_recorded_then_resume(coarse, tmp_path):
 def test_cli_parallel_static(tmp_path, capsys):
     """The command line with two local worker processes, static mode, a range and --set."""
     out = tmp_path / "cli"
-    argv = ["--range", "operation.load=6000:60000:54000", "--vary", "drum.radius=1000,inf", "--mode", "static",
-            "--jobs", "2", "--out", str(out), "--no-fields"]
+    argv = [
+        "--range",
+        "operation.load=6000:60000:54000",
+        "--vary",
+        "drum.radius=1000,inf",
+        "--mode",
+        "static",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+        "--no-fields",
+    ]
     for s in COARSE:
         argv += ["--set", s]
     assert skroll(["sweep", *argv]) == 1  # one load fails on purpose
@@ -97,7 +108,11 @@ def test_cli_parallel_static(tmp_path, capsys):
     assert captured.err.count("[sweep]") == 4 and "remaining 0" in captured.err and "ETA" in captured.err
     rows = read_csv(out / "sweep.csv")
     assert [(r["operation.load"], r["drum.radius"], r["status"]) for r in rows] == [
-        (6000, 1000, "ok"), (6000, math.inf, "ok"), (60000, 1000, "failed"), (60000, math.inf, "failed")]
+        (6000, 1000, "ok"),
+        (6000, math.inf, "ok"),
+        (60000, 1000, "failed"),
+        (60000, math.inf, "failed"),
+    ]
     assert all(r["F_R"] is None for r in rows)
     # on a drum the same load needs a deeper approach than on the flat plate
     assert rows[0]["approach_mm"] > rows[1]["approach_mm"] > 0
@@ -113,10 +128,25 @@ def test_cli_errors(tmp_path, capsys):
 def test_dask_local_cluster(coarse, tmp_path, capsys):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
-        rows = run_sweep(coarse, [("operation.load", [6000, 60000])], mode="static", out=tmp_path / "api",
-                         scheduler=cluster, progress=False)
-        argv = ["--vary", "operation.load=6000", "--mode", "static", "--out", str(tmp_path / "cli"),
-                "--scheduler", cluster.scheduler_address, "--no-fields"] + [a for s in COARSE for a in ("--set", s)]
+        rows = run_sweep(
+            coarse,
+            [("operation.load", [6000, 60000])],
+            mode="static",
+            out=tmp_path / "api",
+            scheduler=cluster,
+            progress=False,
+        )
+        argv = [
+            "--vary",
+            "operation.load=6000",
+            "--mode",
+            "static",
+            "--out",
+            str(tmp_path / "cli"),
+            "--scheduler",
+            cluster.scheduler_address,
+            "--no-fields",
+        ] + [a for s in COARSE for a in ("--set", s)]
         assert skroll(["sweep", *argv]) == 0
     assert [r["status"] for r in rows] == ["ok", "failed"]
     assert rows[0]["load_N"] == pytest.approx(6000, rel=1e-6) and "ScopeError" in rows[1]["error"]
@@ -128,12 +158,15 @@ def test_scheduler_without_dask(coarse, tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails as if dask were absent
     with pytest.raises(SweepError, match=r"skroll\[dask\]"):
         run_sweep(coarse, {"operation.load": [6000]}, out=tmp_path, scheduler="tcp://127.0.0.1:1", progress=False)
-    assert skroll(["sweep", "--vary", "operation.load=6000", "--out", str(tmp_path),
-                   "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert (
+        skroll(["sweep", "--vary", "operation.load=6000", "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1"])
+        == 2
+    )
     assert "pip install 'skroll[dask]'" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- skroll calibrate (built on run_sweep)
+
 
 @pytest.fixture(scope="module")
 def synthetic(tmp_path_factory):
@@ -150,8 +183,19 @@ def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
 
     path, F = synthetic
     out = tmp_path / "cal"
-    argv = ["--measured", str(path), "--bounds", "0.005:0.1", "--jobs", "2", "--out", str(out), "--quiet",
-            "--set", "rubber.epsilon0=0.012"] + [a for s in COARSE for a in ("--set", s)]
+    argv = [
+        "--measured",
+        str(path),
+        "--bounds",
+        "0.005:0.1",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+        "--quiet",
+        "--set",
+        "rubber.epsilon0=0.012",
+    ] + [a for s in COARSE for a in ("--set", s)]
     assert skroll(["calibrate", *argv]) == 0
     text = capsys.readouterr().out
     assert "calibrated rubber.epsilon0 = 0.02" in text and "sensitivity" in text
@@ -161,16 +205,23 @@ def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
     # on the slow-flow side of the dissipation peak a larger eps0 means slower flow and less F_R
     assert report["sensitivity"]["rubber.epsilon0"] < 0
     # with m = n = 1 and lambda_ch - 1 << eps0 only (B/omega)/eps0 matters: the sensitivities nearly cancel
-    assert report["sensitivity"]["rubber.b_over_omega"] == pytest.approx(-report["sensitivity"]["rubber.epsilon0"],
-                                                                          rel=0.1)
+    assert report["sensitivity"]["rubber.b_over_omega"] == pytest.approx(
+        -report["sensitivity"]["rubber.epsilon0"], rel=0.1
+    )
     fitted = load_scene(out / "calibrated.toml")  # what skroll roll reads
     assert fitted["rubber.epsilon0".split(".")[0]]["epsilon0"] == report["fitted"]["rubber.epsilon0"]
     assert fitted["mesh"]["n_fine"] == 24
     assert (out / "calibration.csv").read_text().count("\n") == report["evaluations"] + 1
 
     # a second fit on the same cache solves nothing and lands on the same value
-    again = calibrate.calibrate(load_scene(None, COARSE + ["rubber.epsilon0=0.012"]), measured=path,
-                                bounds={"rubber.epsilon0": (0.005, 0.1)}, jobs=1, work_dir=out, progress=False)
+    again = calibrate.calibrate(
+        load_scene(None, COARSE + ["rubber.epsilon0=0.012"]),
+        measured=path,
+        bounds={"rubber.epsilon0": (0.005, 0.1)},
+        jobs=1,
+        work_dir=out,
+        progress=False,
+    )
     assert again["solves"] == 0
     assert again["fitted"]["rubber.epsilon0"] == report["fitted"]["rubber.epsilon0"]
 

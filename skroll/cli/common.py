@@ -7,9 +7,16 @@ def add_scene_arguments(parser, base=False):
     """The positional scene file and the repeatable ``--set`` (into ``args.scene``, ``args.overrides``)."""
     what = "base scene" if base else "scene"
     parser.add_argument("scene", nargs="?", help=f"{what} TOML file (default: the paper's scene)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                        help="override one field of the base scene (repeatable)" if base
-                        else "override one scene field (repeatable), e.g. --set drum.radius=inf")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one field of the base scene (repeatable)"
+        if base
+        else "override one scene field (repeatable), e.g. --set drum.radius=inf",
+    )
 
 
 def fail(prog, err, code):

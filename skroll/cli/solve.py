@@ -40,8 +40,10 @@ def _log_to_stderr(quiet):
 def _solve(mode, scene):
     if mode == "static":
         from ..static import solve_static
+
         return solve_static(scene)
     from ..rolling import solve_rolling
+
     return solve_rolling(scene)
 
 
@@ -55,8 +57,10 @@ def run(args, parser):
         except (FileNotFoundError, RuntimeError) as err:
             fail(PROG, err, 1)
             for h in getattr(err, "history", [])[-5:]:
-                print("  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
-                      file=sys.stderr)
+                print(
+                    "  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
+                    file=sys.stderr,
+                )
             return 1
     out = write_results(result, args.out)
     print("\n".join(summary_lines(result)))
@@ -90,9 +94,11 @@ def summary_lines(result):
             f"power {r['dissipated_power_W']:.4g} W ({r['integrator']})",
         ]
         if c.get("active_set_frozen"):
-            lines.append(f"  WARNING            the contact set cycled and was frozen: "
-                         f"{c['inconsistent_points']} points on the wrong side, "
-                         f"pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there")
+            lines.append(
+                f"  WARNING            the contact set cycled and was frozen: "
+                f"{c['inconsistent_points']} points on the wrong side, "
+                f"pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there"
+            )
         if r["rk4_stability_exceeded"]:
             lines.append("  WARNING            rk4 steps exceeded their stability limit: the result may be wrong")
     return lines

@@ -20,25 +20,41 @@ from ..sweep import MODES, run_sweep
 from .common import add_scene_arguments, guarded
 
 PROG = "skroll sweep"
-DESCRIPTION = ("Solve a scene at every point of a Cartesian product of field values "
-               "(one directory with results.json per point, plus DIR/sweep.csv).")
+DESCRIPTION = (
+    "Solve a scene at every point of a Cartesian product of field values "
+    "(one directory with results.json per point, plus DIR/sweep.csv)."
+)
 
 
 def add_arguments(parser):
     add_scene_arguments(parser, base=True)
     # --vary and --range share one list so that the product follows the command-line order
-    parser.add_argument("--vary", dest="variations", action="append", default=[], type=lambda s: ("vary", s),
-                        metavar="SECTION.KEY=V1,V2,...",
-                        help="a field and its list of values (repeatable), e.g. --vary drum.radius=1000,inf")
-    parser.add_argument("--range", dest="variations", action="append", type=lambda s: ("range", s),
-                        metavar="SECTION.KEY=START:STOP:STEP",
-                        help="a field and a range of values, stop included (repeatable); the first varied "
-                             "field changes slowest")
+    parser.add_argument(
+        "--vary",
+        dest="variations",
+        action="append",
+        default=[],
+        type=lambda s: ("vary", s),
+        metavar="SECTION.KEY=V1,V2,...",
+        help="a field and its list of values (repeatable), e.g. --vary drum.radius=1000,inf",
+    )
+    parser.add_argument(
+        "--range",
+        dest="variations",
+        action="append",
+        type=lambda s: ("range", s),
+        metavar="SECTION.KEY=START:STOP:STEP",
+        help="a field and a range of values, stop included (repeatable); the first varied field changes slowest",
+    )
     parser.add_argument("--mode", choices=MODES, default="roll", help="roll (free rolling, default) or static")
     parser.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
     parser.add_argument("--out", default="sweep", help="output directory (default: sweep)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="run on this Dask distributed scheduler (needs skroll[dask])")
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on this Dask distributed scheduler (needs skroll[dask])",
+    )
     parser.add_argument("--no-fields", action="store_true", help="do not write fields.vtu per point")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -54,12 +70,22 @@ def _sweep(args):
     variations = [parse_vary(text) if kind == "vary" else parse_range(text) for kind, text in args.variations]
     base = load_scene(args.scene, args.overrides)
     t0 = time.perf_counter()
-    rows = run_sweep(base, variations, mode=args.mode, jobs=args.jobs, out=args.out,
-                     scheduler=args.scheduler, keep_fields=not args.no_fields, progress=not args.quiet)
+    rows = run_sweep(
+        base,
+        variations,
+        mode=args.mode,
+        jobs=args.jobs,
+        out=args.out,
+        scheduler=args.scheduler,
+        keep_fields=not args.no_fields,
+        progress=not args.quiet,
+    )
     failed = [r for r in rows if r["status"] != "ok"]
     solved = sum(r["solved"] for r in rows)
-    print(f"sweep: {len(rows)} points, {len(rows) - len(failed)} ok, {len(failed)} failed, {solved} solved now, "
-          f"{len(rows) - solved} reused, {time.perf_counter() - t0:.1f} s; table {Path(args.out) / 'sweep.csv'}")
+    print(
+        f"sweep: {len(rows)} points, {len(rows) - len(failed)} ok, {len(failed)} failed, {solved} solved now, "
+        f"{len(rows) - solved} reused, {time.perf_counter() - t0:.1f} s; table {Path(args.out) / 'sweep.csv'}"
+    )
     for r in failed:
         print(f"  failed {r['point']}: {r['error']}")
     return 1 if failed else 0
