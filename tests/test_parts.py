@@ -25,8 +25,15 @@ from skroll.tensor import element_mean
 # an asymmetric sector: the first and the last element differ in angle
 COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2", "mesh.phi_minus=-1.2", "mesh.phi_plus=0.9"]
 W6 = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # the Voigt weights of A:B, written here once
-RUBBER = Rubber(bulk_modulus=108.0, shear_modulus=3.9, viscous_shear_modulus=3.2, flow_exponent_m=1.3,
-                flow_exponent_n=0.7, b_over_omega=0.147, epsilon0=0.01)
+RUBBER = Rubber(
+    bulk_modulus=108.0,
+    shear_modulus=3.9,
+    viscous_shear_modulus=3.2,
+    flow_exponent_m=1.3,
+    flow_exponent_n=0.7,
+    b_over_omega=0.147,
+    epsilon0=0.01,
+)
 
 
 def ddot(a, b):
@@ -200,7 +207,11 @@ def test_stored_energy_out_by_hand(disc):
     pts = disc.points
     theta, e, ev = prescribed(pts.phi)
     rb = Rubber.from_scene(disc.scene)
-    W = 0.5 * rb.bulk_modulus * theta**2 + rb.shear_modulus * ddot(e, e) + rb.viscous_shear_modulus * ddot(e - ev, e - ev)
+    W = (
+        0.5 * rb.bulk_modulus * theta**2
+        + rb.shear_modulus * ddot(e, e)
+        + rb.viscous_shear_modulus * ddot(e - ev, e - ev)
+    )
     phi_nodes = disc.sector.phi
     last = pts.phi > phi_nodes[-2]  # the points of the last element layer, found from their angles
     assert last.sum() == pts.outlet.size
@@ -291,7 +302,7 @@ def test_initial_active_set_by_hand(disc):
     t, sc = disc.tread, disc.scene
     R0, Rd = sc["tire"]["outer_radius"], sc["drum"]["radius"]
     assert np.all(t.x1 > 0)  # a sector: no far-side points
-    g = -t.x2**2 / (2 * R0) - t.x2**2 / (2 * Rd)
+    g = -(t.x2**2) / (2 * R0) - t.x2**2 / (2 * Rd)
     expected = g + 0.01 * (R0 - sc["tire"]["inner_radius"]) > 0
     assert 0 < expected.sum() < expected.size
     np.testing.assert_array_equal(initial_active_set(disc), expected)
@@ -312,7 +323,7 @@ def test_load_row_is_the_load_condition(disc):
     t = disc.tread
     sc = disc.scene
     R0, Rd = sc["tire"]["outer_radius"], sc["drum"]["radius"]
-    g = -t.x2**2 / (2 * R0) - t.x2**2 / (2 * Rd)
+    g = -(t.x2**2) / (2 * R0) - t.x2**2 / (2 * Rd)
     Wn = 2000.0 * t.w * (rng.uniform(size=t.w.size) > 0.4)
     target = 11500.0
     a, b, c = load_row(disc, Wn, target)
@@ -324,6 +335,7 @@ def test_load_row_is_the_load_condition(disc):
 
 def test_static_not_converged_raises_or_is_marked():
     from skroll.static import solve_static
+
     with pytest.raises(ContactNotConverged, match="max_iterations") as err:
         solve_static(load_scene(overrides=COARSE + ["solver.max_iterations=1"]))
     assert isinstance(err.value, NotConverged) and len(err.value.history) == 1
@@ -334,6 +346,7 @@ def test_static_not_converged_raises_or_is_marked():
 
 def test_rolling_not_converged_raises_or_is_marked():
     from skroll.rolling import RollingNotConverged, solve_rolling
+
     sc = COARSE + ["rolling.max_iterations=2"]
     with pytest.raises(RollingNotConverged) as err:
         solve_rolling(load_scene(overrides=sc))
@@ -346,8 +359,15 @@ def test_rolling_not_converged_raises_or_is_marked():
 
 
 def test_rubber_from_scene():
-    values = {"bulk_modulus": 101.0, "shear_modulus": 2.1, "viscous_shear_modulus": 1.7, "flow_exponent_m": 1.2,
-              "flow_exponent_n": 0.8, "b_over_omega": 0.2, "epsilon0": 0.03}
+    values = {
+        "bulk_modulus": 101.0,
+        "shear_modulus": 2.1,
+        "viscous_shear_modulus": 1.7,
+        "flow_exponent_m": 1.2,
+        "flow_exponent_n": 0.8,
+        "b_over_omega": 0.2,
+        "epsilon0": 0.03,
+    }
     rb = Rubber.from_scene(load_scene(overrides={f"rubber.{k}": v for k, v in values.items()}))
     for k, v in values.items():
         assert getattr(rb, k) == v
@@ -369,11 +389,16 @@ def test_material_functions_by_hand():
     np.testing.assert_allclose(material.strain_energy(theta, e, ev, RUBBER), W, rtol=1e-13)
     np.testing.assert_allclose(material.deviatoric_stress(e, ev, RUBBER), 2 * G * e + 2 * Gs * (e - ev), rtol=1e-13)
     np.testing.assert_allclose(material.stress(eps, e, RUBBER), K * theta * I + 2 * G * e, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(material.stress(eps, np.zeros_like(eps), RUBBER), K * theta * I + 2 * (G + Gs) * e,
-                               rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(
+        material.stress(eps, np.zeros_like(eps), RUBBER), K * theta * I + 2 * (G + Gs) * e, rtol=1e-12, atol=1e-14
+    )
     # a given volumetric strain replaces tr ε
-    np.testing.assert_allclose(material.stress(eps, e, RUBBER, volumetric_strain=0.5 * theta),
-                               0.5 * K * theta * I + 2 * G * e, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(
+        material.stress(eps, e, RUBBER, volumetric_strain=0.5 * theta),
+        0.5 * K * theta * I + 2 * G * e,
+        rtol=1e-12,
+        atol=1e-14,
+    )
 
 
 # ---------------------------------------------------------------- tensor
