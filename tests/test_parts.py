@@ -6,6 +6,7 @@ material functions, tensor means.  Every expected value is computed here, by han
 (numpy.linalg, explicit Voigt weights, explicit sums), never copied from the code.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -104,9 +105,9 @@ def test_entry_points_linear_and_quadratic_overlap():
     np.testing.assert_allclose((E @ v)[:3], p + q * phi0[:3], rtol=0, atol=1e-13)
     np.testing.assert_allclose(E.sum(axis=1).A1[:3], 1.0, atol=1e-14)
     # each row touches exactly the last open and the first closed point of its line
-    for l in range(3):
-        kk = np.argmax(d[l] > 0)
-        assert sorted(E[l].indices) == [l * n_along + kk - 1, l * n_along + kk]
+    for line in range(3):
+        kk = np.argmax(d[line] > 0)
+        assert sorted(E[line].indices) == [line * n_along + kk - 1, line * n_along + kk]
 
 
 def test_entry_point_outside_the_sector_is_a_scope_error():
@@ -373,7 +374,7 @@ def test_rubber_from_scene():
         assert getattr(rb, k) == v
     default = Rubber.from_scene(load_scene())
     assert (default.bulk_modulus, default.shear_modulus, default.viscous_shear_modulus) == (108.0, 3.9, 3.2)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         rb.shear_modulus = 1.0  # frozen
 
 
@@ -383,19 +384,19 @@ def test_material_functions_by_hand():
     ev = traceless(0.01 * rng.standard_normal((6, 5)))
     K, G, Gs = RUBBER.bulk_modulus, RUBBER.shear_modulus, RUBBER.viscous_shear_modulus
     theta = eps[0] + eps[1] + eps[2]
-    I = np.array([1.0, 1, 1, 0, 0, 0])[:, None]
-    e = eps - theta / 3 * I
+    identity = np.array([1.0, 1, 1, 0, 0, 0])[:, None]
+    e = eps - theta / 3 * identity
     W = 0.5 * K * theta**2 + G * ddot(e, e) + Gs * ddot(e - ev, e - ev)
     np.testing.assert_allclose(material.strain_energy(theta, e, ev, RUBBER), W, rtol=1e-13)
     np.testing.assert_allclose(material.deviatoric_stress(e, ev, RUBBER), 2 * G * e + 2 * Gs * (e - ev), rtol=1e-13)
-    np.testing.assert_allclose(material.stress(eps, e, RUBBER), K * theta * I + 2 * G * e, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(material.stress(eps, e, RUBBER), K * theta * identity + 2 * G * e, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(
-        material.stress(eps, np.zeros_like(eps), RUBBER), K * theta * I + 2 * (G + Gs) * e, rtol=1e-12, atol=1e-14
+        material.stress(eps, np.zeros_like(eps), RUBBER), K * theta * identity + 2 * (G + Gs) * e, rtol=1e-12, atol=1e-14
     )
     # a given volumetric strain replaces tr ε
     np.testing.assert_allclose(
         material.stress(eps, e, RUBBER, volumetric_strain=0.5 * theta),
-        0.5 * K * theta * I + 2 * G * e,
+        0.5 * K * theta * identity + 2 * G * e,
         rtol=1e-12,
         atol=1e-14,
     )
