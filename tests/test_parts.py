@@ -384,19 +384,19 @@ def test_material_functions_by_hand():
     ev = traceless(0.01 * rng.standard_normal((6, 5)))
     K, G, Gs = RUBBER.bulk_modulus, RUBBER.shear_modulus, RUBBER.viscous_shear_modulus
     theta = eps[0] + eps[1] + eps[2]
-    identity = np.array([1.0, 1, 1, 0, 0, 0])[:, None]
-    e = eps - theta / 3 * identity
+    one = np.array([1.0, 1, 1, 0, 0, 0])[:, None]
+    e = eps - theta / 3 * one
     W = 0.5 * K * theta**2 + G * ddot(e, e) + Gs * ddot(e - ev, e - ev)
     np.testing.assert_allclose(material.strain_energy(theta, e, ev, RUBBER), W, rtol=1e-13)
     np.testing.assert_allclose(material.deviatoric_stress(e, ev, RUBBER), 2 * G * e + 2 * Gs * (e - ev), rtol=1e-13)
-    np.testing.assert_allclose(material.stress(eps, e, RUBBER), K * theta * identity + 2 * G * e, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(material.stress(eps, e, RUBBER), K * theta * one + 2 * G * e, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(
-        material.stress(eps, np.zeros_like(eps), RUBBER), K * theta * identity + 2 * (G + Gs) * e, rtol=1e-12, atol=1e-14
+        material.stress(eps, np.zeros_like(eps), RUBBER), K * theta * one + 2 * (G + Gs) * e, rtol=1e-12, atol=1e-14
     )
     # a given volumetric strain replaces tr ε
     np.testing.assert_allclose(
         material.stress(eps, e, RUBBER, volumetric_strain=0.5 * theta),
-        0.5 * K * theta * identity + 2 * G * e,
+        0.5 * K * theta * one + 2 * G * e,
         rtol=1e-12,
         atol=1e-14,
     )
