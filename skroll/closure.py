@@ -19,6 +19,8 @@ block.
 import numpy as np
 import scipy.sparse as sp
 
+from .active_set import load_row
+from .energy import deformed_tread
 from .scope import ScopeError
 
 
@@ -65,3 +67,36 @@ def bordered_solve(ua, U, conditions):
     M = np.vstack([np.atleast_2d(a @ U) + b for a, b, _ in conditions])
     rhs = np.concatenate([np.atleast_1d(c - a @ ua) for a, _, c in conditions])
     return np.linalg.solve(M, rhs)
+
+
+def rolling_conditions(disc, u, Wn, Wt, phi_rel, E, lines, axial):
+    """The rolling solve's conditions on z = (u0, s, c_l, d_l), as blocks for ``bordered_solve``.
+
+    The load F1 = target; the axle torque M_t = Σ [p_n n_d-arm + p_t2 y1] w = 0 with the
+    deformed lever arms y = x + u of the previous iterate u (so each iteration stays
+    linear); per tread line in ``lines`` the closures E u2 − c_l = 0 and, if ``axial``,
+    E u3 − d_l = 0.  Wn, Wt: penalty weights kn·w, kt·w on the active points; phi_rel:
+    φ − φ0 of the active points (rad); E: the entry rows of ``entry_points``.  With
+    ``lines`` empty (the start) z = (u0, s).
+    """
+    tread, nl = disc.tread, len(lines)
+    nz = 2 + (1 + axial) * nl
+    a_load, b_u0, c_load = load_row(disc, Wn, disc.scene["operation"]["load"])
+    b_load = np.zeros(nz)
+    b_load[0] = b_u0
+    # torque: Σ [kn a w (g + u0 − C u) lever_n + kt a w (s φ_rel + c − T2 u) y1] = 0
+    y1, y2 = deformed_tread(disc, u)
+    tn, tt = Wn * (y2 * (y1 / disc.scene["drum"]["radius"] + 1.0)), Wt * y1  # deformed arms, n_d at y2
+    b_torque = np.zeros(nz)
+    b_torque[:2] = tn.sum(), tt @ phi_rel
+    for j, k in enumerate(lines):
+        b_torque[2 + j] = tt[tread.line == k].sum()
+    conditions = [
+        (a_load, b_load, c_load),
+        (-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, -(tn @ tread.gap_shape)),
+    ]
+    for k, T in enumerate([tread.T2, tread.T3][: (1 + axial) * (nl > 0)]):
+        b = np.zeros((nl, nz))  # closures: E u2 − c_l = 0, E u3 − d_l = 0
+        b[:, 2 + k * nl : 2 + (k + 1) * nl] = -np.eye(nl)
+        conditions.append((E[lines] @ T, b, np.zeros(nl)))
+    return conditions

@@ -173,7 +173,7 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         "full_revolution": disc.sector.periodic,
         "periodicity_error": float(info.get("periodicity_error", 0.0)),
     }
-    stats = {**state.system.stats, **state.marches}
+    stats = {**state.system.stats, **state.march.counts}
     stats.update(
         iterations=iterations,
         wall_time_s=state.timing["total_s"],

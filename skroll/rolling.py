@@ -35,20 +35,19 @@ import numpy as np
 
 from . import energy
 from .accelerate import Anderson, estimated_error, small_enough
-from .active_set import ContactSystem, NotConverged, SetHistory, initial_active_set, load_row, not_converged
+from .active_set import ContactSystem, NotConverged, SetHistory, initial_active_set, not_converged
 from .assembly import weighted_gram
-from .closure import bordered_solve, entry_points
+from .closure import bordered_solve, entry_points, rolling_conditions
 from .discretize import Discretization, discretize
 from .linsolve import pardiso_threads
 from .material import Rubber
 from .post import Result, rolling_result
-from .rows import march, march_ring
 from .scope import ScopeError
-from .tensor import deviator, to_cartesian, to_cylindrical
+from .tensor import to_cartesian
+from .viscous import ViscousMarch
 
 log = logging.getLogger(__name__)
 
-PERIODIC_PASSES = 3  # marches per outer iteration on a closed ring
 # PARDISO on one thread below this size (docs/numerics.md#pardiso-threads)
 SINGLE_THREAD_MAX_DOFS = 30_000
 
@@ -71,7 +70,7 @@ class RollingOperators:
 
 @dataclass
 class RollingState:
-    """What the outer iteration changes: contact set, factorization, closure columns, integrator, statistics."""
+    """What the outer iteration changes: contact set, factorization, closure columns, the march, timings."""
 
     active: np.ndarray
     system: ContactSystem
@@ -79,9 +78,7 @@ class RollingState:
     lines: np.ndarray = None  # tread lines in contact, for which ``columns`` hold
     columns: np.ndarray = None  # A⁻¹ [r_u0, T2ᵀ Wt φ, r_c_l, r_d_l] of the current set
     frozen: bool = False  # the set cycled and is kept from here
-    integrator: str = "rk4"  # the march of the next iteration
-    ev_last: np.ndarray = None  # e^v at the rows' last points, on a closed ring
-    marches: dict = field(default_factory=lambda: {"explicit_marches": 0, "implicit_marches": 0})
+    march: ViscousMarch = None  # e^v(u), with its integrator choice and the ring's end state
     timing: dict = field(default_factory=dict)
 
 
@@ -129,7 +126,11 @@ def _setup(scene, disc):
     ops = RollingOperators(
         scene, disc, rubber, K, weighted_gram(K, [disc.normal, tread.T2] + ([tread.T3] * axial)), axial
     )
-    state = RollingState(active=initial_active_set(disc), system=ContactSystem(disc))
+    state = RollingState(
+        active=initial_active_set(disc),
+        system=ContactSystem(disc),
+        march=ViscousMarch(disc, rubber, scene["rolling"]["integrator"]),
+    )
     state.timing = {
         "assembly_s": t_asm - t,
         "operators_s": time.perf_counter() - t_asm,
@@ -146,10 +147,7 @@ def _solve(scene, disc, t_start):
     anderson, history = Anderson(opts["anderson_depth"]), []
     x, out, rel, converged, reason = None, None, 1.0, False, None
     for it in range(1, opts["max_iterations"] + 1):
-        # once implicit, implicit to the end: on a coarse mesh the two integrators' answers differ by
-        # more than explicit_until, and switching back would cycle
-        explicit = opts["integrator"] == "implicit" and rel > opts["explicit_until"] > 0 and state.integrator == "rk4"
-        state.integrator = "rk4" if explicit else opts["integrator"]
+        _choose_integrator(state.march, rel, opts)
         previous_map = out.info.get("integrator") if out is not None else None
         out = _iterate(ops, state, x)
         rel_prev, rel = rel, _relative_change(out.u, x, disc.n_dofs)
@@ -163,15 +161,10 @@ def _solve(scene, disc, t_start):
         reason = _diverged(out, it, scene)
         if reason:
             break
-        if (
-            small_enough(rel, remaining, opts["tolerance"])
-            and out.changes == 0
-            and _balanced(out, scene)
-            and x is not None
-            and out.info["integrator"] == opts["integrator"]
-        ):
-            converged = True
+        converged = x is not None and out.changes == 0 and small_enough(rel, remaining, opts["tolerance"])
+        if converged and _balanced(out, scene) and out.info["integrator"] == opts["integrator"]:
             break
+        converged = False
         if out.changes and state.history.repeats(out.active):
             # a few points flip in and out for ever: freeze the set, report what that costs
             state.frozen = True
@@ -187,17 +180,33 @@ def _solve(scene, disc, t_start):
             f"(last relative displacement change {history[-1]['displacement_change']:.2e})"
         )
     if not converged:
-        if opts["integrator"] == "rk4" and out.info.get("rk4_stability_exceeded"):
-            reason += (
-                f"; rk4 steps exceeded their stability limit (max h·λ = {out.info['max_step_stiffness']:.3g}"
-                ' near or past 2.785): use rolling.integrator = "implicit" or a finer φ mesh'
-            )
-        not_converged(RollingNotConverged, f"rolling solve failed: {reason}", history, opts["keep_unconverged"])
+        reason = _failure(reason, out, opts, history)
     state.system.close()
     state.timing.update(
-        setup_s=state.system.setup_s, solve_s=state.system.solve_s, total_s=time.perf_counter() - t_start
+        row_integration_s=state.march.seconds,
+        setup_s=state.system.setup_s,
+        solve_s=state.system.solve_s,
+        total_s=time.perf_counter() - t_start,
     )
     return rolling_result(ops, state, out, converged, reason, history, it)
+
+
+def _choose_integrator(march, rel, opts):
+    """rk4 while far from convergence and stable; once implicit, implicit to the end (on a coarse
+    mesh the two integrators' answers differ by more than explicit_until, and switching back would cycle)."""
+    explicit = opts["integrator"] == "implicit" and rel > opts["explicit_until"] > 0 and march.next_integrator == "rk4"
+    march.next_integrator = "rk4" if explicit else opts["integrator"]
+
+
+def _failure(reason, out, opts, history):
+    """The reason a solve failed, with the rk4 diagnosis; raised, or returned when the result is kept."""
+    if opts["integrator"] == "rk4" and out.info.get("rk4_stability_exceeded"):
+        reason += (
+            f"; rk4 steps exceeded their stability limit (max h·λ = {out.info['max_step_stiffness']:.3g}"
+            ' near or past 2.785): use rolling.integrator = "implicit" or a finer φ mesh'
+        )
+    not_converged(RollingNotConverged, f"rolling solve failed: {reason}", history, opts["keep_unconverged"])
+    return reason
 
 
 def _relative_change(u, x, n):
@@ -259,7 +268,7 @@ def _iterate(ops, state, x):
         info, active, changes = {}, state.active, 0
     else:
         u, u0 = x[: disc.n_dofs], x[disc.n_dofs]
-        e, ev, info = _viscous_strain(ops, state, u)
+        e, ev, info = state.march(u)
         active = state.active if state.frozen else tread.gap_shape + u0 - C @ u > 0
         changes = int((active != state.active).sum())
     overlap = tread.gap_shape + u0 - C @ u
@@ -278,7 +287,8 @@ def _iterate(ops, state, x):
     if not start:
         r_a = r_a + disc.internal_force(2.0 * ops.rubber.viscous_shear_modulus * to_cartesian(ev, disc.points.phi))
     ua, U = _frozen_set_solves(ops, state, r_a, Wn, Wt, phi0, phi_rel, start)
-    z = bordered_solve(ua, U, _conditions(ops, u, Wn, Wt, phi_rel, E, lines, start))
+    conditions = rolling_conditions(disc, u, Wn, Wt, phi_rel, E, lines[: 0 if start else None], ops.axial_closure)
+    z = bordered_solve(ua, U, conditions)
     if start:
         z = np.concatenate([z, np.zeros((1 + ops.axial_closure) * len(lines))])
     u_new = ua + U @ z[: U.shape[1]]
@@ -326,69 +336,3 @@ def _frozen_set_solves(ops, state, r_a, Wn, Wt, phi0, phi_rel, start):
     columns, nl = state.columns, len(lines)
     us = columns[:, 1] - columns[:, 2 : 2 + nl] @ phi0[lines]
     return system(r_a), np.column_stack([columns[:, 0], us, columns[:, 2:]])
-
-
-def _conditions(ops, u, Wn, Wt, phi_rel, E, lines, start):
-    """Load, torque (lever arms of the previous iterate u) and closure conditions on z = (u0, s, c, d)."""
-    disc, tread = ops.disc, ops.disc.tread
-    nl = 0 if start else len(lines)
-    nz = 2 + (1 + ops.axial_closure) * nl
-    a_load, b_u0, c_load = load_row(disc, Wn, ops.scene["operation"]["load"])
-    b_load = np.zeros(nz)
-    b_load[0] = b_u0
-    # torque: Σ [kn a w (g + u0 − C u) lever_n + kt a w (s φ_rel + c − T2 u) y1] = 0
-    y1, y2 = energy.deformed_tread(disc, u)
-    tn, tt = Wn * (y2 * (y1 / disc.scene["drum"]["radius"] + 1.0)), Wt * y1  # deformed arms, n_d at y2
-    b_torque = np.zeros(nz)
-    b_torque[:2] = tn.sum(), tt @ phi_rel
-    for j, k in enumerate(lines[:nl]):
-        b_torque[2 + j] = tt[tread.line == k].sum()
-    conditions = [
-        (a_load, b_load, c_load),
-        (-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, -(tn @ tread.gap_shape)),
-    ]
-    for k, T in enumerate([tread.T2, tread.T3][: (1 + ops.axial_closure) * (nl > 0)]):
-        b = np.zeros((nl, nz))  # closures: E u2 − c_l = 0, E u3 − d_l = 0
-        b[:, 2 + k * nl : 2 + (k + 1) * nl] = -np.eye(nl)
-        conditions.append((E[lines] @ T, b, np.zeros(nl)))
-    return conditions
-
-
-def _viscous_strain(ops, state, u):
-    """March e^v along the point rows for the displacement u: (e, e^v, info), cylindrical components."""
-    t = time.perf_counter()
-    pts, wanted = ops.disc.points, ops.scene["rolling"]["integrator"]
-    e = to_cylindrical(deviator(ops.disc.strain(u)), pts.phi)
-    e_rows, phi_rows = e[:, pts.rows], pts.phi[pts.rows]
-    ev_rows, info = _march_rows(ops, state, e_rows, phi_rows, state.integrator)
-    if info["integrator"] != wanted and info["rk4_stability_exceeded"]:
-        log.info(
-            "rolling: an rk4 march was past its stability limit (h·λ up to %.3g): implicit from here",
-            info["max_step_stiffness"],
-        )
-        state.integrator = wanted
-        ev_rows, info = _march_rows(ops, state, e_rows, phi_rows, wanted)
-    state.marches["explicit_marches" if info["integrator"] == "rk4" else "implicit_marches"] += 1
-    ev = np.empty_like(e)
-    ev[:, pts.rows] = ev_rows
-    state.timing["row_integration_s"] += time.perf_counter() - t
-    return e, ev, info
-
-
-def _march_rows(ops, state, e_rows, phi_rows, integrator):
-    """e^v on the point rows and the march's info, with the dissipation density at its points."""
-    # an rk4 march standing in for the implicit one is checked (and redone) by the caller: no
-    # warning of its own, and no floating-point warnings when it overflows
-    warn = integrator == ops.scene["rolling"]["integrator"]
-    density = np.empty(phi_rows.shape)
-    with np.errstate(**({} if warn else {"over": "ignore", "invalid": "ignore"})):
-        if not ops.disc.sector.periodic:
-            ev_rows, info = march(e_rows, phi_rows, ops.rubber, integrator, warn=warn, dissipation=density)
-        else:
-            # closed ring: the remaining mismatch is carried to the next iteration and checked at convergence
-            ev_last = state.ev_last if state.ev_last is not None else np.zeros((6, e_rows.shape[1]))
-            ev_rows, info, state.ev_last = march_ring(
-                e_rows, phi_rows, ops.rubber, integrator, ev_last, PERIODIC_PASSES, warn=warn, dissipation=density
-            )
-    info["dissipation"] = density
-    return ev_rows, info
