@@ -9,9 +9,9 @@ once per mesh,
   adjoint, the nodal forces of a stress field (``internal_force``), both
   matrix-free over the shape-function gradients: they read 8·3 gradients
   per point where a sparse strain operator would read 6·24 entries and
-  their indices (2.4 against 6.4 ms per evaluation at 15k DOFs);
+  their indices;
 * the stiffness of σ = K Θ I + 2 μ e from element matrices computed as
-  batched matrix products (about 15× faster than a generic BilinearForm).
+  batched matrix products (what both save: docs/numerics.md#the-default-rolling-solve).
 
 ``volumetric = "bbar"`` replaces the dilatation Θ at each point by its element
 mean (mean-dilatation B̄), which removes the volumetric locking of the

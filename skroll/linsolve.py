@@ -194,11 +194,11 @@ def _pardiso_solver(pypardiso):
 
     pypardiso looks for MKL's ``mkl_rt`` on every construction, with
     ``ctypes.util.find_library`` and then a recursive glob over ``sys.prefix``
-    (0.15-0.19 s each time, measured); it skips the search when the
+    (its cost: docs/numerics.md#the-auto-order); it skips the search when the
     environment variable ``PYPARDISO_MKL_RT`` names the library.  So the
     library is looked up once, first where the MKL wheel puts it
-    (``sys.prefix/lib``, a 1 ms listing), else by pypardiso's own search, and
-    the path is put there for every later handle.
+    (``sys.prefix/lib``), else by pypardiso's own search, and the path is put
+    there for every later handle.
     """
     if "PYPARDISO_MKL_RT" not in os.environ:
         wheel = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")), key=len)
@@ -223,9 +223,9 @@ def _setup_pardiso(A, previous=None):
     U = sp.csr_matrix((A.data[upper], A.indices[upper], np.searchsorted(upper, A.indptr)), shape=A.shape)
     try:
         if same:
-            # Same sparsity: keep the fill-reducing ordering and symbolic factor
-            # (phase 11, ~60 % of a factorization at 15k DOFs) and redo only the
-            # numerical factorization (phase 22) in the previous handle.
+            # Same sparsity: keep the fill-reducing ordering and symbolic factor (phase 11)
+            # and redo only the numerical factorization (phase 22) in the previous handle
+            # (docs/numerics.md#direct-solves-pattern-reuse-and-refinement).
             solver = previous.handle
             solver.set_phase(22)
             solver._call_pardiso(U, np.zeros((U.shape[0], 1)))
@@ -233,9 +233,9 @@ def _setup_pardiso(A, previous=None):
             solver = _pardiso_solver(pypardiso)
             solver.factorize(U)
             # PARDISO's default (iparm[7] = 2 after the first call fills in the defaults) refines
-            # every solve twice, tripling its cost (15k DOFs: 7.0 against 2.0 ms for one column,
-            # 47 against 13 ms for 16); a Cholesky factor rarely needs it, and _Solve refines on
-            # its checked residual when one does.
+            # every solve twice, tripling its cost; a Cholesky factor rarely needs it, and _Solve
+            # refines on its checked residual when one does
+            # (docs/numerics.md#direct-solves-pattern-reuse-and-refinement).
             solver.iparm[7] = 0
     except pypardiso.pardiso_wrapper.PyPardisoError as err:
         raise LinearSolveError(f"pardiso: factorization failed: {err}") from err

@@ -307,9 +307,8 @@ def march(
     if dissipation is not None:
         dissipation[:, -1] = law[0] * a_last * dd
     # Flag from 80 % of the limit: measured on rk4's own states, h·λ understates the stiffness of
-    # an overshooting march (a step that lowers σ_v lowers λ), which can settle just below 2.785
-    # on a wrong answer (ε0 = 3e-4 at h·λ = 2.51: dissipation 50 % low).
-    # (a march that overflowed has NaN stiffness: it counts as beyond)
+    # an overshooting march (docs/numerics.md#in-the-rolling-solve); an overflowed march has NaN
+    # stiffness and counts as beyond.
     beyond = ~(stiffness <= RK4_FLAG_FRACTION * RK4_STABILITY_LIMIT)
     info = {
         "integrator": integrator,
