@@ -164,12 +164,29 @@ def calibrate(
 
     Returns the report dict (see the module docstring); ``report["scene"]`` is the fitted scene.
     """
-    from scipy.optimize import least_squares
-
     t0 = time.perf_counter()
     base_scene = as_scene(base_scene)
     names = fit_names(fit, fit_b_over_omega)
     loads, goal, target_info = make_target(loads, target, band, measured)
+    bounds, probed, start, ln_bounds = _start_and_bounds(base_scene, names, bounds)
+
+    pool = process_pool(jobs) if scheduler is None and (jobs or 2) > 1 and len(loads) > 1 else None
+    with pool if pool is not None else contextlib.nullcontext():
+        model = _Model(base_scene, loads, goal, jobs, work_dir, scheduler, pool, progress)
+        sol, scanned = _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations)
+        fitted = _values(start, names, sol.x)
+        F = model.F_R(fitted)
+        sens = _sensitivities(model, fitted, probed)  # fitted ones first, then ε0 and B/ω if not fitted
+    return _report(model, sol, scanned, fitted, F, sens, names, probed, start, bounds, ln_bounds, target_info, t0)
+
+
+def _start_and_bounds(base_scene, names, bounds):
+    """The search ranges, the probed fields, their start values and the ln bounds (lo, hi) of the fitted ones.
+
+    The probed fields are the fitted ones, then ε0 and B/ω if not fitted (their sensitivities are
+    reported); the start is the base scene's value of each.  Raises CalibrationError for a bound of
+    a field that cannot be fitted, an elastic rubber, a start ≤ 0 or a bound with lo ≥ hi.
+    """
     unknown = set(bounds or {}) - set(DEFAULT_BOUNDS)
     if unknown:
         raise CalibrationError(f"bounds for {', '.join(sorted(unknown))}: not a fittable parameter")
@@ -185,64 +202,79 @@ def calibrate(
     hi = np.log([bounds[n][1] for n in names])
     if not np.all(lo < hi):
         raise CalibrationError(f"bounds {bounds}: need lo < hi")
+    return bounds, probed, start, (lo, hi)
 
-    pool = process_pool(jobs) if scheduler is None and (jobs or 2) > 1 and len(loads) > 1 else None
-    with pool if pool is not None else contextlib.nullcontext():
-        model = _Model(base_scene, loads, goal, jobs, work_dir, scheduler, pool, progress)
 
-        def values(x):
-            v = dict(start)
-            # 10 significant digits: readable point names, far below any effect on F_R
-            v.update({n: float(f"{np.exp(xi):.10g}") for n, xi in zip(names, x)})
-            return v
+def _values(start, names, x):
+    """The parameter values at ln p = x of the fitted names, the start values of the other probed fields."""
+    v = dict(start)
+    # 10 significant digits: readable point names, far below any effect on F_R
+    v.update({n: float(f"{np.exp(xi):.10g}") for n, xi in zip(names, x)})
+    return v
 
-        def fun(x):
-            return residuals(model.F_R(values(x)), loads, goal)
 
-        def jac_columns(x, which):
-            f0 = np.log(model.F_R(values(x)))
-            cols = []
-            for name in which:
-                v = values(x)
-                v[name] = float(f"{v[name] * math.exp(DIFF_STEP):.10g}")
-                cols.append((np.log(model.F_R(v)) - f0) / DIFF_STEP)
-            return np.column_stack(cols)
+def _sensitivities(model, values, which):
+    """d ln F_R / d ln p at the values, one column per field of which (forward differences, step DIFF_STEP)."""
+    f0 = np.log(model.F_R(values))
+    cols = []
+    for name in which:
+        v = dict(values)
+        v[name] = float(f"{v[name] * math.exp(DIFF_STEP):.10g}")
+        cols.append((np.log(model.F_R(v)) - f0) / DIFF_STEP)
+    return np.column_stack(cols)
 
-        def jac(x):
-            # d r_i / d ln p = d ln F_R,i / d ln p where r_i depends on F_R,i; 0 inside a target band
-            active = (fun(x) != 0.0) if goal[0] == "band" else np.ones(len(loads), bool)
-            return jac_columns(x, names) * active[:, None]
 
-        x0 = np.clip(np.log([start[n] for n in names]), lo, hi)
-        scanned = []
-        if scan and scan > 1:
-            for xe in np.linspace(lo[0], hi[0], int(scan)):
-                x = x0.copy()
-                x[0] = xe
-                scanned.append((float(np.sum(fun(x) ** 2)), x))
-            x0 = min(scanned, key=lambda s: s[0])[1]
-        # keep the start strictly inside the bounds (least_squares requires it)
-        x0 = np.minimum(np.maximum(x0, lo + 1e-9), hi - 1e-9)
-        sol = least_squares(
-            fun,
-            x0,
-            jac=jac,
-            bounds=(lo, hi),
-            method="trf",
-            xtol=xtol,
-            ftol=1e-10,
-            gtol=1e-10,
-            max_nfev=max_evaluations,
-            x_scale=1.0,
-        )
-        fitted = values(sol.x)
-        F = model.F_R(fitted)
-        residual = residuals(F, loads, goal)
-        sens = jac_columns(sol.x, probed)  # fitted ones first, then ε0 and B/ω if not fitted
-    J = sens[:, : len(names)]
-    cond = float(np.linalg.cond(J)) if J.shape[1] > 1 else 1.0
-    at_bound = [n for n, xi, a, b in zip(names, sol.x, lo, hi) if xi - a < 1e-6 or b - xi < 1e-6]
-    scene = model.scene({n: fitted[n] for n in names})
+def _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations):
+    """Minimise Σ r_i² over ln p of the fitted names within the ln bounds; returns (solution, scan).
+
+    The scan is the list of (Σ r_i², ln p) of the scanned starts (empty without scan).
+    """
+    from scipy.optimize import least_squares
+
+    lo, hi = ln_bounds
+    goal = model.target
+
+    def fun(x):
+        return residuals(model.F_R(_values(start, names, x)), model.loads, goal)
+
+    def jac(x):
+        # d r_i / d ln p = d ln F_R,i / d ln p where r_i depends on F_R,i; 0 inside a target band
+        active = (fun(x) != 0.0) if goal[0] == "band" else np.ones(len(model.loads), bool)
+        return _sensitivities(model, _values(start, names, x), names) * active[:, None]
+
+    x0, scanned = _scan(fun, np.clip(np.log([start[n] for n in names]), lo, hi), lo, hi, scan)
+    # keep the start strictly inside the bounds (least_squares requires it)
+    x0 = np.minimum(np.maximum(x0, lo + 1e-9), hi - 1e-9)
+    sol = least_squares(
+        fun,
+        x0,
+        jac=jac,
+        bounds=(lo, hi),
+        method="trf",
+        xtol=xtol,
+        ftol=1e-10,
+        gtol=1e-10,
+        max_nfev=max_evaluations,
+        x_scale=1.0,
+    )
+    return sol, scanned
+
+
+def _scan(fun, x0, lo, hi, scan):
+    """(start, scan): the best of scan log-spaced values of the first fitted parameter over its bounds
+    (the others at x0) and every (Σ r_i², ln p) evaluated; x0 and [] without a scan."""
+    scanned = []
+    if scan and scan > 1:
+        for xe in np.linspace(lo[0], hi[0], int(scan)):
+            x = x0.copy()
+            x[0] = xe
+            scanned.append((float(np.sum(fun(x) ** 2)), x))
+        x0 = min(scanned, key=lambda s: s[0])[1]
+    return x0, scanned
+
+
+def _load_rows(loads, F, residual, goal, sens, probed):
+    """One report row per load: F_R, coefficient, target, ln residual, bands met, sensitivities."""
     targets = target_F_R(goal, loads)
     rows = []
     for k, load in enumerate(loads):
@@ -259,13 +291,28 @@ def calibrate(
                 **{f"dlnFR_dln_{n.split('.')[1]}": float(sens[k, j]) for j, n in enumerate(probed)},
             }
         )
+    return rows
+
+
+def _report(model, sol, scanned, fitted, F, sens, names, probed, start, bounds, ln_bounds, target_info, t0):
+    """The report dict of :func:`calibrate` (see the module docstring).
+
+    sol, scanned : from :func:`_least_squares`; fitted, F, sens : the fitted values, F_R at the loads
+    and the sensitivity columns of the probed fields there; the rest as in :func:`calibrate`.
+    """
+    loads, goal = model.loads, model.target
+    residual = residuals(F, loads, goal)
+    J = sens[:, : len(names)]
+    cond = float(np.linalg.cond(J)) if J.shape[1] > 1 else 1.0
+    at_bound = [n for n, xi, a, b in zip(names, sol.x, *ln_bounds) if xi - a < 1e-6 or b - xi < 1e-6]
+    scene = model.scene({n: fitted[n] for n in names})
     report = {
         "fitted": {n: fitted[n] for n in names},
         "initial": {n: start[n] for n in names},
         "bounds": {n: list(bounds[n]) for n in names},
         "target": target_info,
         "loads_N": list(loads),
-        "rows": rows,
+        "rows": _load_rows(loads, F, residual, goal, sens, probed),
         "residual_rms": float(np.sqrt(np.mean(residual**2))),
         "residual_max": float(np.abs(residual).max()),
         "sensitivity": {n: float(np.mean(sens[:, j])) for j, n in enumerate(probed)},

@@ -195,6 +195,26 @@ def _dask_client(scheduler):
     return Client(scheduler), True  # an address, or a cluster object (LocalCluster, ...)
 
 
+class _Rows:
+    """The rows of the sweep's points, in point order, filled in as the points finish (with a progress line)."""
+
+    def __init__(self, points, names, scenes, labels, tracker):
+        self.points, self.names, self.scenes, self.labels = points, names, scenes, labels
+        self.tracker = tracker
+        self.rows = [None] * len(points)
+
+    def finish(self, i, row):
+        """Record point i's row (reused, solved or lost): its varied values, name and resolved scene around it."""
+        row = {
+            **{n: self.points[i].get(n) for n in self.names},
+            "point": self.labels[i],
+            **row,
+            "scene": self.scenes[i],
+        }
+        self.rows[i] = row
+        self.tracker.update(row, self.labels[i])
+
+
 def run_sweep(
     base_scene,
     variations,
@@ -230,69 +250,83 @@ def run_sweep(
     """
     if mode not in MODES:
         raise SweepError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
-    base_scene = as_scene(base_scene)
+    points, names, scenes, labels = _plan(as_scene(base_scene), variations)
+    out = Path(out) if out is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    stream = sys.stderr if progress is True else (progress or None)
+    collected = _Rows(points, names, scenes, labels, _Progress(len(points), stream))
+    todo = _reuse_solved(collected, mode, out)
+    args = [(scenes[i], mode, str(out / labels[i]) if out is not None else None, keep_fields) for i in todo]
+    if not todo:
+        pass
+    elif scheduler is not None:
+        _run_on_dask(scheduler, todo, args, collected, out)
+    else:
+        _run_locally(todo, args, collected.finish, jobs, executor)
+    if out is not None:
+        write_csv(collected.rows, names, out / "sweep.csv")
+    return collected.rows
+
+
+def _plan(base_scene, variations):
+    """(points, varied field names, resolved scenes, point names); a SceneError or SweepError before anything runs."""
     points, names = expand(variations)
     scenes = [as_scene(base_scene, p) for p in points]  # SceneError before anything runs
     labels = [point_name(p) for p in points]
     if len(set(labels)) != len(labels):
         raise SweepError("two points of the sweep have the same values")
-    out = Path(out) if out is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    stream = sys.stderr if progress is True else (progress or None)
-    tracker = _Progress(len(points), stream)
-    rows = [None] * len(points)
+    return points, names, scenes, labels
 
-    def finish(i, row):
-        row = {**{n: points[i].get(n) for n in names}, "point": labels[i], **row, "scene": scenes[i]}
-        rows[i] = row
-        tracker.update(row, labels[i])
 
+def _reuse_solved(rows, mode, out):
+    """Finish every point already solved in out for its identical scene; returns the indices of the others."""
     todo = []
-    for i, scene in enumerate(scenes):
-        reused = _reuse(out / labels[i], scene_hash(scene, mode), mode) if out is not None else None
+    for i, scene in enumerate(rows.scenes):
+        reused = _reuse(out / rows.labels[i], scene_hash(scene, mode), mode) if out is not None else None
         if reused is not None:
-            finish(i, reused)
+            rows.finish(i, reused)
         else:
             todo.append(i)
-    args = [(scenes[i], mode, str(out / labels[i]) if out is not None else None, keep_fields) for i in todo]
-    if not todo:
-        pass
-    elif scheduler is not None:
-        client, owned = _dask_client(scheduler)
-        try:
-            from dask.distributed import as_completed
+    return todo
 
-            futures = {
-                client.submit(solve_point, *a, pure=False, key=f"skroll-{labels[i]}-{time.time_ns()}"): i
-                for i, a in zip(todo, args)
-            }
-            for future in as_completed(futures):
-                i = futures[future]
-                try:
-                    row = future.result()
-                except Exception as exc:  # noqa: BLE001 - a lost worker, say: record and go on
-                    row = _lost(exc)
-                if out is not None:
-                    _ensure_local_files(out / labels[i], row, scenes[i])
-                finish(i, row)
-        finally:
-            if owned:
-                client.close()
+
+def _run_on_dask(scheduler, todo, args, rows, out):
+    """Solve the points todo on a Dask cluster; write their files here too if the workers are remote."""
+    client, owned = _dask_client(scheduler)
+    try:
+        from dask.distributed import as_completed
+
+        futures = {
+            client.submit(solve_point, *a, pure=False, key=f"skroll-{rows.labels[i]}-{time.time_ns()}"): i
+            for i, a in zip(todo, args)
+        }
+        for future in as_completed(futures):
+            i = futures[future]
+            try:
+                row = future.result()
+            except Exception as exc:  # noqa: BLE001 - a lost worker, say: record and go on
+                row = _lost(exc)
+            if out is not None:
+                _ensure_local_files(out / rows.labels[i], row, rows.scenes[i])
+            rows.finish(i, row)
+    finally:
+        if owned:
+            client.close()
+
+
+def _run_locally(todo, args, finish, jobs, executor):
+    """Solve the points todo on the executor, in this process (one job) or on a new pool of jobs processes."""
+    jobs = jobs or os.cpu_count() or 1
+    jobs = max(1, min(jobs, len(todo)))
+    if executor is not None:
+        _run_on(executor, todo, args, finish)
+    elif jobs == 1:
+        for i, a in zip(todo, args):
+            finish(i, solve_point(*a))
     else:
-        jobs = jobs or os.cpu_count() or 1
-        jobs = max(1, min(jobs, len(todo)))
-        if executor is not None:
-            _run_on(executor, todo, args, finish)
-        elif jobs == 1:
-            for i, a in zip(todo, args):
-                finish(i, solve_point(*a))
-        else:
-            with process_pool(jobs) as pool:
-                _run_on(pool, todo, args, finish)
-    if out is not None:
-        write_csv(rows, names, out / "sweep.csv")
-    return rows
+        with process_pool(jobs) as pool:
+            _run_on(pool, todo, args, finish)
 
 
 def process_pool(jobs=None):
