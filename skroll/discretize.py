@@ -19,6 +19,7 @@ from .assembly import element_dofs, element_gradients, internal_force, quadratur
 from .contact import initial_penetration, normal_operator
 from .linsolve import rigid_body_modes
 from .mesh import SectorMesh, build_mesh, point_rows
+from .scene import SceneError
 from .surface import TreadSurface, tread_surface
 
 log = logging.getLogger(__name__)
@@ -83,11 +84,12 @@ class Discretization:
     def n_dofs(self):
         return self.sector.fixed.size
 
-    def stiffness(self, shear_modulus):
-        """Constrained stiffness of σ = K Θ I + 2 G e for the given G (MPa)."""
+    def stiffness(self, shear_modulus, bulk_modulus=None):
+        """Constrained stiffness of σ = K Θ I + 2 G e for the given G and K (MPa; K: the scene's if None)."""
         t = time.perf_counter()
         m = self.scene["mesh"]
-        K = stiffness(self.basis, self.scene["rubber"]["bulk_modulus"], shear_modulus, m["volumetric"])
+        K = self.scene["rubber"]["bulk_modulus"] if bulk_modulus is None else bulk_modulus
+        K = stiffness(self.basis, K, shear_modulus, m["volumetric"])
         K = constrain(K, self.sector.fixed)
         log.debug("stiffness assembled in %.2f s (%d nonzeros)", time.perf_counter() - t, K.nnz)
         return K
@@ -144,6 +146,24 @@ def constrain(A, fixed):
     """P A P + (I − P), P the projection onto the free dofs."""
     free = sp.diags((~fixed).astype(float))
     return (free @ A @ free + sp.diags(fixed.astype(float))).tocsr()
+
+
+#: the scene fields a discretization depends on: the geometry, its mesh and the drum's gap
+GEOMETRY = ("tire", "drum", "mesh")
+
+
+def for_scene(scene, disc=None):
+    """The discretization of a validated scene: ``disc`` if it was built for the same geometry, else a new one."""
+    if disc is None:
+        return discretize(scene)
+    same = all(disc.scene[s] == scene[s] for s in GEOMETRY)
+    if not same or disc.scene["contact"]["quadrature"] != scene["contact"]["quadrature"]:
+        changed = [f"[{s}]" for s in GEOMETRY if disc.scene[s] != scene[s]]
+        raise SceneError(
+            f"the discretization passed was built for another geometry ({', '.join(changed) or 'contact.quadrature'} "
+            "differ): pass disc=None or discretize(scene)"
+        )
+    return disc
 
 
 def discretize(scene, sector=None):

@@ -17,6 +17,7 @@ import numpy as np
 
 from . import energy, material
 from .contact import patch_extent
+from .quality import assess
 from .scope import check_scope
 from .tensor import element_mean, to_cartesian, to_tensor, trace
 
@@ -52,7 +53,9 @@ class Result:
             },
         }
         point_data = {"displacement": u.reshape(-1, 3), "contact_pressure": nodal_pressure(disc, pressure)}
-        return cls({**head, **summary}, disc.sector, point_data, cell_data)
+        summary = {**head, **summary}
+        summary["quality"] = assess(summary, scene)
+        return cls(summary, disc.sector, point_data, cell_data)
 
 
 def nodal_pressure(disc, pressure):
@@ -108,6 +111,8 @@ def contact_summary(disc, overlap, pressure):
         "peak_pressure_x3_mm": float(disc.surface.x[2].ravel()[k]),
         "x2_start_mm": float(start),
         "x2_end_mm": float(end),
+        "points_per_contact_line": int((overlap.reshape(shape) > 0).sum(axis=1).max()),
+        "patch_half_angle_rad": float(np.abs(disc.tread.phi.ravel()[overlap > 0]).max(initial=0.0)),
     }
     profile = {"x2_mm": x2.tolist(), "pressure_MPa": (kn * np.maximum(d0, 0.0)).tolist()}
     return contact, profile

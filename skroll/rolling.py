@@ -38,11 +38,12 @@ from .accelerate import Anderson, estimated_error, small_enough
 from .active_set import ContactSystem, NotConverged, SetHistory, initial_active_set, not_converged
 from .assembly import weighted_gram
 from .closure import bordered_solve, entry_points, rolling_conditions
-from .discretize import Discretization, discretize
+from .discretize import Discretization, for_scene
 from .linsolve import pardiso_threads
 from .material import Rubber
 from .post import Result, rolling_result
-from .scope import ScopeError
+from .scene import validate
+from .scope import ScopeError, check_approach, check_contact, check_penalties
 from .tensor import to_cartesian
 from .viscous import ViscousMarch
 
@@ -107,7 +108,9 @@ class Iterate:
 def solve_rolling(scene: dict, disc: Discretization | None = None) -> Result:
     """Free steady rolling of a validated scene; returns a ``Result``."""
     t_start = time.perf_counter()
-    disc = disc or discretize(scene)
+    scene = validate(scene)  # a scene edited after load_scene is checked again
+    check_penalties(scene)
+    disc = for_scene(scene, disc)
     if disc.n_dofs >= SINGLE_THREAD_MAX_DOFS:
         return _solve(scene, disc, t_start)
     # PARDISO single-threaded: its idle OpenMP worker would slow the march (linsolve.pardiso_threads)
@@ -118,7 +121,7 @@ def solve_rolling(scene: dict, disc: Discretization | None = None) -> Result:
 def _setup(scene, disc):
     t = time.perf_counter()
     rubber = Rubber.from_scene(scene)
-    K = disc.stiffness(rubber.shear_modulus + rubber.viscous_shear_modulus)
+    K = disc.stiffness(rubber.shear_modulus + rubber.viscous_shear_modulus, rubber.bulk_modulus)
     t_asm = time.perf_counter()
     disc.strain(np.zeros(disc.n_dofs))  # the shape-function gradients, once
     tread = disc.tread
@@ -228,6 +231,8 @@ def _diverged(out, it, scene):
     largest = np.abs(out.u).max()
     if np.all(np.isfinite(out.z)) and largest <= thickness:  # (a NaN fails the comparison)
         return None
+    if np.isfinite(out.z[0]):
+        check_approach(scene, float(out.z[0]))  # a load that bottoms the tire out is named as such
     return (
         f"the iteration diverged at iteration {it}: displacement {largest:.3g} mm against a rubber "
         f"thickness of {thickness:g} mm"
@@ -276,6 +281,7 @@ def _iterate(ops, state, x):
         overlap = np.where(active, np.maximum(overlap, 1e-12), -1.0)
     phi0, E = entry_points(overlap, tread.phi)
     lines = np.flatnonzero(np.isfinite(phi0))
+    check_contact(disc, active)
     Wn, Wt = kn * tread.w * active, kt * tread.w * active
     if not state.system.factorized or changes:
         state.system.factorize(ops.assemble(Wn, Wt, Wt) if ops.axial_closure else ops.assemble(Wn, Wt))

@@ -1,19 +1,41 @@
 """What the model can represent: a solved scene outside it is refused, not reported."""
 
+import numpy as np
+
 from .scene import SceneError
 
 SMALL_STRAIN_LIMIT = 0.15  # largest approach u0 accepted, as a fraction of the rubber thickness
+# penalties at least this multiple of the rubber layer's stiffness 3 (G + G*) / thickness: below it
+# the tire sinks into the drum instead of deforming (the default kn is ~4000 times it)
+PENALTY_OVER_LAYER = 10.0
+# the gap x2²/(2 Rd) is the drum's paraboloid: the patch's half-length at most this fraction of Rd
+DRUM_PATCH_FRACTION = 0.25
 
 
 class ScopeError(SceneError):
     """The scene solved, but lies outside what the model can represent."""
 
 
-def check_scope(scene, approach, overlap, disc):
-    """Refuse results outside the small-strain range or cut by the sector edge.
+def check_penalties(scene):
+    """Refuse penalties too soft to keep the tire out of the drum, before any solve."""
+    tire, rubber = scene["tire"], scene["rubber"]
+    layer = (
+        3.0
+        * (rubber["shear_modulus"] + rubber["viscous_shear_modulus"])
+        / (tire["outer_radius"] - tire["inner_radius"])
+    )
+    for key in ("normal_penalty", "tangential_penalty"):
+        k = scene["contact"][key]
+        if k < PENALTY_OVER_LAYER * layer:
+            raise ScopeError(
+                f"contact.{key} = {k:g} MPa/mm: too soft, the tire would sink into the drum instead of deforming "
+                f"(the rubber layer's stiffness 3 (G + G*)/thickness is {layer:.3g} MPa/mm); use at least "
+                f"{PENALTY_OVER_LAYER * layer:.3g} MPa/mm (default 2000)"
+            )
 
-    approach: u0 (mm); overlap: g° − u_n at the tread points (mm).
-    """
+
+def check_approach(scene, approach):
+    """Refuse an approach u0 (mm) beyond the small-strain range: the load bottoms the tire out."""
     thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
     if approach > SMALL_STRAIN_LIMIT * thickness:
         raise ScopeError(
@@ -21,6 +43,40 @@ def check_scope(scene, approach, overlap, disc):
             f"{100 * approach / thickness:.1f} % of its thickness {thickness:g} mm: beyond the small-strain "
             f"range of the model ({100 * SMALL_STRAIN_LIMIT:.0f} %); lower the load or use a thicker tire"
         )
+
+
+def check_contact(disc, active):
+    """Refuse a contact set without a single tread point: the mesh is too coarse to carry the patch."""
+    if not np.any(active):
+        m, R0 = disc.scene["mesh"], disc.scene["tire"]["outer_radius"]
+        raise ScopeError(
+            f"no tread point is in contact: they are {2 * m['fine_half_angle'] * R0 / m['n_fine']:.3g} mm apart in "
+            f"the fine zone (mesh.n_fine = {m['n_fine']} over mesh.fine_half_angle = {m['fine_half_angle']:g} rad), "
+            "more than the contact patch is long; refine mesh.n_fine"
+        )
+
+
+def check_scope(scene, approach, overlap, disc):
+    """Refuse results outside the model: a patch too long for the drum's paraboloid gap, a
+    penalty that lets the tread sink in, the small-strain range, a patch cut by the sector edge.
+
+    approach: u0 (mm); overlap: g° − u_n at the tread points (mm).
+    """
+    closed_x2 = np.abs(disc.tread.x2[overlap > 0])
+    Rd = scene["drum"]["radius"]
+    if closed_x2.size and closed_x2.max() > DRUM_PATCH_FRACTION * Rd:
+        raise ScopeError(
+            f"drum.radius = {Rd:g} mm: the contact patch reaches x2 = {closed_x2.max():.3g} mm, more than "
+            f"{DRUM_PATCH_FRACTION:g} Rd, where the drum's parabolic gap x2²/(2 Rd) no longer holds; use a larger drum"
+        )
+    sink = float(np.max(overlap, initial=0.0))
+    if sink > 0.1 * approach:
+        kn = scene["contact"]["normal_penalty"]
+        raise ScopeError(
+            f"contact.normal_penalty = {kn:g} MPa/mm: the tread sinks {sink:.3g} mm into the drum, more than a "
+            f"tenth of the approach u0 = {approach:.3g} mm; raise contact.normal_penalty"
+        )
+    check_approach(scene, approach)
     closed = (overlap > 0).reshape(disc.surface.weight.shape).any(axis=0)
     q = scene["mesh"]["quadrature"]
     if closed[:q].any() or closed[-q:].any():

@@ -25,9 +25,10 @@ from .active_set import ContactNotConverged, ContactSystem, SetHistory, initial_
 from .assembly import weighted_gram
 from .closure import bordered_solve
 from .contact import normal_pressure
-from .discretize import Discretization, discretize
+from .discretize import Discretization, for_scene
 from .post import Result, contact_summary, peak_memory_mb, stress_fields
-from .scope import ScopeError, check_scope
+from .scene import validate
+from .scope import ScopeError, check_contact, check_penalties, check_scope
 
 log = logging.getLogger(__name__)
 
@@ -35,7 +36,9 @@ log = logging.getLogger(__name__)
 def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
     """Static footprint of a validated scene; returns a ``Result``."""
     t_start = time.perf_counter()
-    disc = disc or discretize(scene)
+    scene = validate(scene)  # a scene edited after load_scene is checked again
+    check_penalties(scene)
+    disc = for_scene(scene, disc)
     rubber = material.Rubber.from_scene(scene)
     instantaneous = scene["static"]["modulus"] == "instantaneous"
     G = rubber.shear_modulus + (rubber.viscous_shear_modulus if instantaneous else 0.0)
@@ -51,7 +54,7 @@ def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
     anchor = np.full((2, n), np.nan)  # tangential displacement (u2, u3) at first touch
     u, approach = np.zeros(disc.n_dofs), 0.0
     tangential = [disc.tread.T2, disc.tread.T3] if stick else []
-    assemble = weighted_gram(disc.stiffness(G), [disc.normal] + tangential)
+    assemble = weighted_gram(disc.stiffness(G, rubber.bulk_modulus), [disc.normal] + tangential)
     system, history, reason = ContactSystem(disc), [], None
     for step in range(1, steps + 1):
         u_prev = u
@@ -108,6 +111,7 @@ def _active_set_loop(disc, assemble, system, tangential, target, anchor, history
     active, sets = initial_active_set(disc), SetHistory()
     max_iterations = scene["solver"]["max_iterations"]
     for it in range(1, max_iterations + 1):
+        check_contact(disc, active)
         Wn = kn * tread.w * active
         rhs = np.column_stack([C.T @ (Wn * tread.gap_shape), C.T @ Wn])
         if tangential:

@@ -1,0 +1,160 @@
+"""Is a converged answer trustworthy?  The checks every result carries (docs/numerics.md#quality-gate).
+
+A fixed point can converge and still be nonsense: a load so small that F_R is rounding
+noise, a mesh so coarse that the contact patch falls between two tread points, a march
+past its stability limit.  ``assess`` runs the checks below on a result's summary and
+returns the ``quality`` object of results.json: every check with its value, limit and
+outcome, a verdict ``trusted`` and, for each failed check, a reason that names the scene
+field to change.  Limits are data (``LIMITS``), each with the measurement behind it in
+docs/numerics.md.
+"""
+
+import math
+
+from .scope import SMALL_STRAIN_LIMIT
+
+LIMITS = {
+    # |F_R + E_out − F_R,drum| / F_R: 0.9 % on the default mesh, 6.9 % on 24×4×3; F_R,drum converges
+    # at first order, so past 10 % the mesh does not resolve the adhesion zone
+    "energy_balance": 0.10,
+    # contact points along the tread line with the most of them (14 on the default mesh)
+    "points_per_contact_line": 3,
+    # |F1 − target| / target and |M_t| / (F1 R0): the solve meets both to 1e-6
+    "load_error": 1e-6,
+    "torque_error": 1e-6,
+    # pressure at points on the wrong side of a frozen contact set, over the peak pressure
+    "inconsistent_pressure": 0.01,
+}
+
+
+def assess(summary, scene):
+    """The ``quality`` object of a static or rolling summary: {"trusted", "checks", "reasons"}."""
+    checks = [
+        _check(
+            "converged",
+            summary["converged"],
+            True,
+            summary["converged"],
+            f"the solve did not converge: {summary.get('reason', '')}",
+        )
+    ]
+    checks += _contact_checks(summary, scene)
+    if "rolling" in summary:
+        checks += _rolling_checks(summary, scene)
+    reasons = [c["reason"] for c in checks if not c["passed"]]
+    return {
+        "trusted": not reasons,
+        "checks": [{k: v for k, v in c.items() if k != "reason"} for c in checks],
+        "reasons": reasons,
+    }
+
+
+def _check(name, value, limit, passed, reason):
+    return {"name": name, "value": value, "limit": limit, "passed": bool(passed), "reason": reason}
+
+
+def _contact_checks(summary, scene):
+    c, target = summary["contact"], scene["operation"]["load"]
+    m = scene["mesh"]
+    n = c["points_per_contact_line"]
+    spacing = 2.0 * m["fine_half_angle"] * scene["tire"]["outer_radius"] / m["n_fine"]
+    load_error = abs(summary["load_N"] - target) / target
+    thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
+    checks = [
+        _check(
+            "load_met",
+            load_error,
+            LIMITS["load_error"],
+            load_error <= LIMITS["load_error"],
+            f"the load is met to {load_error:.2g} of operation.load only",
+        ),
+        _check(
+            "patch_resolved",
+            n,
+            LIMITS["points_per_contact_line"],
+            n >= LIMITS["points_per_contact_line"],
+            f"the contact patch ({c['length_mm']:.3g} mm long) spans {n} tread point(s) per line, fewer than "
+            f"{LIMITS['points_per_contact_line']}, the points {spacing:.3g} mm apart: refine mesh.n_fine = "
+            f"{m['n_fine']} (or narrow mesh.fine_half_angle = {m['fine_half_angle']:g} rad), or raise "
+            f"operation.load = {target:g} N if the patch is meant to be this small",
+        ),
+        _check(
+            "patch_in_fine_zone",
+            c["patch_half_angle_rad"],
+            m["fine_half_angle"],
+            c["patch_half_angle_rad"] <= m["fine_half_angle"],
+            f"the contact patch reaches {c['patch_half_angle_rad']:.3g} rad, outside the uniformly fine zone "
+            f"mesh.fine_half_angle = {m['fine_half_angle']:g} rad: widen it",
+        ),
+        _check(
+            "small_strain",
+            summary["approach_mm"] / thickness,
+            SMALL_STRAIN_LIMIT,
+            summary["approach_mm"] <= SMALL_STRAIN_LIMIT * thickness,
+            "the approach u0 is beyond the small-strain range: lower operation.load",
+        ),
+    ]
+    frozen = c.get("inconsistent_pressure_MPa", 0.0) / max(c["peak_pressure_MPa"], 1e-300)
+    checks.append(
+        _check(
+            "contact_set_consistent",
+            frozen,
+            LIMITS["inconsistent_pressure"],
+            frozen <= LIMITS["inconsistent_pressure"],
+            f"the contact set cycled and was frozen with {c.get('inconsistent_points', 0)} point(s) on "
+            f"the wrong side ({100 * frozen:.2g} % of the peak pressure)",
+        )
+    )
+    return checks
+
+
+def _rolling_checks(summary, scene):
+    r = summary["rolling"]
+    F_R, drum = r["rolling_resistance_N"], r["rolling_resistance_drum_N"]
+    residual = r["energy_balance_error"]
+    torque = abs(r["axle_torque_Nmm"]) / (scene["operation"]["load"] * scene["tire"]["outer_radius"])
+    balanced = math.isfinite(residual) and residual <= LIMITS["energy_balance"]
+    checks = [
+        _check(
+            "energy_balance",
+            residual,
+            LIMITS["energy_balance"],
+            balanced,
+            f"the energy balance F_R + E_out = F_R,drum misses by {100 * residual:.3g} % (F_R {F_R:.4g} N by "
+            f"dissipation, {drum:.4g} N by drum torque): refine the mesh (mesh.n_fine, mesh.n_radial, "
+            f"mesh.n_axial) or check operation.load = {scene['operation']['load']:g} N",
+        ),
+        _check(
+            "rolling_resistance_sign",
+            min(F_R, drum),
+            0.0,
+            F_R >= 0.0 and drum > 0.0,
+            f"the rolling resistance has the wrong sign (dissipation {F_R:.4g} N, drum torque {drum:.4g} N)",
+        ),
+        _check(
+            "torque_met",
+            torque,
+            LIMITS["torque_error"],
+            torque <= LIMITS["torque_error"],
+            f"the axle torque is not zero (|M_t| = {torque:.2g} F1 R0): the solve did not converge",
+        ),
+        _check(
+            "rk4_stable",
+            r["max_step_stiffness"],
+            2.785,
+            not r["rk4_stability_exceeded"],
+            'rk4 steps exceeded their stability limit: use rolling.integrator = "implicit" or refine mesh.n_fine',
+        ),
+    ]
+    if r["full_revolution"]:
+        err = r["periodicity_error"]
+        checks.append(
+            _check(
+                "periodic",
+                err,
+                scene["rolling"]["tolerance"],
+                err < scene["rolling"]["tolerance"],
+                f"the ring's viscous strain is periodic to {err:.2g} only",
+            )
+        )
+    return checks
