@@ -1,17 +1,105 @@
-"""Files a solve writes: ``results.json`` and ``fields.vtu``; and the one JSON conversion every writer uses."""
+"""Files a solve writes: ``results.json`` and ``fields.vtu``; the one JSON conversion every writer uses;
+and the atomic write every file skroll writes goes through.
+
+Atomic: a file is written under a temporary name in its own directory and renamed into place
+(:func:`os.replace`), so a crash, a kill or a full disk leaves either the old complete file or none,
+never a truncated one.  A write that fails raises :class:`OutputError` (an :class:`OSError`) naming
+the file.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import secrets
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from .post import Result
+
+#: the files of one solve in its output directory (results.json is written last: its presence
+#: means the fields.vtu beside it is of the same solve)
+RESULT_FILES = ("results.json", "fields.vtu")
+
+
+class OutputError(OSError):
+    """A file or the output directory cannot be written; str() is a one-line message naming it."""
+
+    def __init__(self, message, errno=None):
+        super().__init__(message)
+        self.message = message
+        if errno is not None:
+            self.errno = errno
+
+    def __str__(self):
+        return self.message
+
+
+def _reason(err):
+    """The short reason of an OSError (its strerror, else its text)."""
+    return getattr(err, "strerror", None) or str(err) or type(err).__name__
+
+
+def _temp_name(path: Path) -> Path:
+    """A new temporary name beside path, hidden, keeping path's suffix (meshio picks the format by it)."""
+    return path.with_name(f".{path.stem}.{os.getpid()}.{secrets.token_hex(4)}.tmp{path.suffix}")
+
+
+@contextlib.contextmanager
+def _replacing(path: Path):
+    """Yield a new temporary path beside path; on a clean exit it replaces path, on any error
+    (KeyboardInterrupt too) it is removed and path is untouched; OSError -> OutputError."""
+    tmp = _temp_name(path)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException as err:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if isinstance(err, OSError) and not isinstance(err, OutputError):
+            raise OutputError(f"cannot write {path}: {_reason(err)}", err.errno) from err
+        raise
+
+
+def atomic_write(path: str | os.PathLike, writer: Callable[[Path], object]) -> Path:
+    """Write the file path atomically: writer(tmp) writes the file tmp (same directory and suffix as
+    path, already created empty), which then replaces path; returns path.
+
+    On any failure of writer (KeyboardInterrupt included) tmp is removed and path is left as it
+    was; an OSError becomes :class:`OutputError` ("cannot write PATH: reason").
+    """
+    path = Path(path)
+    with _replacing(path) as tmp:
+        # created here (honouring the umask, unlike mkstemp's 0600) so that the name is ours
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        writer(tmp)
+        with open(tmp, "rb+") as file:  # on disk before the rename: a power cut cannot leave it empty
+            os.fsync(file.fileno())
+    return path
+
+
+@contextlib.contextmanager
+def open_atomic(path: str | os.PathLike, newline: str | None = None):
+    """``with open_atomic(path, newline="") as file:`` a new UTF-8 text file that replaces path only
+    when the block ends without an error (e.g. for :mod:`csv` writers); errors as :func:`atomic_write`."""
+    with _replacing(Path(path)) as tmp, open(tmp, "x", encoding="utf-8", newline=newline) as file:
+        yield file
+        file.flush()
+        os.fsync(file.fileno())
+
+
+def write_text_atomic(path: str | os.PathLike, text: str, newline: str | None = None) -> Path:
+    """Write text to path (UTF-8) atomically; returns the path."""
+    with open_atomic(path, newline=newline) as file:
+        file.write(text)
+    return Path(path)
 
 
 def jsonable(value):
@@ -33,20 +121,59 @@ def jsonable(value):
 
 
 def write_json(path, value, indent=2):
-    """Write :func:`jsonable` (value) to path as JSON text ending in a newline; returns the path."""
-    path = Path(path)
-    path.write_text(json.dumps(jsonable(value), indent=indent) + "\n")
-    return path
+    """Write :func:`jsonable` (value) to path as JSON text ending in a newline, atomically; returns the path."""
+    text = json.dumps(jsonable(value), indent=indent) + "\n"  # converted before the file is touched
+    return write_text_atomic(path, text)
+
+
+def prepare_out_dir(out_dir: str | os.PathLike) -> Path:
+    """Make out_dir ready for a solve's files, before the solve: created if needed, checked
+    writable (a probe file), and the results.json and fields.vtu of an earlier run removed (a
+    failed run must not leave a previous run's numbers there).  Returns the directory.
+
+    Raises :class:`OutputError` with a one-line message if out_dir is a regular file, cannot be
+    created, or is not writable.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"output directory {out}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"output directory {out}: cannot be created: {_reason(err)}", err.errno) from err
+    probe = _temp_name(out / "probe")
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        probe.unlink()
+        for name in RESULT_FILES:
+            (out / name).unlink(missing_ok=True)
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            probe.unlink(missing_ok=True)
+        raise OutputError(f"output directory {out}: not writable: {_reason(err)}", err.errno) from err
+    return out
 
 
 def write_results(result: Result, out_dir: str | os.PathLike) -> Path:
-    """Write ``results.json`` and ``fields.vtu`` into out_dir (created if needed); returns the directory."""
+    """Write ``results.json`` and ``fields.vtu`` into out_dir (created if needed), each atomically;
+    returns the directory.
+
+    An earlier results.json is removed first and the new one written last, so a results.json in
+    out_dir always belongs to the fields.vtu beside it.  Raises :class:`OutputError` on a write error.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "results.json", result.summary)
-    result.sector.mesh.save(
-        str(out / "fields.vtu"),
-        point_data=result.point_data,
-        cell_data={k: [v] for k, v in result.cell_data.items()},
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "results.json").unlink(missing_ok=True)
+    except OSError as err:
+        raise OutputError(f"cannot write into {out}: {_reason(err)}", err.errno) from err
+    atomic_write(
+        out / "fields.vtu",
+        lambda tmp: result.sector.mesh.save(
+            str(tmp),
+            point_data=result.point_data,
+            cell_data={k: [v] for k, v in result.cell_data.items()},
+        ),
     )
+    write_json(out / "results.json", result.summary)
     return out

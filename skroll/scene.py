@@ -384,6 +384,32 @@ def _apply(scene, overrides):
     return scene
 
 
+def _read_scene_text(path):
+    """The text of the scene file path; SceneError (naming the file) if it is a directory, cannot be
+    read, is not UTF-8 or starts with a byte-order mark.  A missing file stays FileNotFoundError."""
+    try:
+        with open(path, "rb") as file:
+            data = file.read()
+    except FileNotFoundError:
+        raise
+    except IsADirectoryError as exc:
+        raise SceneError(f"scene file {path}: is a directory, not a TOML file") from exc
+    except OSError as exc:
+        raise SceneError(f"scene file {path}: cannot be read: {exc.strerror or exc}") from exc
+    if data.startswith(b"\xef\xbb\xbf"):
+        raise SceneError(
+            f"scene file {path}: starts with a UTF-8 byte-order mark (BOM), which TOML does not allow; "
+            "save it as UTF-8 without BOM"
+        )
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise SceneError(
+            f"scene file {path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at line {line}); TOML files are UTF-8"
+        ) from exc
+
+
 def load_scene(path: str | os.PathLike | None = None, overrides: Iterable[str] = ()) -> dict:
     """Resolve a scene: the defaults, then the TOML file at path, then overrides.
 
@@ -393,15 +419,16 @@ def load_scene(path: str | os.PathLike | None = None, overrides: Iterable[str] =
         ``{"section.key": value}`` sets the values as given.
 
     Returns the validated scene (see :func:`validate`).  Raises
-    :class:`SceneError` on invalid TOML, a malformed override or an invalid scene.
+    :class:`SceneError` on a scene file that is a directory, unreadable, not UTF-8 or starts
+    with a byte-order mark, on invalid TOML, a malformed override or an invalid scene;
+    FileNotFoundError if the file does not exist.
     """
     scene = default_scene()
     if path is not None:
-        with open(path, "rb") as file:
-            try:
-                data = tomllib.load(file)
-            except tomllib.TOMLDecodeError as exc:
-                raise SceneError(f"{path}: invalid TOML: {exc}") from exc
+        try:
+            data = tomllib.loads(_read_scene_text(path))
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"{path}: invalid TOML: {exc}") from exc
         for section, table in data.items():
             if isinstance(table, dict) and isinstance(scene.get(section), dict):
                 scene[section].update(table)

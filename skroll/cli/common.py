@@ -1,6 +1,19 @@
-"""Pieces the ``skroll`` subcommands share: the scene arguments and the error exit."""
+"""Pieces the ``skroll`` subcommands share: the scene arguments, the exit codes and the error exit."""
 
 import sys
+
+from ..output import OutputError
+
+# The exit codes of every skroll command (the table in README.md, "Exit codes").
+EXIT_OK = 0  #: done; for static/roll: written and converged
+EXIT_FAILED = 1  #: a solve or a sweep point failed (no result), or an input file is missing
+EXIT_USAGE = 2  #: bad input: scene, scene file, option, or a scene outside the model's scope
+EXIT_NOT_CONVERGED = 3  #: static/roll: written, but marked "converged": false (keep_unconverged)
+EXIT_WRITE = 4  #: an output cannot be written: bad --out, no space, no permission, read-only
+EXIT_INTERNAL = 5  #: an unexpected error inside skroll (a bug): "internal error (Type: message)"
+EXIT_UNTRUSTED = 6  #: reserved: a result was computed but failed its trust checks
+EXIT_TOO_LARGE = 7  #: reserved: the problem is too large for this machine (refused before solving)
+EXIT_INTERRUPTED = 130  #: Ctrl-C (SIGINT): "skroll: interrupted", no partial files
 
 
 def add_scene_arguments(parser, base=False):
@@ -26,10 +39,13 @@ def fail(prog, err, code):
 
 
 def guarded(prog, action, usage_errors):
-    """action() -> its exit code; an error of usage_errors (bad input) exits 2, an OSError (a file) 1."""
+    """action() -> its exit code; an error of usage_errors (bad input) exits 2, a write error
+    (:class:`OutputError`) 4, another OSError (an input file) 1."""
     try:
         return action()
     except usage_errors as err:
-        return fail(prog, err, 2)
+        return fail(prog, err, EXIT_USAGE)
+    except OutputError as err:
+        return fail(prog, err, EXIT_WRITE)
     except OSError as err:
-        return fail(prog, err, 1)
+        return fail(prog, err, EXIT_FAILED)

@@ -1,16 +1,18 @@
 """``skroll static|roll [SCENE.toml] [--set section.key=value ...] [--out DIR] [--quiet]``: one solve.
 
-Writes ``DIR/results.json`` and ``DIR/fields.vtu`` and prints a summary.  Exit codes: 0 converged,
-3 written but not converged, 2 bad scene or out of the model's scope, 1 missing file or failed solve.
+Checks DIR first (created, writable, the results of an earlier run removed), then solves, writes
+``DIR/results.json`` and ``DIR/fields.vtu`` (each atomically) and prints a summary.  Exit codes: 0
+converged, 3 written but not converged, 2 bad scene or out of the model's scope, 1 missing file or
+failed solve, 4 DIR or a file in it cannot be written (the rest: :mod:`skroll.cli`).
 """
 
 import contextlib
 import logging
 import sys
 
-from ..output import write_results
+from ..output import OutputError, prepare_out_dir, write_results
 from ..scene import SceneError, load_scene
-from .common import add_scene_arguments, fail
+from .common import EXIT_FAILED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_USAGE, EXIT_WRITE, add_scene_arguments, fail
 
 PROG = "skroll"
 
@@ -49,23 +51,30 @@ def _solve(mode, scene):
 
 def run(args, parser):
     """Solve args.command ("static" or "roll") on the scene; write and print the results; the exit code."""
+    try:
+        out = prepare_out_dir(args.out)  # before the solve: no results of an earlier run beside a failure
+    except OutputError as err:
+        return fail(PROG, err, EXIT_WRITE)
     with _log_to_stderr(args.quiet):
         try:
             result = _solve(args.command, load_scene(args.scene, args.overrides))
         except SceneError as err:
-            return fail(PROG, err, 2)
+            return fail(PROG, err, EXIT_USAGE)
         except (FileNotFoundError, RuntimeError) as err:
-            fail(PROG, err, 1)
+            fail(PROG, err, EXIT_FAILED)
             for h in getattr(err, "history", [])[-5:]:
                 print(
                     "  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
                     file=sys.stderr,
                 )
-            return 1
-    out = write_results(result, args.out)
+            return EXIT_FAILED
+    try:
+        write_results(result, out)
+    except OutputError as err:
+        return fail(PROG, err, EXIT_WRITE)
     print("\n".join(summary_lines(result)))
     print(f"  written            {out / 'results.json'}, {out / 'fields.vtu'}")
-    return 0 if result.summary["converged"] else 3
+    return EXIT_OK if result.summary["converged"] else EXIT_NOT_CONVERGED
 
 
 def summary_lines(result):
