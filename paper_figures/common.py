@@ -14,6 +14,7 @@ REPO = HERE.parent
 if str(REPO) not in sys.path:  # run as a script: make skroll and paper_figures importable
     sys.path.insert(0, str(REPO))
 
+from skroll.output import open_atomic  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
 from skroll.sweep import run_sweep  # noqa: E402
 
@@ -71,7 +72,7 @@ def sweep(base, variations, out_dir, name, jobs=None, mode="roll", quiet=False):
 def write_table(path, header, rows):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as file:
+    with open_atomic(path, newline="") as file:  # a complete table or the previous one, never half
         writer = csv.writer(file)
         writer.writerow(header)
         for row in rows:

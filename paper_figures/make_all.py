@@ -34,7 +34,7 @@ except ImportError:  # run as a script
     import fig5
 
 from skroll.calibrate import calibrate, write_outputs  # noqa: E402  (common put the repo on sys.path)
-from skroll.output import write_json  # noqa: E402
+from skroll.output import write_json, write_text_atomic  # noqa: E402
 
 COMMAND = "python paper_figures/make_all.py"
 CAL_LOADS = [6000.0, 8500.0, 11500.0]
@@ -96,7 +96,7 @@ def main(
         default = (not smoke) and out_dir.resolve() == common.DEFAULT_OUT.resolve()
         reproduction = common.HERE / "REPRODUCTION.md" if default else out_dir / "REPRODUCTION.md"
     data["reproduction"] = str(reproduction)
-    Path(reproduction).write_text(reproduction_markdown(data, Path(reproduction).parent))
+    write_text_atomic(reproduction, reproduction_markdown(data, Path(reproduction).parent))
     slim = {k: v for k, v in data.items()}
     for name in ("fig3", "fig4", "fig5", "drum_radius"):
         slim[name] = {k: v for k, v in data[name].items() if k != "scene"}
