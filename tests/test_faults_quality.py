@@ -113,3 +113,15 @@ def test_a_discretization_of_another_geometry_is_refused():
         solve_static(coarse("tire.tread_width=120"), disc=disc)
     # the same geometry with another load or rubber may reuse it
     assert solve_static(coarse("operation.load=9000", "rubber.shear_modulus=4.5"), disc=disc)["converged"]
+
+
+def test_cli_prints_the_reasons_and_exits_with_its_own_code(tmp_path, capsys):
+    from skroll.cli import main
+    from skroll.cli.common import EXIT_OK, EXIT_UNTRUSTED
+
+    args = ["roll", "--set", "mesh.n_fine=2", "--quiet", "--out", str(tmp_path)]
+    assert main(args) == EXIT_UNTRUSTED
+    out = capsys.readouterr().out
+    assert "NOT TRUSTED" in out and "mesh.n_fine = 2" in out
+    assert (tmp_path / "results.json").exists()  # written, and marked
+    assert main(args + ["--accept-untrusted"]) == EXIT_OK

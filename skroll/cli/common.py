@@ -11,7 +11,7 @@ EXIT_USAGE = 2  #: bad input: scene, scene file, option, or a scene outside the 
 EXIT_NOT_CONVERGED = 3  #: static/roll: written, but marked "converged": false (keep_unconverged)
 EXIT_WRITE = 4  #: an output cannot be written: bad --out, no space, no permission, read-only
 EXIT_INTERNAL = 5  #: an unexpected error inside skroll (a bug): "internal error (Type: message)"
-EXIT_UNTRUSTED = 6  #: reserved: a result was computed but failed its trust checks
+EXIT_UNTRUSTED = 6  #: static/roll: written and converged, but not trusted (quality checks; --accept-untrusted: 0)
 EXIT_TOO_LARGE = 7  #: reserved: the problem is too large for this machine (refused before solving)
 EXIT_INTERRUPTED = 130  #: Ctrl-C (SIGINT): "skroll: interrupted", no partial files
 

@@ -12,7 +12,16 @@ import sys
 
 from ..output import OutputError, prepare_out_dir, write_results
 from ..scene import SceneError, load_scene
-from .common import EXIT_FAILED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_USAGE, EXIT_WRITE, add_scene_arguments, fail
+from .common import (
+    EXIT_FAILED,
+    EXIT_NOT_CONVERGED,
+    EXIT_OK,
+    EXIT_UNTRUSTED,
+    EXIT_USAGE,
+    EXIT_WRITE,
+    add_scene_arguments,
+    fail,
+)
 
 PROG = "skroll"
 
@@ -21,6 +30,9 @@ def add_arguments(parser):
     add_scene_arguments(parser)
     parser.add_argument("--out", default="out", help="output directory (default: out)")
     parser.add_argument("--quiet", action="store_true", help="only warnings and the summary")
+    parser.add_argument(
+        "--accept-untrusted", action="store_true", help="exit 0 for a converged result that failed its quality checks"
+    )
 
 
 @contextlib.contextmanager
@@ -74,7 +86,9 @@ def run(args, parser):
         return fail(PROG, err, EXIT_WRITE)
     print("\n".join(summary_lines(result)))
     print(f"  written            {out / 'results.json'}, {out / 'fields.vtu'}")
-    return EXIT_OK if result.summary["converged"] else EXIT_NOT_CONVERGED
+    if not result.summary["converged"]:
+        return EXIT_NOT_CONVERGED
+    return EXIT_OK if result.summary["quality"]["trusted"] or args.accept_untrusted else EXIT_UNTRUSTED
 
 
 def summary_lines(result):
@@ -108,6 +122,7 @@ def summary_lines(result):
                 f"{c['inconsistent_points']} points on the wrong side, "
                 f"pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there"
             )
-        if r["rk4_stability_exceeded"]:
-            lines.append("  WARNING            rk4 steps exceeded their stability limit: the result may be wrong")
+    q = s["quality"]
+    lines.append(f"  quality            {'trusted' if q['trusted'] else 'NOT TRUSTED'} ({len(q['checks'])} checks)")
+    lines += [f"  UNTRUSTED          {reason}" for reason in q["reasons"]]
     return lines
