@@ -13,9 +13,12 @@ result is returned marked ``converged = false`` with the reason.
 
 import logging
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
+from .assembly import weighted_gram
+from .discretize import GEOMETRY
 from .linsolve import linear_solver
 
 log = logging.getLogger(__name__)
@@ -69,21 +72,70 @@ def load_row(disc, Wn, target):
     return -mirror * (disc.normal.T @ Wn), mirror * Wn.sum(), target - mirror * (Wn @ disc.tread.gap_shape)
 
 
+@dataclass
+class Start:
+    """What a later solve on the same geometry starts from (docs/numerics.md#warm-starts).
+
+    mode: "static" or "rolling"; disc: the discretization; operators: (moduli key,
+    K, penalty assembly), reused when the moduli are the same; system: what
+    ``ContactSystem.handover`` gave, whose symbolic analysis the next solve takes
+    over (consumed by it); active: the contact set; x: the solve's unknowns (rolling
+    (u, u0, s, c, d), static (u, u0)); ev_last: a closed ring's end state, or None.
+    """
+
+    mode: str
+    disc: object
+    operators: tuple
+    system: dict
+    active: np.ndarray
+    x: np.ndarray
+    ev_last: np.ndarray = None
+
+
+def usable_start(start, scene, mode):
+    """The ``Start`` of ``start`` (a Result, a Start or None) if it fits the scene's geometry and mode, else None."""
+    start = getattr(start, "start", start)
+    if start is None:
+        return None
+    if start.mode != mode or any(start.disc.scene[s] != scene[s] for s in GEOMETRY):
+        log.info("warm start ignored: it was solved for another geometry or mode; starting from rest")
+        return None
+    return start
+
+
+def rubber_key(moduli):
+    """What the stiffness depends on: (K, G_eff) in MPa."""
+    return tuple(float(v) for v in moduli)
+
+
+def stiffness_and_assembly(disc, bulk_modulus, shear_modulus, tangential, start=None):
+    """K(G) constrained and the fixed-pattern assembly of K + penalty terms, from ``start`` when it has them.
+
+    tangential: the tangential operators of the penalty terms after the normal one (T2[, T3]).
+    """
+    key = rubber_key((bulk_modulus, shear_modulus))
+    if start is not None and start.operators[0] == key and len(start.operators) == 3:
+        return start.operators[1], start.operators[2]
+    K = disc.stiffness(shear_modulus, bulk_modulus)
+    return K, weighted_gram(K, [disc.normal] + list(tangential))
+
+
 class ContactSystem:
     """The factorization of the matrix of the current contact set, and what it cost.
 
     ``factorize(A)`` replaces it (on the same sparsity pattern PARDISO redoes only
     the numerical factorization); calling the object solves for one or more
-    right-hand sides.  ``stats`` has linear_solves, factorizations, cg_iterations
-    and linear_method; ``setup_s`` and ``solve_s`` the time spent (s).
+    right-hand sides, with the options of ``scene``'s [solver].  ``previous``: what an
+    earlier solve's ``handover`` gave, whose symbolic analysis is kept.  ``stats`` has linear_solves, factorizations,
+    cg_iterations and linear_method; ``setup_s`` and ``solve_s`` the time spent (s).
     """
 
-    def __init__(self, disc):
-        opts = disc.scene["solver"]
+    def __init__(self, disc, scene, previous=None):
+        opts = scene["solver"]
         self._options = dict(
             method=opts["linear"], rtol=opts["rtol"], maxiter=opts["max_cg_iterations"], near_nullspace=disc.rigid_modes
         )
-        self._solver = None
+        self._solver = None if previous is None else previous.pop("solver", None)
         self.stats = {"linear_solves": 0, "factorizations": 0, "cg_iterations": []}
         self.setup_s = self.solve_s = 0.0
 
@@ -103,15 +155,13 @@ class ContactSystem:
         self.solve_s += time.perf_counter() - t
         return x
 
-    @property
-    def factorized(self):
-        return self._solver is not None
-
-    def close(self):
-        """Free the factorization, keeping its statistics."""
+    def handover(self):
+        """The factorization, for a later solve to take over (its statistics stay here)."""
         self._retire()
-        self._solver = None
+        solver, self._solver = self._solver, None
+        return {"solver": solver}
 
     def _retire(self):
         if self._solver is not None:
             self.stats["cg_iterations"] += list(self._solver.iterations)
+            self._solver.iterations.clear()  # counted once, whoever takes the solver over

@@ -69,10 +69,10 @@ def bordered_solve(ua, U, conditions):
     return np.linalg.solve(M, rhs)
 
 
-def rolling_conditions(disc, u, Wn, Wt, phi_rel, E, lines, axial):
+def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial):
     """The rolling solve's conditions on z = (u0, s, c_l, d_l), as blocks for ``bordered_solve``.
 
-    The load F1 = target; the axle torque M_t = Σ [p_n n_d-arm + p_t2 y1] w = 0 with the
+    The load F1 = target (N); the axle torque M_t = Σ [p_n n_d-arm + p_t2 y1] w = 0 with the
     deformed lever arms y = x + u of the previous iterate u (so each iteration stays
     linear); per tread line in ``lines`` the closures E u2 − c_l = 0 and, if ``axial``,
     E u3 − d_l = 0.  Wn, Wt: penalty weights kn·w, kt·w on the active points; phi_rel:
@@ -81,7 +81,7 @@ def rolling_conditions(disc, u, Wn, Wt, phi_rel, E, lines, axial):
     """
     tread, nl = disc.tread, len(lines)
     nz = 2 + (1 + axial) * nl
-    a_load, b_u0, c_load = load_row(disc, Wn, disc.scene["operation"]["load"])
+    a_load, b_u0, c_load = load_row(disc, Wn, target)
     b_load = np.zeros(nz)
     b_load[0] = b_u0
     # torque: Σ [kn a w (g + u0 − C u) lever_n + kt a w (s φ_rel + c − T2 u) y1] = 0

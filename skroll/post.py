@@ -32,6 +32,7 @@ class Result:
     sector: object
     point_data: dict
     cell_data: dict
+    start: object = None  # what a later solve on the same geometry can start from (active_set.Start)
 
     def __getitem__(self, key):
         return self.summary[key]
@@ -84,9 +85,8 @@ def central_line_values(disc, values):
     return disc.surface.x[1][order[0]], (v1 * d2**2 - v2 * d1**2) / (d2**2 - d1**2)
 
 
-def contact_summary(disc, overlap, pressure):
+def contact_summary(scene, disc, overlap, pressure):
     """Contact patch measures and the central profile (mm, mm², MPa)."""
-    scene = disc.scene
     R0, H0 = scene["tire"]["outer_radius"], scene["tire"]["tread_width"]
     kn = scene["contact"]["normal_penalty"]
     phi = disc.sector.phi
@@ -148,7 +148,7 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     F_R = out.rolling_resistance
     forces = energy.contact_forces(disc, out.p_n, out.p_t2, u)
     E_out = energy.stored_energy_out(disc, rubber, theta, out.e, out.ev) / travel
-    contact, profile = contact_summary(disc, overlap, out.p_n)
+    contact, profile = contact_summary(scene, disc, overlap, out.p_n)
     wrong_side = (overlap > 0) != out.active
     contact["active_set_frozen"] = bool(state.frozen)
     contact["inconsistent_points"] = int(wrong_side.sum())

@@ -35,8 +35,17 @@ import numpy as np
 
 from . import energy
 from .accelerate import Anderson, estimated_error, small_enough
-from .active_set import ContactSystem, NotConverged, SetHistory, initial_active_set, not_converged
-from .assembly import weighted_gram
+from .active_set import (
+    ContactSystem,
+    NotConverged,
+    SetHistory,
+    Start,
+    initial_active_set,
+    not_converged,
+    rubber_key,
+    stiffness_and_assembly,
+    usable_start,
+)
 from .closure import bordered_solve, entry_points, rolling_conditions
 from .discretize import Discretization, for_scene
 from .linsolve import pardiso_threads
@@ -105,35 +114,52 @@ class Iterate:
         return np.concatenate([self.u, self.z])
 
 
-def solve_rolling(scene: dict, disc: Discretization | None = None) -> Result:
-    """Free steady rolling of a validated scene; returns a ``Result``."""
+def solve_rolling(scene: dict, disc: Discretization | None = None, start: Result | Start | None = None) -> Result:
+    """Free steady rolling of a validated scene; returns a ``Result``.
+
+    ``start``: an earlier result (or its ``.start``) on the same geometry to start from:
+    its displacement, approach, slip and contact set, its stiffness when the moduli are
+    the same, and its factorization's symbolic analysis.  The answer is the cold
+    solve's to the rolling tolerance; a warm start that fails is redone cold (logged).
+    """
     t_start = time.perf_counter()
     scene = validate(scene)  # a scene edited after load_scene is checked again
     check_penalties(scene)
-    disc = for_scene(scene, disc)
+    start = usable_start(start, scene, "rolling")
+    disc = for_scene(scene, start.disc if start is not None and disc is None else disc)
     if disc.n_dofs >= SINGLE_THREAD_MAX_DOFS:
-        return _solve(scene, disc, t_start)
+        return _solve_warm_or_cold(scene, disc, start, t_start)
     # PARDISO single-threaded: its idle OpenMP worker would slow the march (linsolve.pardiso_threads)
     with pardiso_threads(1):
-        return _solve(scene, disc, t_start)
+        return _solve_warm_or_cold(scene, disc, start, t_start)
 
 
-def _setup(scene, disc):
+def _solve_warm_or_cold(scene, disc, start, t_start):
+    if start is None:
+        return _solve(scene, disc, None, t_start)
+    try:
+        return _solve(scene, disc, start, t_start)
+    except (NotConverged, ScopeError) as err:
+        log.warning("rolling: the warm start did not converge (%s); solving again from rest", err)
+        return _solve(scene, disc, None, t_start)
+
+
+def _setup(scene, disc, start):
     t = time.perf_counter()
     rubber = Rubber.from_scene(scene)
-    K = disc.stiffness(rubber.shear_modulus + rubber.viscous_shear_modulus, rubber.bulk_modulus)
+    G = rubber.shear_modulus + rubber.viscous_shear_modulus
+    axial = not disc.sector.plane_strain
+    K, assemble = stiffness_and_assembly(disc, rubber.bulk_modulus, G, [disc.tread.T2] + [disc.tread.T3] * axial, start)
     t_asm = time.perf_counter()
     disc.strain(np.zeros(disc.n_dofs))  # the shape-function gradients, once
-    tread = disc.tread
-    axial = not disc.sector.plane_strain
-    ops = RollingOperators(
-        scene, disc, rubber, K, weighted_gram(K, [disc.normal, tread.T2] + ([tread.T3] * axial)), axial
-    )
+    ops = RollingOperators(scene, disc, rubber, K, assemble, axial)
     state = RollingState(
-        active=initial_active_set(disc),
-        system=ContactSystem(disc),
+        active=initial_active_set(disc) if start is None else start.active,
+        system=ContactSystem(disc, scene, None if start is None else start.system),
         march=ViscousMarch(disc, rubber, scene["rolling"]["integrator"]),
     )
+    if start is not None:
+        state.march.ev_last = start.ev_last
     state.timing = {
         "assembly_s": t_asm - t,
         "operators_s": time.perf_counter() - t_asm,
@@ -144,17 +170,18 @@ def _setup(scene, disc):
     return ops, state
 
 
-def _solve(scene, disc, t_start):
-    ops, state = _setup(scene, disc)
+def _solve(scene, disc, start, t_start):
+    ops, state = _setup(scene, disc, start)
     opts = scene["rolling"]
     anderson, history = Anderson(opts["anderson_depth"]), []
-    x, out, rel, converged, reason = None, None, 1.0, False, None
+    x = None if start is None else start.x
+    out, rel, converged, reason = None, 1.0, False, None
     for it in range(1, opts["max_iterations"] + 1):
         _choose_integrator(state.march, rel, opts)
         previous_map = out.info.get("integrator") if out is not None else None
         out = _iterate(ops, state, x)
         rel_prev, rel = rel, _relative_change(out.u, x, disc.n_dofs)
-        same_map = x is not None and not (
+        same_map = it > 1 and not (
             out.changes
             or x.size != out.x.size
             or (previous_map is not None and out.info.get("integrator") != previous_map)
@@ -184,14 +211,17 @@ def _solve(scene, disc, t_start):
         )
     if not converged:
         reason = _failure(reason, out, opts, history)
-    state.system.close()
     state.timing.update(
         row_integration_s=state.march.seconds,
         setup_s=state.system.setup_s,
         solve_s=state.system.solve_s,
         total_s=time.perf_counter() - t_start,
     )
-    return rolling_result(ops, state, out, converged, reason, history, it)
+    result = rolling_result(ops, state, out, converged, reason, history, it)
+    r = ops.rubber
+    operators = (rubber_key((r.bulk_modulus, r.shear_modulus + r.viscous_shear_modulus)), ops.K, ops.assemble)
+    result.start = Start("rolling", disc, operators, state.system.handover(), state.active, out.x, state.march.ev_last)
+    return result
 
 
 def _choose_integrator(march, rel, opts):
@@ -283,7 +313,7 @@ def _iterate(ops, state, x):
     lines = np.flatnonzero(np.isfinite(phi0))
     check_contact(disc, active)
     Wn, Wt = kn * tread.w * active, kt * tread.w * active
-    if not state.system.factorized or changes:
+    if state.lines is None or changes:  # the first iteration, or a new set
         state.system.factorize(ops.assemble(Wn, Wt, Wt) if ops.axial_closure else ops.assemble(Wn, Wt))
         state.active, state.lines, state.columns = active, lines, None
     if not np.array_equal(lines, state.lines):
@@ -293,7 +323,9 @@ def _iterate(ops, state, x):
     if not start:
         r_a = r_a + disc.internal_force(2.0 * ops.rubber.viscous_shear_modulus * to_cartesian(ev, disc.points.phi))
     ua, U = _frozen_set_solves(ops, state, r_a, Wn, Wt, phi0, phi_rel, start)
-    conditions = rolling_conditions(disc, u, Wn, Wt, phi_rel, E, lines[: 0 if start else None], ops.axial_closure)
+    conditions = rolling_conditions(
+        disc, scene["operation"]["load"], u, Wn, Wt, phi_rel, E, lines[: 0 if start else None], ops.axial_closure
+    )
     z = bordered_solve(ua, U, conditions)
     if start:
         z = np.concatenate([z, np.zeros((1 + ops.axial_closure) * len(lines))])

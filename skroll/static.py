@@ -21,8 +21,18 @@ import time
 import numpy as np
 
 from . import material
-from .active_set import ContactNotConverged, ContactSystem, SetHistory, initial_active_set, load_row, not_converged
-from .assembly import weighted_gram
+from .active_set import (
+    ContactNotConverged,
+    ContactSystem,
+    SetHistory,
+    Start,
+    initial_active_set,
+    load_row,
+    not_converged,
+    rubber_key,
+    stiffness_and_assembly,
+    usable_start,
+)
 from .closure import bordered_solve
 from .contact import normal_pressure
 from .discretize import Discretization, for_scene
@@ -33,12 +43,20 @@ from .scope import ScopeError, check_contact, check_penalties, check_scope
 log = logging.getLogger(__name__)
 
 
-def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
-    """Static footprint of a validated scene; returns a ``Result``."""
+def solve_static(scene: dict, disc: Discretization | None = None, start: Result | Start | None = None) -> Result:
+    """Static footprint of a validated scene; returns a ``Result``.
+
+    ``start``: an earlier static result (or its ``.start``) on the same geometry: the
+    active-set iteration starts from its contact set, with its stiffness when the
+    modulus is the same and its factorization's symbolic analysis (not under "stick",
+    whose anchors depend on the load path).
+    """
     t_start = time.perf_counter()
     scene = validate(scene)  # a scene edited after load_scene is checked again
     check_penalties(scene)
-    disc = for_scene(scene, disc)
+    stick = scene["contact"]["static_tangential"] == "stick"
+    start = None if stick else usable_start(start, scene, "static")
+    disc = for_scene(scene, start.disc if start is not None and disc is None else disc)
     rubber = material.Rubber.from_scene(scene)
     instantaneous = scene["static"]["modulus"] == "instantaneous"
     G = rubber.shear_modulus + (rubber.viscous_shear_modulus if instantaneous else 0.0)
@@ -47,19 +65,20 @@ def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
             f"rubber.shear_modulus = {rubber.shear_modulus:g}: the relaxed static footprint needs G > 0 "
             '(or static.modulus = "instantaneous")'
         )
-    stick = scene["contact"]["static_tangential"] == "stick"
     steps = scene["static"]["load_steps"] if stick else 1
     target = scene["operation"]["load"]
     n = disc.surface.n_points
     anchor = np.full((2, n), np.nan)  # tangential displacement (u2, u3) at first touch
     u, approach = np.zeros(disc.n_dofs), 0.0
     tangential = [disc.tread.T2, disc.tread.T3] if stick else []
-    assemble = weighted_gram(disc.stiffness(G, rubber.bulk_modulus), [disc.normal] + tangential)
-    system, history, reason = ContactSystem(disc), [], None
+    K, assemble = stiffness_and_assembly(disc, rubber.bulk_modulus, G, tangential, start)
+    system = ContactSystem(disc, scene, None if start is None else start.system)
+    first = initial_active_set(disc) if start is None else start.active  # each load step starts here
+    history, reason = [], None
     for step in range(1, steps + 1):
         u_prev = u
         u, approach, active, reason = _active_set_loop(
-            disc, assemble, system, tangential, target * step / steps, anchor, history
+            scene, disc, assemble, system, tangential, target * step / steps, anchor, history, first
         )
         if stick:
             touched = active & np.isnan(anchor[0])
@@ -71,7 +90,6 @@ def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
                 ContactNotConverged, f"static solve failed: {reason}", history, scene["static"]["keep_unconverged"]
             )
             break
-    system.close()
     overlap = disc.tread.gap_shape + approach - disc.normal @ u
     pressure = normal_pressure(overlap, scene["contact"]["normal_penalty"])
     check_scope(scene, approach, overlap, disc)
@@ -83,7 +101,7 @@ def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
         "wall_time_s": time.perf_counter() - t_start,
         "peak_memory_mb": peak_memory_mb(),
     }
-    contact_measures, profile = contact_summary(disc, overlap, pressure)
+    contact_measures, profile = contact_summary(scene, disc, overlap, pressure)
     summary = {
         "mode": "static",
         "converged": reason is None,
@@ -96,19 +114,21 @@ def solve_static(scene: dict, disc: Discretization | None = None) -> Result:
     }
     eps = disc.strain(u)
     relaxed = material.deviator(eps) if not instantaneous else np.zeros_like(eps)  # e^v = e, or e^v = 0
-    return Result.of(scene, disc, summary, u, pressure, stress_fields(disc, material.stress(eps, relaxed, rubber)))
+    result = Result.of(scene, disc, summary, u, pressure, stress_fields(disc, material.stress(eps, relaxed, rubber)))
+    operators = (rubber_key((rubber.bulk_modulus, G)), K, assemble) if not stick else ()
+    result.start = Start("static", disc, operators, system.handover(), active, np.append(u, approach))
+    return result
 
 
-def _active_set_loop(disc, assemble, system, tangential, target, anchor, history):
+def _active_set_loop(scene, disc, assemble, system, tangential, target, anchor, history, active):
     """Active-set iteration at one load; ``tangential`` = [T2, T3] under "stick", else [].
 
     Returns (u, u0, active set, None) or, when the set does not settle, the last
     iterate and the reason.
     """
-    scene = disc.scene
     kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
     tread, C = disc.tread, disc.normal
-    active, sets = initial_active_set(disc), SetHistory()
+    sets = SetHistory()
     max_iterations = scene["solver"]["max_iterations"]
     for it in range(1, max_iterations + 1):
         check_contact(disc, active)
