@@ -5,9 +5,13 @@ A point is ``{"section.key": value}``; its scene is ``as_scene(base, point)``.
 
 import csv
 import hashlib
+import io
 import itertools
 import json
 import math
+import os
+import tempfile
+from pathlib import Path
 
 from .output import jsonable
 from .scene import SCHEMA, parse_value
@@ -29,8 +33,31 @@ CSV_COLUMNS = [
 ]
 
 
+#: default cap on the number of points of one sweep (``--max-points``)
+MAX_POINTS = 5000
+#: hex digits of the scene hash in a point directory's name
+HASH_DIGITS = 10
+
+
 class SweepError(ValueError):
-    """A malformed sweep specification (unknown field, empty list, bad range)."""
+    """A malformed sweep specification (unknown field, empty list, bad range, too many points)."""
+
+
+def write_atomic(path, text):
+    """Write text to path through a temporary file in the same directory, fsync'd, then ``os.replace``:
+    a reader (or a kill) sees the old file or the new one, never a part.  Returns the path."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as file:
+            file.write(text)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def _split_field(spec, option):
@@ -58,8 +85,10 @@ def parse_vary(spec):
     return name, out
 
 
-def parse_range(spec):
-    """``"operation.speed_kmh=30:70:5"`` -> ``("operation.speed_kmh", [30, 35, ..., 70])`` (end included)."""
+def parse_range(spec, max_points=MAX_POINTS):
+    """``"operation.speed_kmh=30:70:5"`` -> ``("operation.speed_kmh", [30, 35, ..., 70])`` (end included).
+
+    A range of more than max_points values is refused before its list is built."""
     name, values = _split_field(spec, "--range")
     parts = [parse_value(p) for p in values.split(":")]
     if len(parts) != 3 or not all(isinstance(p, (int, float)) and not isinstance(p, bool) for p in parts):
@@ -72,16 +101,27 @@ def parse_range(spec):
     ):
         raise SweepError(f"--range {spec!r}: the step must be finite, non-zero and lead from start to stop")
     count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    _check_count(count, max_points)
     if all(isinstance(p, int) for p in parts):
         return name, [start + i * step for i in range(count)]
     return name, [round(start + i * step, 12) for i in range(count)]
 
 
-def expand(variations):
+def _check_count(count, max_points):
+    if max_points is not None and count > max_points:
+        raise SweepError(
+            f"the sweep has {count} points, more than --max-points {max_points}: "
+            "vary fewer values, or raise --max-points (max_points) to run it"
+        )
+
+
+def expand(variations, max_points=MAX_POINTS):
     """Points as a list of {field: value} dicts, in order, and the list of varied field names.
 
     variations : None (one point, the base scene), ``{field: values}`` or (field, values) pairs
         (Cartesian product, first field slowest), or a list of explicit point dicts.
+    max_points : a SweepError (naming the count and ``--max-points``) for more points than this,
+        raised before the product is built; None: no cap.
     """
     if variations is None:
         return [{}], []
@@ -95,6 +135,7 @@ def expand(variations):
                 check_field(name)
                 if name not in names:
                     names.append(name)
+        _check_count(len(variations), max_points)
         return [dict(p) for p in variations], names
     names, lists = [], []
     for name, values in variations:
@@ -106,6 +147,7 @@ def expand(variations):
             raise SweepError(f"{name}: no values to vary")
         names.append(name)
         lists.append(values)
+    _check_count(math.prod(len(v) for v in lists), max_points)
     return [dict(zip(names, combo)) for combo in itertools.product(*lists)], names
 
 
@@ -128,6 +170,13 @@ def point_name(point):
     return "".join(c if c.isalnum() or c in "._=-+" else "-" for c in name)
 
 
+def point_dir_name(point, scene, mode):
+    """Directory name of a point in a sweep's output: :func:`point_name` and a short hash of the
+    point's resolved scene and mode, e.g. ``operation.load=6000__drum.radius=inf__3f2a9c01de``: two
+    sweeps of different base scenes into one directory never share (or read) a point directory."""
+    return f"{point_name(point)}__{scene_hash(scene, mode)[:HASH_DIGITS]}"
+
+
 def scene_hash(scene, mode):
     """SHA-256 of the resolved scene and the mode (also of a scene read back from results.json)."""
     text = json.dumps(jsonable({"mode": mode, "scene": scene}), sort_keys=True)
@@ -135,13 +184,17 @@ def scene_hash(scene, mode):
 
 
 def write_csv(rows, names, path):
-    """sweep.csv: the varied fields, then :data:`CSV_COLUMNS`; inf written as inf, missing as empty."""
-    with open(path, "w", newline="") as file:
-        writer = csv.writer(file)
-        writer.writerow(list(names) + CSV_COLUMNS)
-        for row in rows:
+    """sweep.csv: the varied fields, then :data:`CSV_COLUMNS`; inf written as inf, missing as empty.
+
+    Rows that are None (points not finished yet) are left out.  Written atomically
+    (:func:`write_atomic`): the file is always a whole table."""
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(list(names) + CSV_COLUMNS)
+    for row in rows:
+        if row is not None:
             writer.writerow([_csv_cell(row.get(c)) for c in list(names) + CSV_COLUMNS])
-    return path
+    return write_atomic(path, text.getvalue())
 
 
 def _csv_cell(value):

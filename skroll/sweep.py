@@ -1,21 +1,33 @@
 """Sweeps: one scene solved at every point of a Cartesian product of field values (``skroll sweep``).
 
-Every point gets its own directory ``out/<point>/`` (named by its varied values, e.g.
-``operation.load=6000__drum.radius=inf``, see :func:`skroll.points.point_name`) with ``results.json``,
-``scene.toml`` (the resolved scene: ``skroll roll out/<point>/scene.toml`` reproduces the point) and,
-with keep_fields, ``fields.vtu``.  ``out/sweep.csv`` has one row per point (see
-:data:`skroll.points.CSV_COLUMNS`).
+Every point gets its own directory ``out/<point>/`` (named by its varied values and a short hash of
+its resolved scene and mode, e.g. ``operation.load=6000__drum.radius=inf__3f2a9c01de``, see
+:func:`skroll.points.point_dir_name`: two sweeps of different base scenes into one ``out`` never
+share a point directory) with ``results.json``, ``scene.toml`` (the resolved scene:
+``skroll roll out/<point>/scene.toml`` reproduces the point) and, with keep_fields, ``fields.vtu``
+(its SHA-256 recorded in results.json under ``files``).  ``out/sweep.csv`` has one row per finished
+point (see :data:`skroll.points.CSV_COLUMNS`); it is rewritten atomically after every point, so a
+killed sweep leaves a whole table of what is done.
 
+- One sweep at a time per output directory: ``out/.skroll-sweep.lock`` (pid, host name, start
+  time; created with O_CREAT|O_EXCL) is held while the sweep runs and removed when it ends, also on
+  an exception.  A second sweep into the directory stops at once with a SweepError naming the
+  holder; the lock of a dead process on this host is taken over.
 - Parallel: points run in local processes (``concurrent.futures.ProcessPoolExecutor``, ``jobs``,
   default ``os.cpu_count()``), or on a Dask distributed cluster (``scheduler``; optional extra
-  ``skroll[dask]``).
-- Resumable: a point whose directory already holds a ``results.json`` of the identical resolved
-  scene and mode (compared through :func:`skroll.points.scene_hash`) is read back, not solved again;
-  the row's ``solved`` column is 0 for it.
+  ``skroll[dask]``).  A local worker dies with its parent (``PR_SET_PDEATHSIG`` on Linux and a
+  watchdog thread on the parent pid): a killed sweep leaves no worker behind.
+- Resumable: a point whose directory holds a whole, parseable ``results.json`` of the identical
+  resolved scene and mode (compared through :func:`skroll.points.scene_hash`), converged, and (with
+  keep_fields) a ``fields.vtu`` of the recorded checksum is read back, not solved again; the row's
+  ``solved`` column is 0 for it.  Anything else (missing, truncated or foreign files, a result kept
+  unconverged) is solved again.
 - Failure-tolerant: a point that raises (a ``ScopeError``, a rolling solve that does not
   converge, anything) is recorded with status ``failed``, its error in the CSV and in
   ``out/<point>/error.txt``; the other points go on.  A failed point is tried again by the
   next run.
+- Bounded: more than ``max_points`` points (default :data:`skroll.points.MAX_POINTS`) are refused
+  before anything runs.
 - Progress: one line per finished point on a stream (stderr by default): done, failed, remaining,
   elapsed, ETA.
 
@@ -23,29 +35,194 @@ with keep_fields, ``fields.vtu``.  ``out/sweep.csv`` has one row per point (see
 """
 
 import concurrent.futures as cf
+import contextlib
+import ctypes
+import hashlib
 import json
 import multiprocessing
 import os
+import signal
+import socket
 import sys
+import threading
 import time
 import traceback
+from datetime import UTC, datetime
 from pathlib import Path
 
-from .output import jsonable, write_json, write_results
-from .points import SweepError, expand, point_name, scene_hash, write_csv
+from .output import jsonable, write_results
+from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash, write_atomic, write_csv
 from .scene import as_scene, scene_to_toml
 
 MODES = ("roll", "static")
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+LOCK_NAME = ".skroll-sweep.lock"
+#: a lock file that cannot be read (a holder killed between creating and writing it) is stale after this, s
+LOCK_UNREADABLE_STALE_S = 30.0
+#: how often a worker's watchdog looks for its parent, s
+WATCHDOG_INTERVAL_S = 0.5
+
+
+# ----------------------------------------------------------------------------- the output lock
+
+_HELD = {}  # real path of a directory -> how many nested sweeps of this process hold its lock
+
+
+def _pid_alive(pid):
+    """Whether process pid exists on this host (a zombie counts as dead)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state != "Z"
+
+
+def _read_lock(path):
+    """(raw text, holder dict or None if unreadable); raises FileNotFoundError if there is no lock."""
+    text = Path(path).read_text()
+    try:
+        holder = json.loads(text)
+        if not isinstance(holder, dict) or not isinstance(holder.get("pid"), int):
+            holder = None
+    except ValueError:
+        holder = None
+    return text, holder
+
+
+def _stale(path, holder):
+    """A lock is stale if its process is dead on this host, or unreadable and older than LOCK_UNREADABLE_STALE_S."""
+    if holder is None:
+        try:
+            return time.time() - Path(path).stat().st_mtime > LOCK_UNREADABLE_STALE_S
+        except FileNotFoundError:
+            return True
+    return holder.get("hostname") == socket.gethostname() and not _pid_alive(holder["pid"])
+
+
+def _take_over(path, text):
+    """Remove the stale lock whose content was text, unless another process replaced it meanwhile."""
+    aside = path.with_name(f"{LOCK_NAME}.stale.{os.getpid()}")
+    try:
+        os.replace(path, aside)
+    except FileNotFoundError:
+        return
+    try:
+        if aside.read_text() != text:  # not the stale lock any more: someone took it over first, put it back
+            with contextlib.suppress(FileExistsError):
+                os.link(aside, path)
+    finally:
+        aside.unlink(missing_ok=True)
+
+
+def _busy(directory, path, holder):
+    who = (
+        f"pid {holder['pid']} on {holder.get('hostname', '?')}, started {holder.get('started', '?')}"
+        if holder
+        else "a lock being written"
+    )
+    return SweepError(
+        f"{directory} is in use by another sweep ({who}; lock file {path}): wait for it to end or "
+        "use another --out; if that sweep is gone (another host cannot be checked), delete the lock file"
+    )
+
+
+def _acquire(directory):
+    path = Path(directory) / LOCK_NAME
+    me = {
+        "pid": os.getpid(),
+        "hostname": socket.gethostname(),
+        "started": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+    for _ in range(5):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                text, holder = _read_lock(path)
+            except FileNotFoundError:
+                continue  # released meanwhile
+            if not _stale(path, holder):
+                raise _busy(directory, path, holder) from None
+            _take_over(path, text)
+            continue
+        with os.fdopen(fd, "w") as file:
+            file.write(json.dumps(me) + "\n")
+            file.flush()
+            os.fsync(file.fileno())
+        return path, me
+    raise SweepError(f"{directory}: could not take the sweep lock {path} (other sweeps keep taking it)")
+
+
+def _release(path, me):
+    with contextlib.suppress(OSError):
+        if _read_lock(path)[1] == me:
+            path.unlink()
+
+
+@contextlib.contextmanager
+def output_lock(directory):
+    """Hold the sweep lock of directory (see the module docstring) for the ``with`` block.
+
+    Nested use by one process (a calibration holding its cache while its sweeps run) is allowed.
+    Raises SweepError if another live process holds it.
+    """
+    key = os.path.realpath(directory)
+    if key in _HELD:
+        _HELD[key] += 1
+        try:
+            yield Path(directory) / LOCK_NAME
+        finally:
+            _HELD[key] -= 1
+        return
+    path, me = _acquire(directory)
+    _HELD[key] = 1
+    try:
+        yield path
+    finally:
+        del _HELD[key]
+        _release(path, me)
 
 
 # ----------------------------------------------------------------------------- one point
 
 
 def _limit_threads(threads):
-    """Worker initializer: one point per process, so cap each process's BLAS/OpenMP threads."""
+    """One point per process, so cap each process's BLAS/OpenMP threads."""
     for var in _THREAD_VARIABLES:
         os.environ.setdefault(var, str(threads))
+
+
+def _set_parent_death_signal():
+    """Linux: have the kernel SIGKILL this process when its parent thread ends; False if unavailable."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent):
+    """Exit this process as soon as its parent is gone (it is re-parented: the parent pid changes)."""
+    while True:
+        if os.getppid() != parent:
+            os._exit(70)
+        time.sleep(WATCHDOG_INTERVAL_S)
+
+
+def _init_worker(threads, parent, death_signal):
+    """Worker initializer: cap the threads, and die with the parent (see the module docstring)."""
+    _limit_threads(threads)
+    if death_signal:
+        _set_parent_death_signal()
+    threading.Thread(target=_watch_parent, args=(parent,), name="skroll-watchdog", daemon=True).start()
 
 
 def _row_values(summary, mode):
@@ -97,8 +274,12 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
         summary = jsonable(result.summary)
         if out is not None:
             write_results(result, out)
-            if not keep_fields:
+            if keep_fields:
+                summary["files"] = {"fields.vtu": _file_record(out / "fields.vtu")}
+            else:
                 (out / "fields.vtu").unlink(missing_ok=True)
+            # written last and atomically: a results.json that parses marks a whole point
+            write_atomic(out / "results.json", json.dumps(summary, indent=2) + "\n")
         row["summary"] = summary
         row.update(_row_values(summary, mode))
         row["status"], row["error"] = _status(summary)
@@ -112,6 +293,18 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
             except OSError:
                 pass
     return row
+
+
+def _sha256(path):
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _file_record(path):
+    return {"sha256": _sha256(path), "bytes": Path(path).stat().st_size}
 
 
 def _lost(exc):
@@ -128,14 +321,20 @@ def _ensure_local_files(point_dir, row, scene):
     if not (point_dir / "scene.toml").exists():
         (point_dir / "scene.toml").write_text(scene_to_toml(scene))
     if row.get("summary") is not None and not (point_dir / "results.json").exists():
-        write_json(point_dir / "results.json", row["summary"])
+        write_atomic(point_dir / "results.json", json.dumps(jsonable(row["summary"]), indent=2) + "\n")
     if row.get("summary") is None and not (point_dir / "error.txt").exists():
         (point_dir / "error.txt").write_text(row.get("error", "") + "\n")
 
 
-def _reuse(point_dir, digest, mode):
-    """The row of a point already solved for the identical scene, or None."""
-    path = Path(point_dir) / "results.json"
+def _reuse(point_dir, digest, mode, keep_fields=False):
+    """The row of a point already solved, whole and converged, for the identical scene, or None.
+
+    None (solve it again) if results.json is missing, unparsable or truncated, of another scene or
+    mode, marked ``"converged": false``, or, with keep_fields, if fields.vtu is missing or its
+    SHA-256 is not the one results.json records.
+    """
+    point_dir = Path(point_dir)
+    path = point_dir / "results.json"
     if not path.is_file():
         return None
     try:
@@ -143,8 +342,12 @@ def _reuse(point_dir, digest, mode):
         if scene_hash(summary["scene"], mode) != digest:
             return None
         expected = "rolling" if mode == "roll" else "static"
-        if summary.get("mode") != expected:
+        if summary.get("mode") != expected or summary.get("converged") is not True:
             return None
+        if keep_fields:
+            record = summary["files"]["fields.vtu"]
+            if _sha256(point_dir / "fields.vtu") != record["sha256"]:
+                return None
     except (OSError, ValueError, KeyError, TypeError):
         return None
     row = {"solved": 0, "summary": summary}
@@ -198,10 +401,17 @@ def _dask_client(scheduler):
 class _Rows:
     """The rows of the sweep's points, in point order, filled in as the points finish (with a progress line)."""
 
-    def __init__(self, points, names, scenes, labels, tracker):
+    def __init__(self, points, names, scenes, labels, tracker, csv_path=None):
         self.points, self.names, self.scenes, self.labels = points, names, scenes, labels
         self.tracker = tracker
         self.rows = [None] * len(points)
+        self.csv_path = csv_path
+        self.live = False  # rewrite sweep.csv after every finished point (after the reused ones)
+
+    def write_csv(self):
+        """sweep.csv of the points finished so far (atomically: always a whole table)."""
+        if self.csv_path is not None:
+            write_csv(self.rows, self.names, self.csv_path)
 
     def finish(self, i, row):
         """Record point i's row (reused, solved or lost): its varied values, name and resolved scene around it."""
@@ -212,6 +422,8 @@ class _Rows:
             "scene": self.scenes[i],
         }
         self.rows[i] = row
+        if self.live:
+            self.write_csv()
         self.tracker.update(row, self.labels[i])
 
 
@@ -225,6 +437,7 @@ def run_sweep(
     keep_fields=False,
     progress=True,
     executor=None,
+    max_points=MAX_POINTS,
 ):
     """Solve base_scene at every point of the Cartesian product of variations.
 
@@ -242,48 +455,54 @@ def run_sweep(
     progress : print a progress line per finished point to stderr (False: silent; or a stream).
     executor : an open ``concurrent.futures.Executor`` to run the points on (reused across
         sweeps, e.g. by the calibration; see :func:`process_pool`) instead of a new pool.
+    max_points : refuse (SweepError, before anything runs) a sweep of more points; None: no cap.
+
+    Raises SweepError if another sweep holds out's lock (see the module docstring).
 
     Returns one row dict per point, in point order: the varied values (keys = field names),
-    ``point`` (directory name), ``status`` ("ok"/"failed"), ``error``, ``solved`` (1 if solved
+    ``point`` (directory name, with the scene hash), ``status`` ("ok"/"failed"), ``error``, ``solved`` (1 if solved
     in this call, 0 if read back from a previous run), the numbers of :data:`skroll.points.CSV_COLUMNS`,
     ``scene`` (resolved) and ``summary`` (the results.json content, None for a failed point).
     """
     if mode not in MODES:
         raise SweepError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
-    points, names, scenes, labels = _plan(as_scene(base_scene), variations)
+    points, names, scenes, labels = _plan(as_scene(base_scene), variations, mode, max_points)
     out = Path(out) if out is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     stream = sys.stderr if progress is True else (progress or None)
-    collected = _Rows(points, names, scenes, labels, _Progress(len(points), stream))
-    todo = _reuse_solved(collected, mode, out)
-    args = [(scenes[i], mode, str(out / labels[i]) if out is not None else None, keep_fields) for i in todo]
-    if not todo:
-        pass
-    elif scheduler is not None:
-        _run_on_dask(scheduler, todo, args, collected, out)
-    else:
-        _run_locally(todo, args, collected.finish, jobs, executor)
-    if out is not None:
-        write_csv(collected.rows, names, out / "sweep.csv")
+    csv_path = out / "sweep.csv" if out is not None else None
+    collected = _Rows(points, names, scenes, labels, _Progress(len(points), stream), csv_path)
+    with output_lock(out) if out is not None else contextlib.nullcontext():
+        todo = _reuse_solved(collected, mode, out, keep_fields)
+        collected.write_csv()
+        collected.live = True
+        args = [(scenes[i], mode, str(out / labels[i]) if out is not None else None, keep_fields) for i in todo]
+        if not todo:
+            pass
+        elif scheduler is not None:
+            _run_on_dask(scheduler, todo, args, collected, out)
+        else:
+            _run_locally(todo, args, collected.finish, jobs, executor)
     return collected.rows
 
 
-def _plan(base_scene, variations):
-    """(points, varied field names, resolved scenes, point names); a SceneError or SweepError before anything runs."""
-    points, names = expand(variations)
+def _plan(base_scene, variations, mode, max_points=MAX_POINTS):
+    """(points, varied field names, resolved scenes, point directory names); a SceneError or
+    SweepError before anything runs."""
+    points, names = expand(variations, max_points)
     scenes = [as_scene(base_scene, p) for p in points]  # SceneError before anything runs
-    labels = [point_name(p) for p in points]
-    if len(set(labels)) != len(labels):
+    if len({point_name(p) for p in points}) != len(points):
         raise SweepError("two points of the sweep have the same values")
+    labels = [point_dir_name(p, s, mode) for p, s in zip(points, scenes)]
     return points, names, scenes, labels
 
 
-def _reuse_solved(rows, mode, out):
-    """Finish every point already solved in out for its identical scene; returns the indices of the others."""
+def _reuse_solved(rows, mode, out, keep_fields=False):
+    """Finish every point already solved (whole) in out for its identical scene; returns the indices of the others."""
     todo = []
     for i, scene in enumerate(rows.scenes):
-        reused = _reuse(out / rows.labels[i], scene_hash(scene, mode), mode) if out is not None else None
+        reused = _reuse(out / rows.labels[i], scene_hash(scene, mode), mode, keep_fields) if out is not None else None
         if reused is not None:
             rows.finish(i, reused)
         else:
@@ -330,14 +549,20 @@ def _run_locally(todo, args, finish, jobs, executor):
 
 
 def process_pool(jobs=None):
-    """A pool of ``jobs`` local worker processes (spawned; BLAS threads capped at cores / jobs)."""
+    """A pool of ``jobs`` local worker processes (spawned; BLAS threads capped at cores / jobs) that
+    die with this process.
+
+    The kernel's parent-death signal is tied to the thread that starts a worker, so it is set only
+    for a pool made in the main thread (whose workers it starts, on submit); every worker also has
+    a watchdog thread that exits it within WATCHDOG_INTERVAL_S of the parent's end.
+    """
     jobs = jobs or os.cpu_count() or 1
     threads = max(1, (os.cpu_count() or 1) // jobs)
     return cf.ProcessPoolExecutor(
         max_workers=jobs,
         mp_context=multiprocessing.get_context("spawn"),
-        initializer=_limit_threads,
-        initargs=(threads,),
+        initializer=_init_worker,
+        initargs=(threads, os.getpid(), threading.current_thread() is threading.main_thread()),
     )
 
 

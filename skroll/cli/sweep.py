@@ -5,16 +5,18 @@ Command line::
     skroll sweep [SCENE.toml] --vary operation.load=6000,8000,11500 --vary drum.radius=1000,inf
                  [--range operation.speed_kmh=30:70:5] [--set section.key=value ...]
                  [--mode roll|static] [--jobs N] [--out DIR] [--scheduler ADDRESS] [--no-fields]
+                 [--max-points N]
 
 Writes what :func:`skroll.sweep.run_sweep` writes into DIR (default ``sweep``) and prints a
 one-line account and the failed points.  Exit codes: 0 every point ok, 1 a point failed or a file
-error, 2 a bad specification or scene.
+error, 2 a bad specification or scene, more points than --max-points, or DIR in use by another
+sweep.
 """
 
 import time
 from pathlib import Path
 
-from ..points import SweepError, parse_range, parse_vary
+from ..points import MAX_POINTS, SweepError, parse_range, parse_vary
 from ..scene import SceneError, load_scene
 from ..sweep import MODES, run_sweep
 from .common import add_scene_arguments, guarded
@@ -56,6 +58,13 @@ def add_arguments(parser):
         help="run on this Dask distributed scheduler (needs skroll[dask])",
     )
     parser.add_argument("--no-fields", action="store_true", help="do not write fields.vtu per point")
+    parser.add_argument(
+        "--max-points",
+        type=int,
+        default=MAX_POINTS,
+        metavar="N",
+        help=f"refuse a sweep of more points than N before solving anything (default {MAX_POINTS})",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -63,11 +72,15 @@ def run(args, parser):
     """Run the sweep of the parsed arguments; print its account; return the exit code."""
     if args.jobs is not None and args.jobs < 1:
         parser.error("--jobs must be >= 1")
+    if args.max_points < 1:
+        parser.error("--max-points must be >= 1")
     return guarded(PROG, lambda: _sweep(args), (SceneError, SweepError))
 
 
 def _sweep(args):
-    variations = [parse_vary(text) if kind == "vary" else parse_range(text) for kind, text in args.variations]
+    variations = [
+        parse_vary(text) if kind == "vary" else parse_range(text, args.max_points) for kind, text in args.variations
+    ]
     base = load_scene(args.scene, args.overrides)
     t0 = time.perf_counter()
     rows = run_sweep(
@@ -79,6 +92,7 @@ def _sweep(args):
         scheduler=args.scheduler,
         keep_fields=not args.no_fields,
         progress=not args.quiet,
+        max_points=args.max_points,
     )
     failed = [r for r in rows if r["status"] != "ok"]
     solved = sum(r["solved"] for r in rows)
