@@ -14,6 +14,13 @@ Jacobian of the fitted columns.
 
 Why the band is the default and how F_R depends on ε0 and G*: see docs/numerics.md#calibration.
 
+Success: the fit succeeds (``report["success"]``) when it meets its target to a tolerance on the
+largest ln residual, max_i |r_i| ≤ ``tolerance`` (default :data:`TOLERANCE`: 0.05 for a
+coefficient or measured F_R, i.e. within about 5 % at every load; ln 1.01 for a band, i.e. inside
+it to 1 %).  Otherwise ``report["failure"]`` says by how much it missed and why the optimiser
+stopped (its reason explained, see :data:`STOP_REASONS`; scipy's own message is kept as
+``report["optimizer"]["scipy_message"]``).
+
 :func:`write_outputs` writes the fitted scene as TOML (``skroll roll FILE`` accepts it), the report
 as ``calibration.json`` and every evaluation as ``calibration.csv``.
 """
@@ -29,7 +36,7 @@ import numpy as np
 
 from .output import write_json
 from .scene import as_scene, scene_to_toml
-from .sweep import process_pool, run_sweep
+from .sweep import output_lock, process_pool, run_sweep
 from .targets import COMPUTED_BAND, MEASURED_BAND, CalibrationError, make_target, residuals, target_F_R
 
 DEFAULT_LOADS = (6000.0, 8500.0, 11500.0)  # N
@@ -44,6 +51,19 @@ DEFAULT_BOUNDS = {
     "rubber.shear_modulus": (0.5, 20.0),  # G, MPa
     "rubber.flow_exponent_m": (0.25, 4.0),
     "rubber.flow_exponent_n": (0.25, 4.0),
+}
+#: default tolerance on max_i |ln residual| for success, per target kind (band: inside it to 1 %)
+TOLERANCE = {"coefficient": 0.05, "measured": 0.05, "band": math.log(1.01)}
+#: why scipy.optimize.least_squares stopped, by its status, in the report's words
+STOP_REASONS = {
+    -1: "the optimiser refused its input (improper bounds or start)",
+    0: "the evaluation budget ran out (max_evaluations = {max_evaluations}, --max-evaluations) "
+    "before the fit converged",
+    1: "the gradient of the squared residual vanished: no small change of the fitted parameters reduces the miss "
+    "(a minimum of the residual, or a flat region)",
+    2: "the squared residual stopped decreasing (relative change below 1e-10)",
+    3: "the fitted parameters stopped moving (step below xtol = {xtol} in ln p)",
+    4: "the squared residual stopped decreasing and the fitted parameters stopped moving",
 }
 
 
@@ -142,6 +162,7 @@ def calibrate(
     max_evaluations=20,
     xtol=1e-3,
     progress=True,
+    tolerance=None,
 ):
     """Fit the flow-law parameters (default ε0) so that F_R/F1 at the loads matches the target.
 
@@ -161,23 +182,42 @@ def calibrate(
     jobs, scheduler : as for :func:`skroll.sweep.run_sweep` (one local pool is kept for the fit).
     work_dir : cache of the evaluations (work_dir/evaluations); None keeps them in memory.
     max_evaluations : cap on the optimiser's function evaluations (Jacobian columns not counted).
+    tolerance : the largest |ln residual| at which the fit counts as a success (default
+        :data:`TOLERANCE` of the target's kind).
 
-    Returns the report dict (see the module docstring); ``report["scene"]`` is the fitted scene.
+    Returns the report dict (see the module docstring); ``report["scene"]`` is the fitted scene,
+    ``report["success"]`` whether it met the target, ``report["failure"]`` why not (None on success).
+    A missed target is reported, not raised.  Raises CalibrationError for unusable input or a
+    failed evaluation, SweepError if another process uses work_dir.
     """
     t0 = time.perf_counter()
     base_scene = as_scene(base_scene)
     names = fit_names(fit, fit_b_over_omega)
     loads, goal, target_info = make_target(loads, target, band, measured)
     bounds, probed, start, ln_bounds = _start_and_bounds(base_scene, names, bounds)
+    tolerance = TOLERANCE[goal[0]] if tolerance is None else float(tolerance)
+    if not tolerance > 0:
+        raise CalibrationError(f"tolerance {tolerance}: must be > 0 (the largest ln residual counted as met)")
+    if not (isinstance(max_evaluations, int) and max_evaluations >= 1):
+        raise CalibrationError(f"max_evaluations {max_evaluations}: must be an integer >= 1")
+    settings = {"tolerance": tolerance, "xtol": xtol, "max_evaluations": max_evaluations}
 
+    cache = Path(work_dir) / "evaluations" if work_dir is not None else None
+    if cache is not None:
+        cache.mkdir(parents=True, exist_ok=True)
     pool = process_pool(jobs) if scheduler is None and (jobs or 2) > 1 and len(loads) > 1 else None
-    with pool if pool is not None else contextlib.nullcontext():
+    with (
+        output_lock(cache) if cache is not None else contextlib.nullcontext(),
+        pool if pool is not None else contextlib.nullcontext(),
+    ):
         model = _Model(base_scene, loads, goal, jobs, work_dir, scheduler, pool, progress)
         sol, scanned = _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations)
         fitted = _values(start, names, sol.x)
         F = model.F_R(fitted)
         sens = _sensitivities(model, fitted, probed)  # fitted ones first, then ε0 and B/ω if not fitted
-    return _report(model, sol, scanned, fitted, F, sens, names, probed, start, bounds, ln_bounds, target_info, t0)
+    return _report(
+        model, sol, scanned, fitted, F, sens, names, probed, start, bounds, ln_bounds, target_info, t0, settings
+    )
 
 
 def _start_and_bounds(base_scene, names, bounds):
@@ -294,11 +334,38 @@ def _load_rows(loads, F, residual, goal, sens, probed):
     return rows
 
 
-def _report(model, sol, scanned, fitted, F, sens, names, probed, start, bounds, ln_bounds, target_info, t0):
+def stop_reason(status, xtol, max_evaluations):
+    """The optimiser's stop (least_squares' status) in the report's words."""
+    text = STOP_REASONS.get(int(status), f"the optimiser stopped with status {int(status)}")
+    return text.format(xtol=xtol, max_evaluations=max_evaluations)
+
+
+def _failure(report, settings):
+    """Why the fit missed its target (None if it met it)."""
+    if report["success"]:
+        return None
+    worst = max(report["rows"], key=lambda r: abs(r["log_residual"]))
+    t = report["target"]
+    if t["kind"] == "band":
+        aim = f"the band {t['band'][0]:g}-{t['band'][1]:g}"
+    elif t["kind"] == "coefficient":
+        aim = f"F_R/F1 = {t['coefficient']:g}"
+    else:
+        aim = "the measured F_R"
+    return (
+        f"the fit missed {aim}: the largest ln residual is {report['residual_max']:.4f} "
+        f"(x{math.exp(abs(worst['log_residual'])):.3g} off at F1 = {worst['load_N']:g} N, "
+        f"F_R/F1 = {worst['coefficient']:.5f}), above the tolerance {settings['tolerance']:.4g}; "
+        f"the fit stopped: {report['optimizer']['reason']}"
+    )
+
+
+def _report(model, sol, scanned, fitted, F, sens, names, probed, start, bounds, ln_bounds, target_info, t0, settings):
     """The report dict of :func:`calibrate` (see the module docstring).
 
     sol, scanned : from :func:`_least_squares`; fitted, F, sens : the fitted values, F_R at the loads
-    and the sensitivity columns of the probed fields there; the rest as in :func:`calibrate`.
+    and the sensitivity columns of the probed fields there; settings : tolerance, xtol,
+    max_evaluations; the rest as in :func:`calibrate`.
     """
     loads, goal = model.loads, model.target
     residual = residuals(F, loads, goal)
@@ -318,9 +385,11 @@ def _report(model, sol, scanned, fitted, F, sens, names, probed, start, bounds, 
         "sensitivity": {n: float(np.mean(sens[:, j])) for j, n in enumerate(probed)},
         "jacobian_condition": cond,
         "at_bound": at_bound,
+        "tolerance": settings["tolerance"],
         "optimizer": {
             "status": int(sol.status),
-            "message": sol.message,
+            "reason": stop_reason(sol.status, settings["xtol"], settings["max_evaluations"]),
+            "scipy_message": sol.message,
             "nfev": int(sol.nfev),
             "njev": int(sol.njev or 0),
         },
@@ -332,6 +401,8 @@ def _report(model, sol, scanned, fitted, F, sens, names, probed, start, bounds, 
         "wall_time_s": time.perf_counter() - t0,
         "scene": scene,
     }
+    report["success"] = bool(report["residual_max"] <= settings["tolerance"])
+    report["failure"] = _failure(report, settings)
     report["notes"] = _notes(report)
     return report
 
@@ -356,19 +427,33 @@ def _notes(report):
     return notes
 
 
-def write_outputs(report, out_dir, scene_path=None):
-    """DIR/calibrated.toml (or scene_path), DIR/calibration.json, DIR/calibration.csv; returns the scene path."""
+def write_outputs(report, out_dir, scene_path=None, write_scene=True):
+    """DIR/calibrated.toml (or scene_path), DIR/calibration.json, DIR/calibration.csv; returns the scene
+    path, or None if the scene was not written.
+
+    write_scene : False skips the fitted scene (``skroll calibrate`` passes False for a fit that
+        missed its target, unless --write-anyway) and removes a DIR/calibrated.toml left by an
+        earlier run, so that it cannot pass for this fit's.  A scene written for a missed target
+        says so in its first line.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    default = scene_path is None
     scene_path = Path(scene_path) if scene_path is not None else out / "calibrated.toml"
-    scene_path.parent.mkdir(parents=True, exist_ok=True)
-    fitted = ", ".join(f"{k} = {v:.6g}" for k, v in report["fitted"].items())
-    scene_path.write_text(
-        f"# skroll calibrate: {fitted}; rms log residual {report['residual_rms']:.3g}\n"
-        + scene_to_toml(report["scene"])
-    )
+    if write_scene:
+        scene_path.parent.mkdir(parents=True, exist_ok=True)
+        fitted = ", ".join(f"{k} = {v:.6g}" for k, v in report["fitted"].items())
+        missed = "" if report.get("success", True) else "; DID NOT MEET ITS TARGET (see calibration.json)"
+        scene_path.write_text(
+            f"# skroll calibrate: {fitted}; rms log residual {report['residual_rms']:.3g}{missed}\n"
+            + scene_to_toml(report["scene"])
+        )
+    else:
+        if default:
+            scene_path.unlink(missing_ok=True)
+        scene_path = None
     body = {k: v for k, v in report.items() if k != "scene"}
-    body["scene_file"] = str(scene_path)
+    body["scene_file"] = str(scene_path) if scene_path is not None else None
     write_json(out / "calibration.json", body)
     names = sorted({k for h in report["history"] for k in h if k.startswith("rubber.")})
     with open(out / "calibration.csv", "w", newline="") as file:
