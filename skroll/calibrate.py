@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .output import write_json
+from .output import open_atomic, write_json, write_text_atomic
 from .scene import as_scene, scene_to_toml
 from .sweep import output_lock, process_pool, run_sweep
 from .targets import COMPUTED_BAND, MEASURED_BAND, CalibrationError, make_target, residuals, target_F_R
@@ -444,9 +444,10 @@ def write_outputs(report, out_dir, scene_path=None, write_scene=True):
         scene_path.parent.mkdir(parents=True, exist_ok=True)
         fitted = ", ".join(f"{k} = {v:.6g}" for k, v in report["fitted"].items())
         missed = "" if report.get("success", True) else "; DID NOT MEET ITS TARGET (see calibration.json)"
-        scene_path.write_text(
+        write_text_atomic(
+            scene_path,
             f"# skroll calibrate: {fitted}; rms log residual {report['residual_rms']:.3g}{missed}\n"
-            + scene_to_toml(report["scene"])
+            + scene_to_toml(report["scene"]),
         )
     else:
         if default:
@@ -456,7 +457,7 @@ def write_outputs(report, out_dir, scene_path=None, write_scene=True):
     body["scene_file"] = str(scene_path) if scene_path is not None else None
     write_json(out / "calibration.json", body)
     names = sorted({k for h in report["history"] for k in h if k.startswith("rubber.")})
-    with open(out / "calibration.csv", "w", newline="") as file:
+    with open_atomic(out / "calibration.csv", newline="") as file:
         writer = csv.writer(file)
         writer.writerow(names + [f"F_R_N@{load:g}" for load in report["loads_N"]] + ["rms_log_residual"])
         for h in report["history"]:

@@ -9,11 +9,8 @@ import io
 import itertools
 import json
 import math
-import os
-import tempfile
-from pathlib import Path
 
-from .output import jsonable
+from .output import jsonable, write_text_atomic
 from .scene import SCHEMA, parse_value
 
 #: columns of sweep.csv after the varied fields
@@ -41,23 +38,6 @@ HASH_DIGITS = 10
 
 class SweepError(ValueError):
     """A malformed sweep specification (unknown field, empty list, bad range, too many points)."""
-
-
-def write_atomic(path, text):
-    """Write text to path through a temporary file in the same directory, fsync'd, then ``os.replace``:
-    a reader (or a kill) sees the old file or the new one, never a part.  Returns the path."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as file:
-            file.write(text)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _split_field(spec, option):
@@ -187,14 +167,14 @@ def write_csv(rows, names, path):
     """sweep.csv: the varied fields, then :data:`CSV_COLUMNS`; inf written as inf, missing as empty.
 
     Rows that are None (points not finished yet) are left out.  Written atomically
-    (:func:`write_atomic`): the file is always a whole table."""
+    (``output.write_text_atomic``): the file is always a whole table."""
     text = io.StringIO()
     writer = csv.writer(text)
     writer.writerow(list(names) + CSV_COLUMNS)
     for row in rows:
         if row is not None:
             writer.writerow([_csv_cell(row.get(c)) for c in list(names) + CSV_COLUMNS])
-    return write_atomic(path, text.getvalue())
+    return write_text_atomic(path, text.getvalue(), newline="")
 
 
 def _csv_cell(value):

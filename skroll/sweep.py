@@ -50,8 +50,8 @@ import traceback
 from datetime import UTC, datetime
 from pathlib import Path
 
-from .output import jsonable, write_results
-from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash, write_atomic, write_csv
+from .output import jsonable, write_results, write_text_atomic
+from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash, write_csv
 from .scene import as_scene, scene_to_toml
 
 MODES = ("roll", "static")
@@ -258,7 +258,7 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
     try:
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
-            (out / "scene.toml").write_text(scene_to_toml(scene))
+            write_text_atomic(out / "scene.toml", scene_to_toml(scene))
             for stale in ("error.txt", "results.json"):
                 (out / stale).unlink(missing_ok=True)
         if mode == "roll":
@@ -279,7 +279,7 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
             else:
                 (out / "fields.vtu").unlink(missing_ok=True)
             # written last and atomically: a results.json that parses marks a whole point
-            write_atomic(out / "results.json", json.dumps(summary, indent=2) + "\n")
+            write_text_atomic(out / "results.json", json.dumps(summary, indent=2) + "\n")
         row["summary"] = summary
         row.update(_row_values(summary, mode))
         row["status"], row["error"] = _status(summary)
@@ -289,7 +289,7 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
         row["wall_time_s"] = time.perf_counter() - t0
         if out is not None:
             try:
-                (out / "error.txt").write_text(row["error"] + "\n\n" + traceback.format_exc())
+                write_text_atomic(out / "error.txt", row["error"] + "\n\n" + traceback.format_exc())
             except OSError:
                 pass
     return row
@@ -319,11 +319,11 @@ def _ensure_local_files(point_dir, row, scene):
     point_dir = Path(point_dir)
     point_dir.mkdir(parents=True, exist_ok=True)
     if not (point_dir / "scene.toml").exists():
-        (point_dir / "scene.toml").write_text(scene_to_toml(scene))
+        write_text_atomic(point_dir / "scene.toml", scene_to_toml(scene))
     if row.get("summary") is not None and not (point_dir / "results.json").exists():
-        write_atomic(point_dir / "results.json", json.dumps(jsonable(row["summary"]), indent=2) + "\n")
+        write_text_atomic(point_dir / "results.json", json.dumps(jsonable(row["summary"]), indent=2) + "\n")
     if row.get("summary") is None and not (point_dir / "error.txt").exists():
-        (point_dir / "error.txt").write_text(row.get("error", "") + "\n")
+        write_text_atomic(point_dir / "error.txt", row.get("error", "") + "\n")
 
 
 def _reuse(point_dir, digest, mode, keep_fields=False):

@@ -13,8 +13,8 @@ Command line::
 ``--write``, ``DIR/calibration.json``, ``DIR/calibration.csv``; DIR, default ``calibrate``, also
 caches the evaluations) and prints the report.  A fit that misses its target by more than the
 tolerance writes ``"success": false`` and the reason in calibration.json and no fitted scene
-(unless ``--write-anyway``).  Exit codes: 0 the target met, 1 a file error, 2 bad input or a
-failed evaluation, 3 the fit ran but did not meet its target.
+(unless ``--write-anyway``).  Exit codes: 0 the target met, 1 an input file is missing, 2 bad input
+or a failed evaluation, 3 the fit ran but did not meet its target, 4 an output cannot be written.
 """
 
 import math
@@ -42,7 +42,8 @@ DESCRIPTION = (
     "load range matches a target coefficient, a target band or measured data."
 )
 EPILOG = (
-    "Exit codes: 0 the target met; 1 a file error; 2 bad input or a failed evaluation; "
+    "Exit codes: 0 the target met; 1 an input file is missing; 2 bad input or a failed evaluation; "
+    "4 an output cannot be written; "
     f"3 the fit ran but did not meet its target (largest ln residual above --tolerance, default "
     f"{TOLERANCE['coefficient']:g} for --target and --measured, ln 1.01 = {TOLERANCE['band']:.4f} for a band): "
     'calibration.json then says "success": false and why, and no calibrated.toml is written unless --write-anyway.'

@@ -8,9 +8,9 @@ Command line::
                  [--max-points N]
 
 Writes what :func:`skroll.sweep.run_sweep` writes into DIR (default ``sweep``) and prints a
-one-line account and the failed points.  Exit codes: 0 every point ok, 1 a point failed or a file
-error, 2 a bad specification or scene, more points than --max-points, or DIR in use by another
-sweep.
+one-line account and the failed points.  Exit codes: 0 every point ok, 1 a point failed or an input
+file is missing, 2 a bad specification or scene, more points than --max-points, or DIR in use by
+another sweep, 4 an output cannot be written.
 """
 
 import time
