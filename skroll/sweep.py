@@ -50,11 +50,17 @@ import traceback
 from datetime import UTC, datetime
 from pathlib import Path
 
+import numpy as np
+
+from .discretize import GEOMETRY
 from .output import jsonable, write_results, write_text_atomic
 from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash, write_csv
 from .scene import as_scene, scene_to_toml
 
 MODES = ("roll", "static")
+#: points per warm-started chain: a sweep's chains run in parallel, each point of a chain starts from
+#: the one before (docs/numerics.md#warm-starts)
+CHAIN_LENGTH = 4
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 LOCK_NAME = ".skroll-sweep.lock"
 #: a lock file that cannot be read (a holder killed between creating and writing it) is stale after this, s
@@ -252,6 +258,67 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
     Never raises for a failing solve: the exception is caught and reported in the row
     (``status = "failed"``, ``error``) and in ``point_dir/error.txt``.
     """
+    return _solve_point(scene, mode, point_dir, keep_fields)[0]
+
+
+def solve_chain(args):
+    """Solve a chain of neighbouring points in order, each started from the one before (its rows).
+
+    args: a list of :func:`solve_point` argument tuples.  A point whose predecessor failed, or of
+    another geometry, starts from rest; every warm solve converges to the cold answer (to the
+    rolling tolerance) or is redone cold by the solver itself.
+    """
+    rows, start = [], None
+    for a in args:
+        row, start = _solve_point(*a, start=start)
+        rows.append(row)
+    return rows
+
+
+def chains(points, scenes, todo, mode, length=None):
+    """The indices todo ordered into chains of nearest neighbours, each at most ``length`` long.
+
+    Points are grouped by geometry (a warm start needs the same mesh); inside a group a greedy
+    nearest-neighbour path through the varied values (each scaled by its range) starting from the
+    first point in point order, cut into pieces of ``length`` (default :data:`CHAIN_LENGTH`).  The
+    chains depend on the points only, never on the number of jobs, so a sweep's results are the
+    same whatever ``jobs``.
+    """
+    length = length or CHAIN_LENGTH
+    groups = {}
+    for i in todo:
+        key = json.dumps([scenes[i][s] for s in GEOMETRY] + [scenes[i]["contact"]["quadrature"], mode], default=str)
+        groups.setdefault(key, []).append(i)
+    out = []
+    for members in groups.values():
+        path = _nearest_neighbour_path([_coordinates(points[i]) for i in members])
+        ordered = [members[k] for k in path]
+        out += [ordered[k : k + length] for k in range(0, len(ordered), length)]
+    return out
+
+
+def _coordinates(point):
+    return [v if isinstance(v, (int, float)) and not isinstance(v, bool) else hash(str(v)) for v in point.values()]
+
+
+def _nearest_neighbour_path(coords):
+    """Order of a greedy nearest-neighbour path through coords (rows), from the first; values scaled by range."""
+    x = np.array(coords, dtype=float).reshape(len(coords), -1)
+    for j in range(x.shape[1]):
+        col, finite = x[:, j], np.isfinite(x[:, j])
+        lo, hi = (col[finite].min(), col[finite].max()) if finite.any() else (0.0, 0.0)
+        col[~finite] = 2 * hi - lo + 1.0  # inf (a flat road, say) after the largest finite value
+        span = col.max() - col.min()
+        x[:, j] = (col - col.min()) / span if span > 0 else 0.0
+    order, left = [0], list(range(1, len(x)))
+    while left:
+        d = np.abs(x[left] - x[order[-1]]).sum(axis=1)
+        order.append(left.pop(int(np.argmin(d))))
+    return order
+
+
+def _solve_point(scene, mode, point_dir=None, keep_fields=False, start=None):
+    """(row, the result's warm start or None) of :func:`solve_point`, the solve started from ``start``."""
     t0 = time.perf_counter()
     row = {"status": "ok", "error": "", "solved": 1, "summary": None}
     out = Path(point_dir) if point_dir is not None else None
@@ -264,11 +331,11 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
         if mode == "roll":
             from .rolling import solve_rolling
 
-            result = solve_rolling(scene)
+            result = solve_rolling(scene, start=start)
         elif mode == "static":
             from .static import solve_static
 
-            result = solve_static(scene)
+            result = solve_static(scene, start=start)
         else:
             raise SweepError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
         summary = jsonable(result.summary)
@@ -292,7 +359,8 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
                 write_text_atomic(out / "error.txt", row["error"] + "\n\n" + traceback.format_exc())
             except OSError:
                 pass
-    return row
+        return row, None
+    return row, result.start
 
 
 def _sha256(path):
@@ -477,7 +545,8 @@ def run_sweep(
         todo = _reuse_solved(collected, mode, out, keep_fields)
         collected.write_csv()
         collected.live = True
-        args = [(scenes[i], mode, str(out / labels[i]) if out is not None else None, keep_fields) for i in todo]
+        todo = chains(points, scenes, todo, mode)
+        args = [[(scenes[i], mode, str(out / labels[i]) if out else None, keep_fields) for i in c] for c in todo]
         if not todo:
             pass
         elif scheduler is not None:
@@ -511,38 +580,43 @@ def _reuse_solved(rows, mode, out, keep_fields=False):
 
 
 def _run_on_dask(scheduler, todo, args, rows, out):
-    """Solve the points todo on a Dask cluster; write their files here too if the workers are remote."""
+    """Solve the chains todo on a Dask cluster; write their files here too if the workers are remote."""
     client, owned = _dask_client(scheduler)
     try:
         from dask.distributed import as_completed
 
         futures = {
-            client.submit(solve_point, *a, pure=False, key=f"skroll-{rows.labels[i]}-{time.time_ns()}"): i
-            for i, a in zip(todo, args)
+            client.submit(solve_chain, a, pure=False, key=f"skroll-{rows.labels[c[0]]}-{time.time_ns()}"): c
+            for c, a in zip(todo, args)
         }
         for future in as_completed(futures):
-            i = futures[future]
-            try:
-                row = future.result()
-            except Exception as exc:  # noqa: BLE001 - a lost worker, say: record and go on
-                row = _lost(exc)
-            if out is not None:
-                _ensure_local_files(out / rows.labels[i], row, rows.scenes[i])
-            rows.finish(i, row)
+            chain = futures[future]
+            for i, row in zip(chain, _chain_rows(future, len(chain))):
+                if out is not None:
+                    _ensure_local_files(out / rows.labels[i], row, rows.scenes[i])
+                rows.finish(i, row)
     finally:
         if owned:
             client.close()
 
 
+def _chain_rows(future, n):
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001 - a lost or crashed worker: record its points and go on
+        return [_lost(exc)] * n
+
+
 def _run_locally(todo, args, finish, jobs, executor):
-    """Solve the points todo on the executor, in this process (one job) or on a new pool of jobs processes."""
+    """Solve the chains todo on the executor, in this process (one job) or on a new pool of jobs processes."""
     jobs = jobs or os.cpu_count() or 1
     jobs = max(1, min(jobs, len(todo)))
     if executor is not None:
         _run_on(executor, todo, args, finish)
     elif jobs == 1:
-        for i, a in zip(todo, args):
-            finish(i, solve_point(*a))
+        for chain, a in zip(todo, args):
+            for i, row in zip(chain, solve_chain(a)):
+                finish(i, row)
     else:
         with process_pool(jobs) as pool:
             _run_on(pool, todo, args, finish)
@@ -567,11 +641,8 @@ def process_pool(jobs=None):
 
 
 def _run_on(pool, todo, args, finish):
-    futures = {pool.submit(solve_point, *a): i for i, a in zip(todo, args)}
+    futures = {pool.submit(solve_chain, a): c for c, a in zip(todo, args)}
     for future in cf.as_completed(futures):
-        i = futures[future]
-        try:
-            row = future.result()
-        except Exception as exc:  # noqa: BLE001 - a crashed worker process
-            row = _lost(exc)
-        finish(i, row)
+        chain = futures[future]
+        for i, row in zip(chain, _chain_rows(future, len(chain))):
+            finish(i, row)

@@ -126,7 +126,8 @@ def test_fig5_and_drum_radius_agree(f5, fd):
     """The same scene (11.5 kN on the 1000 mm drum) solved in two sweeps gives the same F_R."""
     a = next(r["F_R_drum_N"] for r in f5["rows"] if r["load_N"] == 11500.0)
     b = next(r["F_R_N"] for r in fd["rows"] if r["drum_radius_mm"] == 1000.0)
-    assert a == pytest.approx(b, rel=1e-9)
+    # each solved to rolling.tolerance = 1e-6; one of them may be warm-started from a neighbour
+    assert a == pytest.approx(b, rel=1e-6)
 
 
 def test_make_all_reproduction(everything):
