@@ -1,0 +1,117 @@
+"""The size guard: exact DOF counts from the mesh fields, refusal of huge meshes, the memory estimate."""
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+from skroll import size
+from skroll.discretize import discretize
+from skroll.mesh import graded_angles
+from skroll.scene import SceneError, load_scene
+
+SMALL = ["mesh.n_fine=8", "mesh.n_radial=2", "mesh.n_axial=2"]
+
+SCENES = {
+    "half model": [],
+    "full model": ["mesh.half_model=false"],
+    "plane strain": ["mesh.half_model=false", "mesh.plane_strain=true"],
+    "full revolution": ["mesh.full_revolution=true"],
+    "uniform, no growth": ["mesh.growth=1.0"],
+    "graded, asymmetric sector": ["mesh.growth=1.3", "mesh.phi_minus=-1.2", "mesh.phi_plus=0.7"],
+    "strong growth": ["mesh.growth=2.0", "mesh.fine_half_angle=0.1", "mesh.n_fine=5"],
+    "q = 3, gauss contact": ["mesh.quadrature=3", "contact.quadrature=gauss", "mesh.n_radial=3"],
+}
+
+
+@pytest.mark.parametrize("extra", SCENES.values(), ids=SCENES.keys())
+def test_estimate_counts_the_dofs_and_elements_of_discretize_exactly(extra):
+    scene = load_scene(overrides=SMALL + extra)
+    disc = discretize(scene)
+    for mode in ("static", "roll"):
+        est = size.estimate(scene, mode)
+        assert est.dofs == disc.n_dofs
+        assert est.elements == disc.sector.mesh.nelements
+        assert est.nodes == disc.sector.mesh.p.shape[1]
+
+
+@pytest.mark.parametrize("growth", [1.0, 1.02, 1.15, 1.5, 2.0])
+@pytest.mark.parametrize("n_fine", [1, 7, 48, 1000, 123_457])
+def test_analytic_angle_count_matches_graded_angles(n_fine, growth):
+    mesh = dict(load_scene()["mesh"], n_fine=n_fine, growth=growth, phi_minus=-1.1, phi_plus=0.9)
+    analytic = (
+        n_fine
+        + 1
+        + sum(size._steps(length, 2.0 * mesh["fine_half_angle"] / n_fine, growth) for length in (1.1 - 0.3, 0.9 - 0.3))
+    )
+    assert analytic == len(graded_angles(-1.1, 0.9, 0.3, n_fine, growth)) == size.n_angles(mesh)
+
+
+def test_huge_mesh_is_refused_fast_and_names_the_fields():
+    scene = load_scene(overrides=["mesh.n_fine=100000"])
+    t = time.perf_counter()
+    with pytest.raises(size.SizeError) as info:
+        size.check_size(scene)
+    assert time.perf_counter() - t < 1.0
+    assert isinstance(info.value, SceneError)
+    message = str(info.value)
+    for part in ("mesh.n_fine = 100000", "mesh.n_radial = 8", "mesh.n_axial = 6", "DOFs", "GB", "--force"):
+        assert part in message
+    est = size.estimate(scene)
+    assert est.dofs > 1.5e7 and est.peak_memory_bytes > 1e11
+
+
+def test_absurd_n_fine_is_estimated_without_building_anything():
+    scene = load_scene(overrides=["mesh.n_fine=1000000000"])
+    t = time.perf_counter()
+    est = size.estimate(scene, "static")
+    assert time.perf_counter() - t < 0.5
+    assert est.dofs > 3 * 1e9 * 9 * 7
+
+
+def test_force_passes_and_the_default_mesh_fits():
+    huge = load_scene(overrides=["mesh.n_fine=100000"])
+    assert size.check_size(huge, force=True).dofs == size.estimate(huge).dofs
+    est = size.check_size(load_scene(), available=4e9)
+    assert est.dofs == 15_309 and est.path in ("roll/pardiso", "roll/cholmod", "roll/amg")
+
+
+def test_refusal_uses_the_safety_margin():
+    scene = load_scene()
+    peak = size.estimate(scene).peak_memory_bytes
+    size.check_size(scene, available=peak / size.SAFETY * 1.01)
+    with pytest.raises(size.SizeError, match="available"):
+        size.check_size(scene, available=peak / size.SAFETY * 0.99)
+
+
+def test_available_memory_is_positive():
+    available = size.available_memory_bytes()
+    assert available is None or available > 0
+
+
+def test_auto_resolves_as_linear_solver_does():
+    small = size.estimate(load_scene(overrides=SMALL))
+    assert small.dofs < 4000 and small.path.split("/")[1] in ("cholmod", "pardiso", "amg")
+    assert size.estimate(load_scene(overrides=["solver.linear=amg"]), "static").path == "static/amg"
+
+
+_WORKER = r"""
+import json, resource, sys
+from skroll.scene import load_scene
+from skroll.static import solve_static
+scene = load_scene(overrides=sys.argv[1:])
+r = solve_static(scene)
+print(json.dumps({"dofs": r["mesh"]["dofs"], "peak": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
+"""
+
+
+def test_memory_estimate_within_30_percent_of_a_measured_solve():
+    overrides = ["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4", "solver.linear=pardiso"]
+    pytest.importorskip("pypardiso")
+    out = subprocess.run([sys.executable, "-c", _WORKER, *overrides], capture_output=True, text=True, timeout=60)
+    measured = json.loads(out.stdout.strip().splitlines()[-1])
+    est = size.estimate(load_scene(overrides=overrides), "static")
+    assert est.dofs == measured["dofs"]
+    assert 0.7 <= est.peak_memory_bytes / measured["peak"] <= 1.3
