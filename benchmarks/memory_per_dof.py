@@ -37,27 +37,23 @@ SCALED = [(24, 4, 3), (36, 6, 4), (48, 8, 6), (72, 12, 9), (96, 16, 12), (120, 2
 LADDER = {
     ("static", "pardiso"): 6,
     ("roll", "pardiso"): 6,
-    ("static", "cholmod"): 4,
-    ("roll", "cholmod"): 3,
-    ("static", "amg"): 4,
+    ("static", "cholmod"): 3,
+    ("roll", "cholmod"): 2,
+    ("static", "amg"): 3,
     ("roll", "amg"): 2,
-    ("static", "superlu"): 3,
+    ("static", "superlu"): 2,
     ("roll", "superlu"): 2,
 }
 #: (mode, method, mesh, extra overrides): the q = 3 runs (fitted) and the shape checks (not fitted)
 EXTRA = [
     ("static", "pardiso", (72, 12, 9), ["mesh.quadrature=3"]),
     ("roll", "pardiso", (72, 12, 9), ["mesh.quadrature=3"]),
-    ("static", "pardiso", (96, 16, 12), ["mesh.quadrature=3"]),
-    ("roll", "pardiso", (96, 16, 12), ["mesh.quadrature=3"]),
     ("roll", "pardiso", (48, 8, 6), ["mesh.half_model=false"]),
     ("roll", "pardiso", (48, 8, 6), ["mesh.half_model=false", "mesh.plane_strain=true"]),
     ("roll", "pardiso", (48, 8, 6), ["mesh.full_revolution=true"]),
-    ("roll", "pardiso", (96, 16, 12), ["mesh.full_revolution=true"]),
     ("roll", "pardiso", (48, 8, 6), ["contact.quadrature=gauss"]),
-    ("roll", "pardiso", (480, 8, 6), ["mesh.fine_half_angle=0.9", "mesh.growth=1.02"]),
-    ("static", "pardiso", (480, 8, 6), ["mesh.fine_half_angle=0.9", "mesh.growth=1.02"]),
-    ("roll", "pardiso", (48, 40, 30), []),
+    ("roll", "pardiso", (240, 8, 6), ["mesh.fine_half_angle=0.9", "mesh.growth=1.02"]),
+    ("roll", "pardiso", (48, 24, 18), []),
     ("roll", "auto", (24, 4, 3), []),
 ]
 QUICK = [("static", "pardiso", (24, 4, 3), []), ("roll", "pardiso", (24, 4, 3), []), ("roll", "amg", (24, 4, 3), [])]
@@ -197,14 +193,18 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fit-only", action="store_true", help="reuse the raw JSON, do not measure")
     ap.add_argument("--quick", action="store_true", help="three small runs, into the temp dir")
+    ap.add_argument("--append", action="store_true", help="keep the runs in the raw JSON, measure only the others")
     args = ap.parse_args()
     out_dir = Path(tempfile.gettempdir()) if args.quick else RESULTS
     raw = out_dir / "memory_per_dof.json"
     if args.fit_only:
         rows = json.loads(raw.read_text())
     else:
-        rows = []
+        rows = json.loads(raw.read_text()) if args.append and raw.exists() else []
+        done = {(r["mode"], r["method"], tuple(r["mesh"]), tuple(r["extra"])) for r in rows}
         for mode, method, mesh, extra in plan(args.quick):
+            if (mode, method, mesh, tuple(extra)) in done:
+                continue
             r = measure(mode, method, mesh, extra)
             rows.append(r)
             peak = r["peak_rss_bytes"] / 1e6 if r.get("peak_rss_bytes") else float("nan")

@@ -27,8 +27,17 @@ from .scene import SCHEMA, SceneError
 #: peak = a + b · DOFs^k bytes per "mode/method" (+ c_point bytes per extra volume point at q = 3);
 #: measured: docs/numerics.md#size-guard (benchmarks/memory_per_dof.py)
 MEMORY_FIT = {
-    "static/pardiso": {"a": 8.0e7, "b": 1.2e4, "k": 1.0},
-    "roll/pardiso": {"a": 8.0e7, "b": 2.0e4, "k": 1.0},
+    # fitted on the scaled ladder 2,940-272,175 DOFs (direct) and to 43,290 / 15,309 DOFs (AMG, CHOLMOD)
+    "static/pardiso": {"a": 95.2e6, "b": 1297.3, "k": 1.2000, "c_point": 329.0},
+    "roll/pardiso": {"a": 95.9e6, "b": 1579.7, "k": 1.1930, "c_point": 1082.8},
+    "static/cholmod": {"a": 75.4e6, "b": 705.9, "k": 1.2788},
+    "roll/cholmod": {"a": 87.1e6, "b": 828.1, "k": 1.2715},
+    "static/amg": {"a": 66.7e6, "b": 6246.8, "k": 1.0503},
+    "roll/amg": {"a": 80.7e6, "b": 5644.8, "k": 1.0599},
+    # SuperLU: the ladder to 15,309 DOFs plus the 11.7 GB factorization at 114,075 DOFs of
+    # docs/numerics.md#linear-solver (its fill grows as DOFs^2 here; the ladder alone gives 1.05-1.10)
+    "static/superlu": {"a": 97.8e6, "b": 0.8680, "k": 2.0},
+    "roll/superlu": {"a": 117.6e6, "b": 0.8882, "k": 2.0},
 }
 #: the estimate must stay below this fraction of the available memory (it is good to ±30 % over
 #: the measured ladder, so a 30 % underestimate still fits)
@@ -178,8 +187,9 @@ def check_size(scene, force=False, mode="roll", available=None):
         return est
     method = _METHOD_NAMES.get(est.path.split("/")[1], est.path)
     solve = "rolling" if mode == "roll" else "static"
+    dofs = f"{est.dofs:.1e}".replace("e+0", "e")
     raise SizeError(
-        f"{_fields(scene['mesh'])}: about {est.dofs:.2g} DOFs and {_gb(est.peak_memory_bytes)} peak memory "
+        f"{_fields(scene['mesh'])}: about {dofs} DOFs and {_gb(est.peak_memory_bytes)} peak memory "
         f"({solve} solve, {method}), more than the {_gb(available)} available "
         f"(the estimate may use {SAFETY:.0%} of it); coarsen the mesh or pass --force"
     )
