@@ -152,9 +152,13 @@ def constrain(A, fixed):
 GEOMETRY = ("tire", "drum", "mesh")
 
 
-def for_scene(scene, disc=None):
-    """The discretization of a validated scene: ``disc`` if it was built for the same geometry, else a new one."""
+def for_scene(scene, disc=None, mode="roll", force=False):
+    """The discretization of a validated scene: ``disc`` if it was built for the same geometry, else a new one
+    (after the size guard: ``size.check_size(scene, force, mode)`` refuses a mesh too large for this machine)."""
     if disc is None:
+        from .size import check_size
+
+        check_size(scene, force=force, mode=mode)
         return discretize(scene)
     same = all(disc.scene[s] == scene[s] for s in GEOMETRY)
     if not same or disc.scene["contact"]["quadrature"] != scene["contact"]["quadrature"]:

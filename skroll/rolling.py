@@ -114,19 +114,22 @@ class Iterate:
         return np.concatenate([self.u, self.z])
 
 
-def solve_rolling(scene: dict, disc: Discretization | None = None, start: Result | Start | None = None) -> Result:
+def solve_rolling(
+    scene: dict, disc: Discretization | None = None, start: Result | Start | None = None, force: bool = False
+) -> Result:
     """Free steady rolling of a validated scene; returns a ``Result``.
 
     ``start``: an earlier result (or its ``.start``) on the same geometry to start from:
     its displacement, approach, slip and contact set, its stiffness when the moduli are
     the same, and its factorization's symbolic analysis.  The answer is the cold
     solve's to the rolling tolerance; a warm start that fails is redone cold (logged).
+    ``force``: build a mesh the size guard (``skroll.size``) would refuse.
     """
     t_start = time.perf_counter()
     scene = validate(scene)  # a scene edited after load_scene is checked again
     check_penalties(scene)
     start = usable_start(start, scene, "rolling")
-    disc = for_scene(scene, start.disc if start is not None and disc is None else disc)
+    disc = for_scene(scene, start.disc if start is not None and disc is None else disc, "roll", force)
     if disc.n_dofs >= SINGLE_THREAD_MAX_DOFS:
         return _solve_warm_or_cold(scene, disc, start, t_start)
     # PARDISO single-threaded: its idle OpenMP worker would slow the march (linsolve.pardiso_threads)
@@ -261,7 +264,7 @@ def _diverged(out, it, scene):
     largest = np.abs(out.u).max()
     if np.all(np.isfinite(out.z)) and largest <= thickness:  # (a NaN fails the comparison)
         return None
-    if np.isfinite(out.z[0]):
+    if np.isfinite(out.z[0]) and not out.info.get("rk4_stability_exceeded"):
         check_approach(scene, float(out.z[0]))  # a load that bottoms the tire out is named as such
     return (
         f"the iteration diverged at iteration {it}: displacement {largest:.3g} mm against a rubber "

@@ -43,20 +43,23 @@ from .scope import ScopeError, check_contact, check_penalties, check_scope
 log = logging.getLogger(__name__)
 
 
-def solve_static(scene: dict, disc: Discretization | None = None, start: Result | Start | None = None) -> Result:
+def solve_static(
+    scene: dict, disc: Discretization | None = None, start: Result | Start | None = None, force: bool = False
+) -> Result:
     """Static footprint of a validated scene; returns a ``Result``.
 
     ``start``: an earlier static result (or its ``.start``) on the same geometry: the
     active-set iteration starts from its contact set, with its stiffness when the
     modulus is the same and its factorization's symbolic analysis (not under "stick",
-    whose anchors depend on the load path).
+    whose anchors depend on the load path).  ``force``: build a mesh the size guard
+    (``skroll.size``) would refuse.
     """
     t_start = time.perf_counter()
     scene = validate(scene)  # a scene edited after load_scene is checked again
     check_penalties(scene)
     stick = scene["contact"]["static_tangential"] == "stick"
     start = None if stick else usable_start(start, scene, "static")
-    disc = for_scene(scene, start.disc if start is not None and disc is None else disc)
+    disc = for_scene(scene, start.disc if start is not None and disc is None else disc, "static", force)
     rubber = material.Rubber.from_scene(scene)
     instantaneous = scene["static"]["modulus"] == "instantaneous"
     G = rubber.shear_modulus + (rubber.viscous_shear_modulus if instantaneous else 0.0)

@@ -56,6 +56,7 @@ from .discretize import GEOMETRY
 from .output import jsonable, write_results, write_text_atomic
 from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash, write_csv
 from .scene import as_scene, scene_to_toml
+from .size import available_memory_bytes, check_size
 
 MODES = ("roll", "static")
 #: points per warm-started chain: a sweep's chains run in parallel, each point of a chain starts from
@@ -506,6 +507,7 @@ def run_sweep(
     progress=True,
     executor=None,
     max_points=MAX_POINTS,
+    force=False,
 ):
     """Solve base_scene at every point of the Cartesian product of variations.
 
@@ -524,6 +526,8 @@ def run_sweep(
     executor : an open ``concurrent.futures.Executor`` to run the points on (reused across
         sweeps, e.g. by the calibration; see :func:`process_pool`) instead of a new pool.
     max_points : refuse (SweepError, before anything runs) a sweep of more points; None: no cap.
+    force : do not refuse points whose mesh the size guard (``skroll.size``) finds too large for
+        this machine's memory shared by the jobs (SizeError, before anything runs).
 
     Raises SweepError if another sweep holds out's lock (see the module docstring).
 
@@ -535,6 +539,8 @@ def run_sweep(
     if mode not in MODES:
         raise SweepError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
     points, names, scenes, labels = _plan(as_scene(base_scene), variations, mode, max_points)
+    if not force and scheduler is None:
+        _check_sizes(scenes, mode, jobs)
     out = Path(out) if out is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -554,6 +560,16 @@ def run_sweep(
         else:
             _run_locally(todo, args, collected.finish, jobs, executor)
     return collected.rows
+
+
+def _check_sizes(scenes, mode, jobs):
+    """SizeError before anything runs if a point's mesh does not fit its share of this machine's memory."""
+    available = available_memory_bytes()
+    if available is None:
+        return
+    share = available / max(1, min(jobs or os.cpu_count() or 1, len(scenes)))
+    for scene in {scene_hash(s, "mesh"): s for s in scenes}.values():  # one check per distinct scene
+        check_size(scene, mode="static" if mode == "static" else "roll", available=share)
 
 
 def _plan(base_scene, variations, mode, max_points=MAX_POINTS):

@@ -61,7 +61,7 @@ def no_solve(monkeypatch):
     """Record whether a solve started; it fails the test if it does."""
     calls = []
 
-    def solve(mode, scene):
+    def solve(mode, scene, force=False):
         calls.append(mode)
         raise AssertionError("the solve started although --out is unusable")
 
@@ -96,7 +96,7 @@ def test_failed_run_removes_stale_results(tmp_path, capsys, monkeypatch, failure
     argv = ["static", *FAST, "--out", str(tmp_path / "out"), "--quiet"]
     if failure == "solve fails":
 
-        def solve(mode, scene):
+        def solve(mode, scene, force=False):
             raise RuntimeError("Newton did not converge")
 
         monkeypatch.setattr(cli_solve, "_solve", solve)
@@ -226,7 +226,7 @@ def test_atomic_write_keeps_old_file_and_suffix(tmp_path):
 
 
 def test_unexpected_solver_exception_is_internal_error(tmp_path, capsys, monkeypatch):
-    def solve(mode, scene):
+    def solve(mode, scene, force=False):
         raise np.linalg.LinAlgError("Singular matrix")
 
     monkeypatch.setattr(cli_solve, "_solve", solve)
@@ -246,7 +246,7 @@ def test_unexpected_exception_in_sweep_is_internal_error(tmp_path, capsys, monke
 
 
 def test_interrupted_solve(tmp_path, capsys, monkeypatch):
-    def solve(mode, scene):
+    def solve(mode, scene, force=False):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli_solve, "_solve", solve)

@@ -12,7 +12,7 @@ EXIT_NOT_CONVERGED = 3  #: static/roll: written, but marked "converged": false (
 EXIT_WRITE = 4  #: an output cannot be written: bad --out, no space, no permission, read-only
 EXIT_INTERNAL = 5  #: an unexpected error inside skroll (a bug): "internal error (Type: message)"
 EXIT_UNTRUSTED = 6  #: static/roll: written and converged, but not trusted (quality checks; --accept-untrusted: 0)
-EXIT_TOO_LARGE = 7  #: reserved: the problem is too large for this machine (refused before solving)
+EXIT_TOO_LARGE = 7  #: the mesh is too large for this machine's memory (refused before meshing; --force)
 EXIT_INTERRUPTED = 130  #: Ctrl-C (SIGINT): "skroll: interrupted", no partial files
 
 
@@ -41,8 +41,12 @@ def fail(prog, err, code):
 def guarded(prog, action, usage_errors):
     """action() -> its exit code; an error of usage_errors (bad input) exits 2, a write error
     (:class:`OutputError`) 4, another OSError (an input file) 1."""
+    from ..size import SizeError
+
     try:
         return action()
+    except SizeError as err:
+        return fail(prog, err, EXIT_TOO_LARGE)
     except usage_errors as err:
         return fail(prog, err, EXIT_USAGE)
     except OutputError as err:

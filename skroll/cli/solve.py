@@ -3,7 +3,8 @@
 Checks DIR first (created, writable, the results of an earlier run removed), then solves, writes
 ``DIR/results.json`` and ``DIR/fields.vtu`` (each atomically) and prints a summary.  Exit codes: 0
 converged, 3 written but not converged, 2 bad scene or out of the model's scope, 1 missing file or
-failed solve, 4 DIR or a file in it cannot be written (the rest: :mod:`skroll.cli`).
+failed solve, 4 DIR or a file in it cannot be written, 6 converged but not trusted, 7 the mesh is too
+large for this machine (the rest: :mod:`skroll.cli`).
 """
 
 import contextlib
@@ -12,10 +13,12 @@ import sys
 
 from ..output import OutputError, prepare_out_dir, write_results
 from ..scene import SceneError, load_scene
+from ..size import SizeError
 from .common import (
     EXIT_FAILED,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
+    EXIT_TOO_LARGE,
     EXIT_UNTRUSTED,
     EXIT_USAGE,
     EXIT_WRITE,
@@ -30,6 +33,9 @@ def add_arguments(parser):
     add_scene_arguments(parser)
     parser.add_argument("--out", default="out", help="output directory (default: out)")
     parser.add_argument("--quiet", action="store_true", help="only warnings and the summary")
+    parser.add_argument(
+        "--force", action="store_true", help="solve a mesh the size guard refuses as too large for this machine"
+    )
     parser.add_argument(
         "--accept-untrusted", action="store_true", help="exit 0 for a converged result that failed its quality checks"
     )
@@ -51,14 +57,14 @@ def _log_to_stderr(quiet):
         logger.setLevel(level)
 
 
-def _solve(mode, scene):
+def _solve(mode, scene, force):
     if mode == "static":
         from ..static import solve_static
 
-        return solve_static(scene)
+        return solve_static(scene, force=force)
     from ..rolling import solve_rolling
 
-    return solve_rolling(scene)
+    return solve_rolling(scene, force=force)
 
 
 def run(args, parser):
@@ -69,7 +75,9 @@ def run(args, parser):
         return fail(PROG, err, EXIT_WRITE)
     with _log_to_stderr(args.quiet):
         try:
-            result = _solve(args.command, load_scene(args.scene, args.overrides))
+            result = _solve(args.command, load_scene(args.scene, args.overrides), args.force)
+        except SizeError as err:
+            return fail(PROG, err, EXIT_TOO_LARGE)
         except SceneError as err:
             return fail(PROG, err, EXIT_USAGE)
         except (FileNotFoundError, RuntimeError) as err:

@@ -66,6 +66,7 @@ def add_arguments(parser):
         help=f"refuse a sweep of more points than N before solving anything (default {MAX_POINTS})",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--force", action="store_true", help="solve points the size guard refuses as too large")
 
 
 def run(args, parser):
@@ -93,6 +94,7 @@ def _sweep(args):
         keep_fields=not args.no_fields,
         progress=not args.quiet,
         max_points=args.max_points,
+        force=args.force,
     )
     failed = [r for r in rows if r["status"] != "ok"]
     solved = sum(r["solved"] for r in rows)
