@@ -1,4 +1,4 @@
-"""Fault classes of the solvers: nonsense must not pass as a trusted answer, errors name their field,
+"""The fault suite (with test_faults_output, test_faults_sweep, test_faults_size): nonsense must not pass as a trusted answer, errors name their field,
 and the Python API re-validates what it is given."""
 
 import math
