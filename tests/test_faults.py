@@ -1,5 +1,6 @@
-"""The fault suite (with test_faults_output, test_faults_sweep, test_faults_size): nonsense must not pass as a trusted answer, errors name their field,
-and the Python API re-validates what it is given."""
+"""The fault suite, solver classes (the output, sweep and size classes are in test_faults_*.py):
+nonsense must not pass as a trusted answer, errors name their field, and the Python API
+re-validates what it is given."""
 
 import math
 
