@@ -20,6 +20,7 @@ import numpy as np
 from .assembly import weighted_gram
 from .discretize import GEOMETRY
 from .linsolve import linear_solver
+from .lowrank import DIRECT_METHODS, LowRankError, UpdatedSolve, break_even_rank, set_change
 
 log = logging.getLogger(__name__)
 
@@ -123,11 +124,14 @@ def stiffness_and_assembly(disc, bulk_modulus, shear_modulus, tangential, start=
 class ContactSystem:
     """The factorization of the matrix of the current contact set, and what it cost.
 
-    ``factorize(A)`` replaces it (on the same sparsity pattern PARDISO redoes only
-    the numerical factorization); calling the object solves for one or more
-    right-hand sides, with the options of ``scene``'s [solver].  ``previous``: what an
-    earlier solve's ``handover`` gave, whose symbolic analysis is kept.  ``stats`` has linear_solves, factorizations,
-    cg_iterations and linear_method; ``setup_s`` and ``solve_s`` the time spent (s).
+    ``factorize(A, weights, operators)`` replaces it: when the penalty weights changed at
+    few points, by a low-rank (Woodbury) update of the kept factorization (``lowrank``,
+    up to its measured break-even rank), else by a refactorization (on the same sparsity
+    pattern PARDISO redoes only the numerical phase).  Calling the object solves for one
+    or more right-hand sides, with the options of ``scene``'s [solver].  ``previous``:
+    what an earlier solve's ``handover`` gave, whose symbolic analysis is kept.
+    ``stats`` has linear_solves, factorizations, lowrank_updates, cg_iterations and
+    linear_method; ``setup_s`` and ``solve_s`` the time spent (s).
     """
 
     def __init__(self, disc, scene, previous=None):
@@ -136,21 +140,45 @@ class ContactSystem:
             method=opts["linear"], rtol=opts["rtol"], maxiter=opts["max_cg_iterations"], near_nullspace=disc.rigid_modes
         )
         self._solver = None if previous is None else previous.pop("solver", None)
-        self.stats = {"linear_solves": 0, "factorizations": 0, "cg_iterations": []}
+        self._A = self._weights = None  # the matrix solved for, and its penalty weights
+        self.stats = {"linear_solves": 0, "factorizations": 0, "lowrank_updates": 0, "cg_iterations": []}
         self.setup_s = self.solve_s = 0.0
 
-    def factorize(self, A):
+    def factorize(self, A, weights=None, operators=None):
+        """Solve with A from now on; ``weights``/``operators`` (as given to ``weighted_gram``) allow an update."""
         t = time.perf_counter()
+        try:
+            self._update(A, weights, operators)
+        except LowRankError:
+            self._refactorize(A)
+        self._A, self._weights = A, None if weights is None else tuple(np.array(w) for w in weights)
+        self.setup_s += time.perf_counter() - t
+
+    def _update(self, A, weights, operators):
+        if weights is None or self._weights is None or self.stats.get("linear_method") not in DIRECT_METHODS:
+            raise LowRankError("no kept factorization to update", "rank")
+        X, dw, keys = set_change(operators, self._weights, weights)
+        self._solver = UpdatedSolve(
+            self._solver, X, dw, keys=keys, A=A, rtol=self._options["rtol"], max_rank=break_even_rank(A.shape[0])
+        )
+        self.stats["linear_solves"] += self._solver.base_columns
+        self.stats["lowrank_updates"] += 1
+
+    def _refactorize(self, A):
         self._retire()
         options = dict(self._options)
-        self._solver = linear_solver(A, options.pop("method"), reuse=self._solver, **options)
+        base = getattr(self._solver, "base", self._solver)  # PARDISO keeps its analysis in the factorized base
+        self._solver = linear_solver(A, options.pop("method"), reuse=base, **options)
         self.stats["factorizations"] += 1
         self.stats["linear_method"] = self._solver.method
-        self.setup_s += time.perf_counter() - t
 
     def __call__(self, rhs):
         t = time.perf_counter()
-        x = self._solver(rhs)
+        try:
+            x = self._solver(rhs)
+        except LowRankError:  # the update missed its tolerance on this right-hand side: refactorize
+            self._refactorize(self._A)
+            x = self._solver(rhs)
         self.stats["linear_solves"] += 1 if rhs.ndim == 1 else rhs.shape[1]
         self.solve_s += time.perf_counter() - t
         return x
@@ -158,7 +186,7 @@ class ContactSystem:
     def handover(self):
         """The factorization, for a later solve to take over (its statistics stay here)."""
         self._retire()
-        solver, self._solver = self._solver, None
+        solver, self._solver = getattr(self._solver, "base", self._solver), None
         return {"solver": solver}
 
     def _retire(self):

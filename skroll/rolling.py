@@ -317,7 +317,8 @@ def _iterate(ops, state, x):
     check_contact(disc, active)
     Wn, Wt = kn * tread.w * active, kt * tread.w * active
     if state.lines is None or changes:  # the first iteration, or a new set
-        state.system.factorize(ops.assemble(Wn, Wt, Wt) if ops.axial_closure else ops.assemble(Wn, Wt))
+        weights = (Wn, Wt, Wt) if ops.axial_closure else (Wn, Wt)
+        state.system.factorize(ops.assemble(*weights), weights, [disc.normal, tread.T2, tread.T3][: len(weights)])
         state.active, state.lines, state.columns = active, lines, None
     if not np.array_equal(lines, state.lines):
         raise ScopeError("a tread line entered or left the contact patch at a frozen active set")

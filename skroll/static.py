@@ -140,11 +140,11 @@ def _active_set_loop(scene, disc, assemble, system, tangential, target, anchor, 
         if tangential:
             held = active & ~np.isnan(anchor[0])
             Wt = kt * tread.w * held
-            system.factorize(assemble(Wn, Wt, Wt))
+            system.factorize(assemble(Wn, Wt, Wt), (Wn, Wt, Wt), [C] + tangential)
             for Tc, a in zip(tangential, anchor):
                 rhs[:, 0] += Tc.T @ (Wt * np.nan_to_num(a))
         else:
-            system.factorize(assemble(Wn))  # same pattern for every set: a numerical refactorization only
+            system.factorize(assemble(Wn), (Wn,), [C])  # an update, or a numerical refactorization
         X = system(rhs)
         a, b_u0, c = load_row(disc, Wn, target)
         approach = float(bordered_solve(X[:, 0], X[:, 1:], [(a, np.array([b_u0]), c)])[0])

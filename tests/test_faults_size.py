@@ -1,6 +1,7 @@
 """The size guard: exact DOF counts from the mesh fields, refusal of huge meshes, the memory estimate."""
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -98,19 +99,25 @@ def test_auto_resolves_as_linear_solver_does():
 
 
 _WORKER = r"""
-import json, resource, sys
+import json, sys
 from skroll.scene import load_scene
 from skroll.static import solve_static
 scene = load_scene(overrides=sys.argv[1:])
 r = solve_static(scene)
-print(json.dumps({"dofs": r["mesh"]["dofs"], "peak": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
+# VmHWM, not ru_maxrss: the latter keeps the forking parent's resident size across exec
+hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM"))
+print(json.dumps({"dofs": r["mesh"]["dofs"], "peak": hwm * 1024}))
 """
 
 
 def test_memory_estimate_within_30_percent_of_a_measured_solve():
     overrides = ["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4", "solver.linear=pardiso"]
     pytest.importorskip("pypardiso")
-    out = subprocess.run([sys.executable, "-c", _WORKER, *overrides], capture_output=True, text=True, timeout=60)
+    # a fresh process as the fit measured it: none of the variables earlier tests set in this one
+    env = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "TMPDIR")}
+    out = subprocess.run(
+        [sys.executable, "-c", _WORKER, *overrides], capture_output=True, text=True, timeout=60, env=env
+    )
     measured = json.loads(out.stdout.strip().splitlines()[-1])
     est = size.estimate(load_scene(overrides=overrides), "static")
     assert est.dofs == measured["dofs"]

@@ -196,3 +196,19 @@ def test_mismatched_rows_of_one_key_are_refused(tire):
 
 def test_break_even_rank_grows_with_the_mesh():
     assert break_even_rank(2_940) <= break_even_rank(15_309) <= break_even_rank(43_290)
+
+
+def test_rolling_solve_with_updates_equals_the_refactorized_one(monkeypatch):
+    """The rolling solve takes the update for its small set changes; the answer is the refactorized one."""
+    import skroll.active_set as active_set
+    from skroll import load_scene, solve_rolling
+
+    scene = load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"])
+    monkeypatch.setattr(active_set, "break_even_rank", lambda n: 60)  # take every small change
+    updated = solve_rolling(scene)
+    monkeypatch.setattr(active_set, "break_even_rank", lambda n: 0)  # refactorize every change
+    refactorized = solve_rolling(scene)
+    assert updated["solver"]["lowrank_updates"] >= 1 and refactorized["solver"]["lowrank_updates"] == 0
+    for key in ("rolling_resistance_N", "rolling_resistance_drum_N", "slip_mm_per_rad"):
+        assert updated["rolling"][key] == pytest.approx(refactorized["rolling"][key], rel=1e-9)
+    assert updated["approach_mm"] == pytest.approx(refactorized["approach_mm"], rel=1e-9)
