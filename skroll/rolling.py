@@ -29,7 +29,7 @@ that decide convergence are implicit, so the converged state is the implicit one
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -115,7 +115,11 @@ class Iterate:
 
 
 def solve_rolling(
-    scene: dict, disc: Discretization | None = None, start: Result | Start | None = None, force: bool = False
+    scene: dict,
+    disc: Discretization | None = None,
+    start: Result | Start | None = None,
+    force: bool = False,
+    flow_factor: np.ndarray | None = None,
 ) -> Result:
     """Free steady rolling of a validated scene; returns a ``Result``.
 
@@ -123,7 +127,9 @@ def solve_rolling(
     its displacement, approach, slip and contact set, its stiffness when the moduli are
     the same, and its factorization's symbolic analysis.  The answer is the cold
     solve's to the rolling tolerance; a warm start that fails is redone cold (logged).
-    ``force``: build a mesh the size guard (``skroll.size``) would refuse.
+    ``force``: build a mesh the size guard (``skroll.size``) would refuse.  ``flow_factor``:
+    (n_points,) factors of B/ω at the quadrature points, constant along each point row (the
+    thermal coupling's 1/a_T(T) at the rows' (r, x3)); None: 1.
     """
     t_start = time.perf_counter()
     scene = validate(scene)  # a scene edited after load_scene is checked again
@@ -131,25 +137,37 @@ def solve_rolling(
     start = usable_start(start, scene, "rolling")
     disc = for_scene(scene, start.disc if start is not None and disc is None else disc, "roll", force)
     if disc.n_dofs >= SINGLE_THREAD_MAX_DOFS:
-        return _solve_warm_or_cold(scene, disc, start, t_start)
+        return _solve_warm_or_cold(scene, disc, start, t_start, flow_factor)
     # PARDISO single-threaded: its idle OpenMP worker would slow the march (linsolve.pardiso_threads)
     with pardiso_threads(1):
-        return _solve_warm_or_cold(scene, disc, start, t_start)
+        return _solve_warm_or_cold(scene, disc, start, t_start, flow_factor)
 
 
-def _solve_warm_or_cold(scene, disc, start, t_start):
+def _solve_warm_or_cold(scene, disc, start, t_start, flow_factor):
     if start is None:
-        return _solve(scene, disc, None, t_start)
+        return _solve(scene, disc, None, t_start, flow_factor)
     try:
-        return _solve(scene, disc, start, t_start)
+        return _solve(scene, disc, start, t_start, flow_factor)
     except (NotConverged, ScopeError) as err:
         log.warning("rolling: the warm start did not converge (%s); solving again from rest", err)
-        return _solve(scene, disc, None, t_start)
+        return _solve(scene, disc, None, t_start, flow_factor)
 
 
-def _setup(scene, disc, start):
-    t = time.perf_counter()
+def _rubber(scene, disc, flow_factor):
+    """The scene's rubber, its B/ω scaled point by point by flow_factor ((n_points,), > 0, row-wise constant)."""
     rubber = Rubber.from_scene(scene)
+    if flow_factor is None:
+        return rubber
+    f = np.asarray(flow_factor, dtype=float)
+    rows = disc.points.rows
+    if f.shape != disc.points.phi.shape or not np.all(f > 0) or not np.all(f[rows] == f[rows[:, :1]]):
+        raise ValueError("flow_factor must be positive, one value per quadrature point, constant along each point row")
+    return replace(rubber, b_over_omega=rubber.b_over_omega * f)
+
+
+def _setup(scene, disc, start, flow_factor=None):
+    t = time.perf_counter()
+    rubber = _rubber(scene, disc, flow_factor)
     G = rubber.shear_modulus + rubber.viscous_shear_modulus
     axial = not disc.sector.plane_strain
     K, assemble = stiffness_and_assembly(disc, rubber.bulk_modulus, G, [disc.tread.T2] + [disc.tread.T3] * axial, start)
@@ -173,8 +191,8 @@ def _setup(scene, disc, start):
     return ops, state
 
 
-def _solve(scene, disc, start, t_start):
-    ops, state = _setup(scene, disc, start)
+def _solve(scene, disc, start, t_start, flow_factor=None):
+    ops, state = _setup(scene, disc, start, flow_factor)
     opts = scene["rolling"]
     anderson, history = Anderson(opts["anderson_depth"]), []
     x = None if start is None else start.x

@@ -9,6 +9,7 @@ next), and what the marches cost.
 
 import logging
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -29,7 +30,7 @@ class ViscousMarch:
     """
 
     def __init__(self, disc, rubber, integrator):
-        self.disc, self.rubber, self.integrator = disc, rubber, integrator
+        self.disc, self.rubber, self.integrator = disc, _per_row(rubber, disc.points.rows), integrator
         self.next_integrator = "rk4"
         self.ev_last = None  # e^v at the rows' last points, on a closed ring
         self.counts = {"explicit_marches": 0, "implicit_marches": 0}
@@ -75,3 +76,10 @@ class ViscousMarch:
                 )
         info["dissipation"] = density
         return ev_rows, info
+
+
+def _per_row(rubber, rows):
+    """The rubber as the march takes it: a B/ω given per quadrature point becomes one value per row."""
+    if np.ndim(rubber.b_over_omega) == 0:
+        return rubber
+    return replace(rubber, b_over_omega=np.asarray(rubber.b_over_omega)[rows[:, 0]])
