@@ -69,7 +69,7 @@ def bordered_solve(ua, U, conditions):
     return np.linalg.solve(M, rhs)
 
 
-def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial):
+def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial, offset=None, torque=0.0, slip=None):
     """The rolling solve's conditions on z = (u0, s, c_l, d_l), as blocks for ``bordered_solve``.
 
     The load F1 = target (N); the axle torque M_t = Σ [p_n n_d-arm + p_t2 y1] w = 0 with the
@@ -78,6 +78,11 @@ def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial):
     E u3 − d_l = 0.  Wn, Wt: penalty weights kn·w, kt·w on the active points; phi_rel:
     φ − φ0 of the active points (rad); E: the entry rows of ``entry_points``.  With
     ``lines`` empty (the start) z = (u0, s).
+
+    Beyond free rolling (docs/model.md §9.5): ``Wt`` may be the circumferential
+    tangent weights w D22 of the friction law, whose traction is w p_t2 = Wt g2 +
+    ``offset`` (N per point); ``torque`` is the prescribed M_t (N·mm); ``slip``, if
+    not None, replaces the torque condition by s = slip (mm/rad).
     """
     tread, nl = disc.tread, len(lines)
     nz = 2 + (1 + axial) * nl
@@ -91,10 +96,18 @@ def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial):
     b_torque[:2] = tn.sum(), tt @ phi_rel
     for j, k in enumerate(lines):
         b_torque[2 + j] = tt[tread.line == k].sum()
-    conditions = [
-        (a_load, b_load, c_load),
-        (-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, -(tn @ tread.gap_shape)),
-    ]
+    c_torque = -(tn @ tread.gap_shape)
+    if offset is not None:
+        c_torque = c_torque - y1 @ offset
+    if torque:
+        c_torque = c_torque + torque
+    conditions = [(a_load, b_load, c_load)]
+    if slip is None:
+        conditions.append((-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, c_torque))
+    else:  # the slip prescribed (a slip ratio): s = slip, the torque an output
+        b_slip = np.zeros(nz)
+        b_slip[1] = 1.0
+        conditions.append((np.zeros(disc.n_dofs), b_slip, float(slip)))
     for k, T in enumerate([tread.T2, tread.T3][: (1 + axial) * (nl > 0)]):
         b = np.zeros((nl, nz))  # closures: E u2 − c_l = 0, E u3 − d_l = 0
         b[:, 2 + k * nl : 2 + (k + 1) * nl] = -np.eye(nl)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import energy, material
+from . import energy, friction, material
 from .contact import patch_extent
 from .quality import assess
 from .scope import check_scope
@@ -38,7 +38,7 @@ class Result:
         return self.summary[key]
 
     @classmethod
-    def of(cls, scene, disc, summary, u, pressure, cell_data):
+    def of(cls, scene, disc, summary, u, pressure, cell_data, point_data=None):
         mesh = disc.sector.mesh
         head = {
             "mode": summary.pop("mode"),
@@ -53,7 +53,11 @@ class Result:
                 "half_model": disc.mirror == 2.0,
             },
         }
-        point_data = {"displacement": u.reshape(-1, 3), "contact_pressure": nodal_pressure(disc, pressure)}
+        point_data = {
+            "displacement": u.reshape(-1, 3),
+            "contact_pressure": nodal_pressure(disc, pressure),
+            **(point_data or {}),
+        }
         summary = {**head, **summary}
         summary["quality"] = assess(summary, scene)
         return cls(summary, disc.sector, point_data, cell_data)
@@ -139,7 +143,8 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     R0, Rd = scene["tire"]["outer_radius"], scene["drum"]["radius"]
     u, approach, slip = out.u, float(out.z[0]), float(out.z[1])
     speed = scene["operation"]["speed_kmh"] * KMH
-    travel = R0 + slip  # mm of drum surface per radian of tire rotation
+    law = ops.law
+    travel = law.travel(R0, slip)  # mm of drum surface per radian of tire rotation
     omega = speed / travel
     overlap = tread.gap_shape + approach - disc.normal @ u
     check_scope(scene, approach, overlap, disc)
@@ -159,12 +164,16 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     contact["exit_x2_mm"] = contact["x2_end_mm"]
     profile["shear_MPa"] = central_line_values(disc, out.p_t2)[1].tolist()
     info, rk4 = out.info, scene["rolling"]["integrator"] == "rk4"
+    traction, extra_fields = _traction(ops, out, forces, travel, omega, profile)
+    drum = traction.pop("drum_force")
+    dissipated = F_R + traction["friction_force_N"]
+    supplied = F_R + traction["friction_force_N"] + E_out + traction["axle_force_equivalent_N"]
     rolling = {
         "rolling_resistance_N": F_R,
-        "rolling_resistance_drum_N": forces["drum_force"],
+        "rolling_resistance_drum_N": drum,
         "rolling_resistance_stress_power_N": energy.stress_power(disc, rubber, theta, out.e, out.ev) / travel,
         "energy_out_N": E_out,
-        "energy_balance_error": abs(F_R + E_out - forces["drum_force"]) / F_R if F_R > 0 else float("nan"),
+        "energy_balance_error": abs(supplied - drum) / dissipated if dissipated > 0 else float("nan"),
         "coefficient": F_R / scene["operation"]["load"],
         "omega_rad_s": omega,
         "omega_drum_rad_s": speed / Rd,
@@ -195,9 +204,99 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         "contact": contact,
         "profile": profile,
         "rolling": rolling,
+        "traction": traction,
         "solver": stats,
     }
-    return Result.of(scene, disc, summary, u, out.p_n, _rolling_cell_fields(disc, rubber, eps, out.e, out.ev, omega))
+    cells = _rolling_cell_fields(disc, rubber, eps, out.e, out.ev, omega)
+    return Result.of(scene, disc, summary, u, out.p_n, cells, extra_fields)
+
+
+def _traction(ops, out, forces, travel, omega, profile):
+    """The tangential results of docs/model.md §9: forces, moments, friction, zones; and the tread fields.
+
+    Signs: F2 = mirror ∫ p_t2 dA is the drum's force on the tire along e2 (the direction
+    the tread moves through the patch; > 0 in free rolling and braking, < 0 driving);
+    F3 = ∫ p_t3 dA; M_z = ∫ (y2 t3 − y3 t2) dA about x1; the axle torque M_t > 0 brakes.
+    The dict's "drum_force" (popped by the caller) is F_R,drum = ∫ (p_t2 cos α + p_t3 sin α) dA.
+    """
+    scene, disc, law = ops.scene, ops.disc, ops.law
+    tread, mirror = disc.tread, disc.mirror
+    R0, speed = scene["tire"]["outer_radius"], scene["operation"]["speed_kmh"] * KMH
+    half = mirror == 2.0
+    p_t3 = np.zeros_like(out.p_t2) if out.p_t3 is None else out.p_t3
+    y = (disc.interpolation @ out.u).reshape(3, -1)
+    y2, y3 = tread.x2 + y[1], disc.surface.x[2].ravel() + y[2]
+    F2 = forces["drum_force"]
+    F3 = 0.0 if half else float(tread.w @ p_t3)
+    drum = F2
+    if law.tan_alpha:
+        drum = (F2 + law.tan_alpha * F3) / math.sqrt(1.0 + law.tan_alpha**2)
+    free = law.slip is None and law.torque == 0.0
+    axle = 0.0 if free else float(out.torque)
+    slip = float(out.z[1])
+    drive = scene["operation"]["drive"]
+    kappa = scene["operation"]["slip_ratio"] if drive == "slip_ratio" else float("nan")
+    load = mirror * float(tread.w @ out.p_n)
+    traction = {
+        "drum_force": drum,
+        "friction_coefficient": law.mu,
+        "drive": drive,
+        "slip_angle_deg": scene["operation"]["slip_angle"],
+        "slip_ratio": kappa,
+        "axle_torque_Nmm": float(out.torque),
+        "axle_torque_target_Nmm": float("nan") if law.slip is not None else law.torque,
+        "axle_power_W": axle * omega * 1e-3,
+        "axle_force_equivalent_N": axle / travel,
+        "longitudinal_force_N": F2,
+        "lateral_force_N": F3,
+        "aligning_moment_Nmm": 0.0 if half else float(tread.w @ (y2 * p_t3 - y3 * out.p_t2)),
+        "pressure_centre_x3_mm": 0.0 if half or load == 0 else float(tread.w @ (out.p_n * y3)) / (load / mirror),
+        "force_over_load": math.hypot(F2, F3) / load if load > 0 else float("nan"),
+        "friction_force_N": 0.0,
+        "friction_power_W": 0.0,
+        "sliding_fraction": 0.0,
+    }
+    if out.friction is None:
+        return traction, {}
+    march, zones = out.friction["march"], out.friction["zones"]
+    shape = tread.phi.shape
+    P_f = mirror * friction.friction_power(march.work, tread.w.reshape(shape), tread.phi)
+    traction.update(
+        friction_force_N=P_f / travel,
+        friction_power_W=P_f / travel * speed * 1e-3,
+        sliding_fraction=zones.patch_fraction,
+        slip_partition_frozen=bool(out.friction["frozen"]),
+        coulomb_excess_MPa=float(np.max(march.excess * march.active * ~march.sliding, initial=0.0)),
+        slip_zones=_zones_table(disc, zones),
+    )
+    profile["friction_bound_MPa"] = central_line_values(disc, march.bound.ravel())[1].tolist()
+    profile["sliding"] = central_line_values(disc, march.sliding.ravel().astype(float))[1].tolist()
+    zeros = np.zeros(disc.sector.mesh.p.shape[1])
+    point_data = {  # (0, e2, e3) components, lumped L2 projections on the tread nodes like the pressure
+        "sliding_displacement": np.column_stack([zeros, *(nodal_pressure(disc, q.ravel()) for q in march.q)]),
+        "tangential_traction": np.column_stack([zeros, *(nodal_pressure(disc, p) for p in (out.p_t2, p_t3))]),
+    }
+    return traction, point_data
+
+
+def _zones_table(disc, zones):
+    """Per tread line in contact: x3 and the entry, stick→slip transition and exit x2 (mm), sliding fraction."""
+    R0 = disc.scene["tire"]["outer_radius"]
+    x3 = disc.surface.x[2][:, 0]
+    rows = []
+    for k in np.flatnonzero(np.isfinite(zones.entry)):
+        def x2(phi):
+            return float(R0 * math.sin(phi)) if math.isfinite(phi) else None
+        rows.append(
+            {
+                "x3_mm": float(x3[k]),
+                "entry_x2_mm": x2(zones.entry[k]),
+                "transition_x2_mm": x2(zones.transition[k]),
+                "exit_x2_mm": x2(zones.exit[k]),
+                "sliding_fraction": float(zones.fraction[k]),
+            }
+        )
+    return rows
 
 
 def _rolling_cell_fields(disc, rubber, eps, e, ev, omega):

@@ -112,15 +112,28 @@ def _rolling_checks(summary, scene):
     r = summary["rolling"]
     F_R, drum = r["rolling_resistance_N"], r["rolling_resistance_drum_N"]
     residual = r["energy_balance_error"]
-    torque = abs(r["axle_torque_Nmm"]) / (scene["operation"]["load"] * scene["tire"]["outer_radius"])
+    tr = summary.get("traction", {})
+    target = tr.get("axle_torque_target_Nmm", 0.0)
+    prescribed_slip = not math.isfinite(target)  # a slip ratio: the torque is an output
+    torque = 0.0 if prescribed_slip else abs(r["axle_torque_Nmm"] - target)
+    torque /= scene["operation"]["load"] * scene["tire"]["outer_radius"]
     balanced = math.isfinite(residual) and residual <= LIMITS["energy_balance"]
+    free = not prescribed_slip and target == 0.0
+    friction_part = tr.get("friction_force_N", 0.0)
+    axle_part = tr.get("axle_force_equivalent_N", 0.0)
+    terms = (
+        "F_R + E_out = F_R,drum"
+        if friction_part == 0.0 and axle_part == 0.0
+        else f"F_R + F_friction + E_out + M_axle/travel = F_R,drum (F_friction {friction_part:.4g} N, "
+        f"M_axle/travel {axle_part:.4g} N)"
+    )
     checks = [
         _check(
             "energy_balance",
             residual,
             LIMITS["energy_balance"],
             balanced,
-            f"the energy balance F_R + E_out = F_R,drum misses by {100 * residual:.3g} % (F_R {F_R:.4g} N by "
+            f"the energy balance {terms} misses by {100 * residual:.3g} % (F_R {F_R:.4g} N by "
             f"dissipation, {drum:.4g} N by drum torque): refine the mesh (mesh.n_fine, mesh.n_radial, "
             f"mesh.n_axial) or check operation.load = {scene['operation']['load']:g} N",
         ),
@@ -128,7 +141,7 @@ def _rolling_checks(summary, scene):
             "rolling_resistance_sign",
             min(F_R, drum),
             0.0,
-            F_R >= 0.0 and drum > 0.0,
+            F_R >= 0.0 and (drum > 0.0 or not free),
             f"the rolling resistance has the wrong sign (dissipation {F_R:.4g} N, drum torque {drum:.4g} N)",
         ),
         _check(
@@ -136,7 +149,7 @@ def _rolling_checks(summary, scene):
             torque,
             LIMITS["torque_error"],
             torque <= LIMITS["torque_error"],
-            f"the axle torque is not zero (|M_t| = {torque:.2g} F1 R0): the solve did not converge",
+            f"the axle torque misses its target {target:g} N.mm (by {torque:.2g} F1 R0): the solve did not converge",
         ),
         _check(
             "rk4_stable",

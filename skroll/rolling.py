@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import energy
+from . import energy, friction
 from .accelerate import Anderson, estimated_error, small_enough
 from .active_set import (
     ContactSystem,
@@ -76,6 +76,36 @@ class RollingOperators:
     K: object
     assemble: object  # weights (Wn, Wt[, Wt]) → A, on one sparsity pattern
     axial_closure: bool  # d_l = u3(φ0_l) too (not in plane strain)
+    law: "TangentialLaw" = None  # friction, slip angle and the longitudinal condition (docs/model.md §9)
+
+
+@dataclass(frozen=True)
+class TangentialLaw:
+    """The tangential law and operating point of docs/model.md §9: μ (inf = adhesion), tan α,
+    the prescribed axle torque M_axle (N·mm) and, for a slip ratio, the prescribed slip s (mm/rad)."""
+
+    mu: float = math.inf
+    tan_alpha: float = 0.0
+    torque: float = 0.0
+    slip: float | None = None
+
+    @property
+    def friction(self):
+        return math.isfinite(self.mu)
+
+    @classmethod
+    def from_scene(cls, scene, slip=None):
+        op = scene["operation"]
+        return cls(
+            mu=scene["contact"]["friction_coefficient"],
+            tan_alpha=math.tan(math.radians(op["slip_angle"])),
+            torque=op["axle_torque"] if op["drive"] == "axle_torque" else 0.0,
+            slip=slip,
+        )
+
+    def travel(self, R0, s):
+        """Drum surface travel per radian of tire rotation, (R0 + s)/cos α (mm/rad)."""
+        return (R0 + s) if self.tan_alpha == 0 else (R0 + s) * math.sqrt(1.0 + self.tan_alpha**2)
 
 
 @dataclass
@@ -88,6 +118,9 @@ class RollingState:
     lines: np.ndarray = None  # tread lines in contact, for which ``columns`` hold
     columns: np.ndarray = None  # A⁻¹ [r_u0, T2ᵀ Wt φ, r_c_l, r_d_l] of the current set
     frozen: bool = False  # the set cycled and is kept from here
+    slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
+    sliding: np.ndarray = None  # the last march's partition
+    weights: tuple = None  # (W2, W3) the current matrix was factorized with (friction)
     march: ViscousMarch = None  # e^v(u), with its integrator choice and the ring's end state
     timing: dict = field(default_factory=dict)
 
@@ -108,6 +141,9 @@ class Iterate:
     load_error: float
     torque: float
     rolling_resistance: float
+    p_t3: np.ndarray = None
+    slip_changes: int = 0
+    friction: dict = None  # the final Coulomb march and its zones (``final_march``)
 
     @property
     def x(self):
@@ -125,26 +161,48 @@ def solve_rolling(scene: dict, disc: Discretization | None = None, start: Result
     t_start = time.perf_counter()
     scene = validate(scene)  # a scene edited after load_scene is checked again
     check_penalties(scene)
+    if scene["operation"]["drive"] == "slip_ratio":
+        return _solve_slip_ratio(scene, disc, start, t_start)
+    return _solve_prescribed(scene, disc, start, t_start, TangentialLaw.from_scene(scene))
+
+
+def _solve_prescribed(scene, disc, start, t_start, law):
     start = usable_start(start, scene, "rolling")
     disc = for_scene(scene, start.disc if start is not None and disc is None else disc)
     if disc.n_dofs >= SINGLE_THREAD_MAX_DOFS:
-        return _solve_warm_or_cold(scene, disc, start, t_start)
+        return _solve_warm_or_cold(scene, disc, start, t_start, law)
     # PARDISO single-threaded: its idle OpenMP worker would slow the march (linsolve.pardiso_threads)
     with pardiso_threads(1):
-        return _solve_warm_or_cold(scene, disc, start, t_start)
+        return _solve_warm_or_cold(scene, disc, start, t_start, law)
 
 
-def _solve_warm_or_cold(scene, disc, start, t_start):
+def _solve_slip_ratio(scene, disc, start, t_start):
+    """A prescribed slip ratio κ (docs/model.md §9.5): free rolling of the same scene gives
+    R_e = R0 + s_free, then s = R_e/(1 + κ) − R0 is prescribed, warm-started from it."""
+    free_scene = {k: dict(v) for k, v in scene.items()}
+    free_scene["operation"].update(drive="free", slip_ratio=0.0)
+    free = solve_rolling(free_scene, disc, start)
+    R0, kappa = scene["tire"]["outer_radius"], scene["operation"]["slip_ratio"]
+    effective = R0 + free["rolling"]["slip_mm_per_rad"]
+    slip = effective / (1.0 + kappa) - R0
+    law = TangentialLaw.from_scene(scene, slip=slip)
+    result = _solve_prescribed(scene, free.start.disc, free, t_start, law)
+    result.summary["traction"]["effective_radius_mm"] = effective
+    result.summary["traction"]["free_rolling_resistance_N"] = free["rolling"]["rolling_resistance_N"]
+    return result
+
+
+def _solve_warm_or_cold(scene, disc, start, t_start, law):
     if start is None:
-        return _solve(scene, disc, None, t_start)
+        return _solve(scene, disc, None, t_start, law)
     try:
-        return _solve(scene, disc, start, t_start)
+        return _solve(scene, disc, start, t_start, law)
     except (NotConverged, ScopeError) as err:
         log.warning("rolling: the warm start did not converge (%s); solving again from rest", err)
-        return _solve(scene, disc, None, t_start)
+        return _solve(scene, disc, None, t_start, law)
 
 
-def _setup(scene, disc, start):
+def _setup(scene, disc, start, law):
     t = time.perf_counter()
     rubber = Rubber.from_scene(scene)
     G = rubber.shear_modulus + rubber.viscous_shear_modulus
@@ -152,7 +210,7 @@ def _setup(scene, disc, start):
     K, assemble = stiffness_and_assembly(disc, rubber.bulk_modulus, G, [disc.tread.T2] + [disc.tread.T3] * axial, start)
     t_asm = time.perf_counter()
     disc.strain(np.zeros(disc.n_dofs))  # the shape-function gradients, once
-    ops = RollingOperators(scene, disc, rubber, K, assemble, axial)
+    ops = RollingOperators(scene, disc, rubber, K, assemble, axial, law)
     state = RollingState(
         active=initial_active_set(disc) if start is None else start.active,
         system=ContactSystem(disc, scene, None if start is None else start.system),
@@ -170,8 +228,8 @@ def _setup(scene, disc, start):
     return ops, state
 
 
-def _solve(scene, disc, start, t_start):
-    ops, state = _setup(scene, disc, start)
+def _solve(scene, disc, start, t_start, law):
+    ops, state = _setup(scene, disc, start, law)
     opts = scene["rolling"]
     anderson, history = Anderson(opts["anderson_depth"]), []
     x = None if start is None else start.x
@@ -191,8 +249,13 @@ def _solve(scene, disc, start, t_start):
         reason = _diverged(out, it, scene)
         if reason:
             break
-        converged = x is not None and out.changes == 0 and small_enough(rel, remaining, opts["tolerance"])
-        if converged and _balanced(out, scene) and out.info["integrator"] == opts["integrator"]:
+        converged = (
+            x is not None
+            and out.changes == 0
+            and out.slip_changes == 0
+            and small_enough(rel, remaining, opts["tolerance"])
+        )
+        if converged and _balanced(out, scene, law) and out.info["integrator"] == opts["integrator"]:
             break
         converged = False
         if out.changes and state.history.repeats(out.active):
@@ -217,6 +280,8 @@ def _solve(scene, disc, start, t_start):
         solve_s=state.system.solve_s,
         total_s=time.perf_counter() - t_start,
     )
+    if law.friction:
+        out.friction = final_march(ops, state, out)
     result = rolling_result(ops, state, out, converged, reason, history, it)
     r = ops.rubber
     operators = (rubber_key((r.bulk_modulus, r.shear_modulus + r.viscous_shear_modulus)), ops.K, ops.assemble)
@@ -247,11 +312,12 @@ def _relative_change(u, x, n):
     return change / max(np.abs(u).max(), 1e-300)
 
 
-def _balanced(out, scene):
+def _balanced(out, scene, law):
     target = scene["operation"]["load"]
+    torque_met = law.slip is not None or abs(out.torque - law.torque) < 1e-6 * target * scene["tire"]["outer_radius"]
     return (
         abs(out.load_error) < 1e-6 * target
-        and abs(out.torque) < 1e-6 * target * scene["tire"]["outer_radius"]
+        and torque_met
         and out.info.get("periodicity_error", 0.0) < scene["rolling"]["tolerance"]
     )
 
@@ -293,8 +359,9 @@ def _record(it, rel, remaining, out, integrator):
 
 def _iterate(ops, state, x):
     """One outer iteration from x = (u, z) (None: the start, u = 0, e^v = 0)."""
-    disc, scene = ops.disc, ops.scene
+    disc, scene, law = ops.disc, ops.scene, ops.law
     kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
+    R0 = scene["tire"]["outer_radius"]
     tread, C = disc.tread, disc.normal
     start = x is None
     if start:
@@ -313,18 +380,39 @@ def _iterate(ops, state, x):
     lines = np.flatnonzero(np.isfinite(phi0))
     check_contact(disc, active)
     Wn, Wt = kn * tread.w * active, kt * tread.w * active
-    if state.lines is None or changes:  # the first iteration, or a new set
-        state.system.factorize(ops.assemble(Wn, Wt, Wt) if ops.axial_closure else ops.assemble(Wn, Wt))
-        state.active, state.lines, state.columns = active, lines, None
+    phi_rel = np.where(active, tread.phi.ravel() - phi0[tread.line], 0.0)
+    W2, W3, P2, P3, slip_changes = Wt, Wt, None, None, 0
+    if law.friction and not start:  # the return mapping at x, linearised (docs/model.md §9.3)
+        W2, W3, P2, P3, slip_changes = _friction_weights(ops, state, x, active, overlap, E, phi_rel)
+    refactor = state.lines is None or changes
+    if law.friction and not start and not refactor:
+        refactor = not (np.array_equal(W2, state.weights[0]) and np.array_equal(W3, state.weights[1]))
+    if refactor:  # the first iteration, a new set, or new friction weights
+        state.system.factorize(ops.assemble(Wn, W2, W3) if ops.axial_closure else ops.assemble(Wn, W2))
+        state.active, state.columns, state.weights = active, None, (W2, W3)
+        if state.lines is None or changes:
+            state.lines = lines
     if not np.array_equal(lines, state.lines):
         raise ScopeError("a tread line entered or left the contact patch at a frozen active set")
-    phi_rel = np.where(active, tread.phi.ravel() - phi0[tread.line], 0.0)
     r_a = C.T @ (Wn * tread.gap_shape)
     if not start:
         r_a = r_a + disc.internal_force(2.0 * ops.rubber.viscous_shear_modulus * to_cartesian(ev, disc.points.phi))
-    ua, U = _frozen_set_solves(ops, state, r_a, Wn, Wt, phi0, phi_rel, start)
+    if P2 is not None:
+        r_a = r_a + tread.T2.T @ P2 + (tread.T3.T @ P3 if ops.axial_closure else 0.0)
+    ua, U = _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start)
     conditions = rolling_conditions(
-        disc, scene["operation"]["load"], u, Wn, Wt, phi_rel, E, lines[: 0 if start else None], ops.axial_closure
+        disc,
+        scene["operation"]["load"],
+        u,
+        Wn,
+        W2,
+        phi_rel,
+        E,
+        lines[: 0 if start else None],
+        ops.axial_closure,
+        offset=P2,
+        torque=law.torque,
+        slip=law.slip,
     )
     z = bordered_solve(ua, U, conditions)
     if start:
@@ -334,13 +422,13 @@ def _iterate(ops, state, x):
     p_n = Wn * (tread.gap_shape + z[0] - C @ u_new) / np.maximum(tread.w, 1e-300)
     c_of = np.zeros(len(phi0))
     c_of[lines] = z[2 : 2 + len(lines)]
-    p_t2 = kt * active * (z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u_new)
+    p_t3 = None
+    if P2 is None and law.tan_alpha == 0:
+        p_t2 = kt * active * (z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u_new)
+    else:
+        p_t2, p_t3 = _tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u_new)
     forces = energy.contact_forces(disc, p_n, p_t2, u_new)
-    F_R = (
-        energy.dissipated_power(disc, info["dissipation"]) / (scene["tire"]["outer_radius"] + z[1])
-        if not start
-        else 0.0
-    )
+    F_R = energy.dissipated_power(disc, info["dissipation"]) / law.travel(R0, z[1]) if not start else 0.0
     return Iterate(
         u_new,
         z,
@@ -354,23 +442,128 @@ def _iterate(ops, state, x):
         forces["load"] - scene["operation"]["load"],
         float(forces["torque"]),
         F_R,
+        p_t3,
+        slip_changes,
     )
 
 
-def _frozen_set_solves(ops, state, r_a, Wn, Wt, phi0, phi_rel, start):
-    """(u_a, U) of u = u_a + U z for the current set; U's columns are solved once per set."""
+def _tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u):
+    """(p_t2, p_t3) (MPa) of the linearised law w p_t = W g + P at the new (u, z); P None: adhesion."""
+    tread, law = ops.disc.tread, ops.law
+    R0 = ops.scene["tire"]["outer_radius"]
+    w = np.maximum(tread.w, 1e-300)
+    g2 = z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u
+    p_t2 = (W2 * g2 + (0.0 if P2 is None else P2)) / w
+    if not ops.axial_closure:
+        return p_t2, np.zeros_like(p_t2)
+    d_of = np.zeros_like(c_of)
+    d_of[lines] = z[2 + len(lines) : 2 + 2 * len(lines)]
+    g3 = d_of[tread.line] + (R0 + z[1]) * law.tan_alpha * phi_rel - tread.T3 @ u
+    p_t3 = (W3 * g3 + (0.0 if P3 is None else P3)) / w
+    return p_t2, p_t3
+
+
+def stick_gap(ops, x, active, E, phi_rel):
+    """The adhesion gap (g2, g3) (mm) at the tread points of the state x = (u, z), flattened line-major.
+
+    The entry displacements are interpolated from u (E u2, E u3: what the closures
+    c_l, d_l equal), so only u and the slip s of z are used; g3 carries the lateral
+    drift (R0 + s) tan α (φ − φ0) (docs/model.md §9.1).
+    """
+    disc, law = ops.disc, ops.law
+    tread = disc.tread
+    u, s = x[: disc.n_dofs], x[disc.n_dofs + 1]
+    u2 = tread.T2 @ u
+    g2 = active * (s * phi_rel + (E @ u2)[tread.line] - u2)
+    if not ops.axial_closure:
+        return np.stack([g2, np.zeros_like(g2)])
+    u3 = tread.T3 @ u
+    drift = (ops.scene["tire"]["outer_radius"] + s) * law.tan_alpha * phi_rel
+    return np.stack([g2, active * ((E @ u3)[tread.line] + drift - u3)])
+
+
+def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None):
+    """The Coulomb march (``friction.march_slip``) at the state x with its pressure: (march, gap, new SlipState)."""
+    disc, scene = ops.disc, ops.scene
+    tread = disc.tread
+    shape = tread.phi.shape
+    kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
+    g = stick_gap(ops, x, active, E, phi_rel).reshape((2,) + shape)
+    p_n = (kn * np.maximum(overlap, 0.0) * active).reshape(shape)
+    march, slip_state = friction.march_slip(g, p_n, ops.law.mu, kt, active.reshape(shape), slip_state)
+    return march, g, slip_state
+
+
+def _friction_weights(ops, state, x, active, overlap, E, phi_rel):
+    """Tangent weights (W2, W3) (N/mm), offsets (P2, P3) (N) of the march at x, and the partition's changes.
+
+    The diagonal of the consistent tangent (zero stiffness along the sliding
+    direction, ``friction.tangent_weights``) with its own offset, so that W g + P
+    is the march's traction w p_t at x: the fixed point is the Coulomb state
+    whatever the weights, the weights set the rate (docs/model.md §9.3).
+    """
+    tread = ops.disc.tread
+    kt = ops.scene["contact"]["tangential_penalty"]
+    march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip)
+    if state.slip.cycled:
+        log.warning("rolling: the stick/slip partition cycles; frozen from here")
+    D = friction.tangent_weights(march, g, kt).diagonal
+    w = tread.w
+    W2, W3 = w * D[0].ravel(), w * D[1].ravel()
+    P2 = w * (march.p_t[0].ravel() - D[0].ravel() * g[0].ravel())
+    P3 = w * (march.p_t[1].ravel() - D[1].ravel() * g[1].ravel())
+    sliding = march.sliding.ravel()
+    changes = int((sliding != state.sliding).sum()) if state.sliding is not None else int(sliding.sum())
+    state.sliding = sliding
+    return W2, W3, P2, P3, changes
+
+
+def final_march(ops, state, out):
+    """The Coulomb march at the final state, for the results: {"march", "zones", "frozen"}."""
+    disc = ops.disc
+    tread = disc.tread
+    overlap = tread.gap_shape + out.z[0] - disc.normal @ out.u
+    phi0, E = entry_points(np.where(out.active, np.maximum(overlap, 1e-12), np.minimum(overlap, -1e-12)), tread.phi)
+    phi_rel = np.where(out.active, tread.phi.ravel() - phi0[tread.line], 0.0)
+    slip_state = state.slip if state.slip.frozen is not None else None
+    march, _, _ = march_at(ops, state, out.x, out.active, overlap, E, phi_rel, slip_state)
+    zones = friction.slip_zones(
+        tread.phi, march.active, march.sliding, tread.w.reshape(tread.phi.shape), march.utilization
+    )
+    return {"march": march, "zones": zones, "frozen": state.slip.frozen is not None}
+
+
+def _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start):
+    """(u_a, U) of u = u_a + U z for the current set; U's columns are solved once per matrix.
+
+    W2, W3: the circumferential and axial tangential weights (kt·w in adhesion).  A slip
+    angle adds the drift (R0 + s) tan α φ_rel to the axial gap: tan α A⁻¹ T3ᵀ W3 φ_rel
+    to the column of s and R0 times it to u_a.
+    """
     C, tread, system = ops.disc.normal, ops.disc.tread, state.system
+    tan_a, R0 = ops.law.tan_alpha, ops.scene["tire"]["outer_radius"]
     lines = state.lines
     if start:  # 3 right-hand sides instead of 2 + 2 n_lines (same iterates after it, to 1e-3 in the first change)
-        X = system(np.column_stack([r_a, C.T @ Wn, tread.T2.T @ (Wt * phi_rel)]))
+        r_s = tread.T2.T @ (W2 * phi_rel)
+        if tan_a:
+            drift = tread.T3.T @ (W3 * phi_rel)
+            r_a, r_s = r_a + R0 * tan_a * drift, r_s + tan_a * drift
+        X = system(np.column_stack([r_a, C.T @ Wn, r_s]))
         return X[:, 0], X[:, 1:]
     if state.columns is None:
-        cols = [C.T @ Wn, tread.T2.T @ (Wt * tread.phi.ravel())] + [
-            tread.T2.T @ (Wt * (tread.line == k)) for k in lines
+        cols = [C.T @ Wn, tread.T2.T @ (W2 * tread.phi.ravel())] + [
+            tread.T2.T @ (W2 * (tread.line == k)) for k in lines
         ]
         if ops.axial_closure:
-            cols += [tread.T3.T @ (Wt * (tread.line == k)) for k in lines]
+            cols += [tread.T3.T @ (W3 * (tread.line == k)) for k in lines]
+        if tan_a:
+            cols.append(tread.T3.T @ (W3 * tread.phi.ravel()))
         state.columns = system(np.column_stack(cols))
     columns, nl = state.columns, len(lines)
     us = columns[:, 1] - columns[:, 2 : 2 + nl] @ phi0[lines]
-    return system(r_a), np.column_stack([columns[:, 0], us, columns[:, 2:]])
+    ua = system(r_a)
+    if tan_a:  # A⁻¹ T3ᵀ W3 φ_rel = A⁻¹ T3ᵀ W3 φ − Σ_l φ0_l A⁻¹ r_d_l
+        drift = columns[:, -1] - columns[:, 2 + nl : 2 + 2 * nl] @ phi0[lines]
+        columns = columns[:, :-1]
+        us, ua = us + tan_a * drift, ua + R0 * tan_a * drift
+    return ua, np.column_stack([columns[:, 0], us, columns[:, 2:]])

@@ -66,6 +66,30 @@ SCHEMA = {
     "operation": {
         "load": {"default": 11500.0, "type": "float", "gt": 0, "doc": "F1, radial load on the axle, N"},
         "speed_kmh": {"default": 60.0, "type": "float", "gt": 0, "doc": "V, drum surface speed, km/h"},
+        "drive": {
+            "default": "free",
+            "type": ("free", "axle_torque", "slip_ratio"),
+            "doc": "longitudinal condition: free rolling (M_t = 0), operation.axle_torque or operation.slip_ratio",
+        },
+        "axle_torque": {
+            "default": 0.0,
+            "type": "float",
+            "doc": "M_axle with operation.drive = \"axle_torque\" (> 0 brakes, < 0 drives), N.mm",
+        },
+        "slip_ratio": {
+            "default": 0.0,
+            "type": "float",
+            "gt": -1,
+            "lt": 1,
+            "doc": "kappa = (omega R_e - V)/V with operation.drive = \"slip_ratio\" (> 0 drives), 1",
+        },
+        "slip_angle": {
+            "default": 0.0,
+            "type": "float",
+            "gt": -45,
+            "lt": 45,
+            "doc": "alpha, angle of the drum surface velocity to the tire plane (needs mesh.half_model = false), deg",
+        },
     },
     "contact": {
         "normal_penalty": {"default": 2000.0, "type": "float", "gt": 0, "doc": "kn, normal penalty, MPa/mm"},
@@ -79,6 +103,13 @@ SCHEMA = {
             "default": "frictionless",
             "type": ("frictionless", "stick"),
             "doc": "tangential contact law of the immovable tire",
+        },
+        "friction_coefficient": {
+            "default": math.inf,
+            "type": "float",
+            "gt": 0,
+            "allow_inf": True,
+            "doc": "mu, Coulomb friction coefficient in rolling (inf = full adhesion), 1",
         },
     },
     "mesh": {
@@ -290,9 +321,39 @@ def _half_model_needs_depth(scene):
     return None
 
 
+def _slip_angle_needs_full_model(scene):
+    alpha = scene["operation"]["slip_angle"]
+    if alpha != 0 and scene["mesh"]["half_model"]:
+        return (
+            f"operation.slip_angle = {_fmt(alpha)}: the lateral drift is not symmetric about x3 = 0, "
+            "set mesh.half_model = false (or operation.slip_angle = 0)"
+        )
+    if alpha != 0 and scene["mesh"]["plane_strain"]:
+        return f"operation.slip_angle = {_fmt(alpha)}: plane strain has no lateral direction (mesh.plane_strain = true)"
+    return None
+
+
+def _one_longitudinal_condition(scene):
+    op = scene["operation"]
+    for key in ("axle_torque", "slip_ratio"):
+        if op[key] != 0 and op["drive"] != key:
+            return (
+                f"operation.{key} = {_fmt(op[key])}: set operation.drive = {_fmt(key)} to use it "
+                f"(operation.drive = {_fmt(op['drive'])}; exactly one longitudinal condition applies)"
+            )
+    return None
+
+
 #: Checks that involve several fields; each takes a scene whose fields are all
 #: individually valid and returns an error message, or None if it holds.
-CROSS_CHECKS = [_rim_inside_tread, _some_shear_stiffness, _fine_zone_inside_sector, _half_model_needs_depth]
+CROSS_CHECKS = [
+    _rim_inside_tread,
+    _some_shear_stiffness,
+    _fine_zone_inside_sector,
+    _half_model_needs_depth,
+    _slip_angle_needs_full_model,
+    _one_longitudinal_condition,
+]
 
 
 def default_scene():
