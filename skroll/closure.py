@@ -99,8 +99,8 @@ def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial, offset
     c_torque = -(tn @ tread.gap_shape)
     if offset is not None:
         c_torque = c_torque - y1 @ offset
-    if torque:
-        c_torque = c_torque + torque
+    if torque:  # the rows are over the model, the target over the whole tire
+        c_torque = c_torque + torque / disc.mirror
     conditions = [(a_load, b_load, c_load)]
     if slip is None:
         conditions.append((-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, c_torque))

@@ -261,7 +261,10 @@ def _traction(ops, out, forces, travel, omega, profile):
     march, zones = out.friction["march"], out.friction["zones"]
     shape = tread.phi.shape
     P_f = mirror * friction.friction_power(march.work, tread.w.reshape(shape), tread.phi)
+    # the solved traction against the march at the solved state: 0 at the Coulomb fixed point
+    mismatch = np.hypot(out.p_t2 - march.p_t[0].ravel(), p_t3 - march.p_t[1].ravel())
     traction.update(
+        coulomb_residual=float(mismatch.max(initial=0.0) / max(float(out.p_n.max(initial=0.0)), 1e-300)),
         friction_force_N=P_f / travel,
         friction_power_W=P_f / travel * speed * 1e-3,
         sliding_fraction=zones.patch_fraction,

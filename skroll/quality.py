@@ -24,6 +24,8 @@ LIMITS = {
     "torque_error": 1e-6,
     # pressure at points on the wrong side of a frozen contact set, over the peak pressure
     "inconsistent_pressure": 0.01,
+    # max |p_t − p_t(march at the result)| / peak pressure with friction: the stick/slip fixed point
+    "coulomb_residual": 0.01,
 }
 
 
@@ -159,6 +161,19 @@ def _rolling_checks(summary, scene):
             'rk4 steps exceeded their stability limit: use rolling.integrator = "implicit" or refine mesh.n_fine',
         ),
     ]
+    if "coulomb_residual" in tr:
+        res = tr["coulomb_residual"]
+        checks.append(
+            _check(
+                "coulomb_consistent",
+                res,
+                LIMITS["coulomb_residual"],
+                res <= LIMITS["coulomb_residual"],
+                f"the tangential traction misses the Coulomb march at the result by {100 * res:.2g} % of the "
+                "peak pressure: the stick/slip fixed point is not converged (raise rolling.max_iterations, or "
+                "see docs/model.md §9.6)",
+            )
+        )
     if r["full_revolution"]:
         err = r["periodicity_error"]
         checks.append(

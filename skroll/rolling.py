@@ -60,6 +60,11 @@ log = logging.getLogger(__name__)
 
 # PARDISO on one thread below this size (docs/numerics.md#pardiso-threads)
 SINGLE_THREAD_MAX_DOFS = 30_000
+# the tangential weights of the friction stage's linear solves (docs/model.md §9.3): "initial" (kt at
+# every point, q lagged: the adhesion matrix and its factorization; stable, slow where much slides),
+# "secant" (kt μ p_n/|p*| at the sliding points) or "consistent" (the diagonal of the tangent at
+# fixed upstream slip, zero stiffness along the sliding direction: cycles, measured in the report)
+FRICTION_TANGENT = "initial"
 
 
 class RollingNotConverged(NotConverged):
@@ -121,6 +126,7 @@ class RollingState:
     slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
     sliding: np.ndarray = None  # the last march's partition
     weights: tuple = None  # (W2, W3) the current matrix was factorized with (friction)
+    mu: float = math.inf  # the friction coefficient of the current continuation stage
     march: ViscousMarch = None  # e^v(u), with its integrator choice and the ring's end state
     timing: dict = field(default_factory=dict)
 
@@ -234,7 +240,17 @@ def _solve(scene, disc, start, t_start, law):
     anderson, history = Anderson(opts["anderson_depth"]), []
     x = None if start is None else start.x
     out, rel, converged, reason = None, 1.0, False, None
-    for it in range(1, opts["max_iterations"] + 1):
+    stages = friction_stages(law.mu)  # adhesion first, then μ (docs/model.md §9.6)
+    state.mu = stages.pop(0)
+    stage_start = 0
+    for it in range(1, opts["max_iterations"] * (1 + len(stages)) + 1):
+        if it - stage_start > opts["max_iterations"]:
+            reason = (
+                f"not converged after rolling.max_iterations = {opts['max_iterations']} iterations at "
+                f"contact.friction_coefficient = {state.mu:g} (last relative displacement change "
+                f"{history[-1]['displacement_change']:.2e}, stick/slip changes {out.slip_changes})"
+            )
+            break
         _choose_integrator(state.march, rel, opts)
         previous_map = out.info.get("integrator") if out is not None else None
         out = _iterate(ops, state, x)
@@ -256,7 +272,16 @@ def _solve(scene, disc, start, t_start, law):
             and small_enough(rel, remaining, opts["tolerance"])
         )
         if converged and _balanced(out, scene, law) and out.info["integrator"] == opts["integrator"]:
-            break
+            if not stages:
+                break
+            # the next continuation stage: friction from the converged state of the last
+            log.info("rolling %2d: stage mu = %g converged; mu = %g from here", it, state.mu, stages[0])
+            state.mu, stage_start = stages.pop(0), it
+            state.slip, state.sliding = friction.SlipState(), None
+            anderson.reset()
+            x, rel = out.x, 1.0
+            converged = False
+            continue
         converged = False
         if out.changes and state.history.repeats(out.active):
             # a few points flip in and out for ever: freeze the set, report what that costs
@@ -287,6 +312,11 @@ def _solve(scene, disc, start, t_start, law):
     operators = (rubber_key((r.bulk_modulus, r.shear_modulus + r.viscous_shear_modulus)), ops.K, ops.assemble)
     result.start = Start("rolling", disc, operators, state.system.handover(), state.active, out.x, state.march.ev_last)
     return result
+
+
+def friction_stages(mu):
+    """The continuation in μ: adhesion (inf), then μ; [inf] without friction."""
+    return [math.inf] if not math.isfinite(mu) else [math.inf, mu]
 
 
 def _choose_integrator(march, rel, opts):
@@ -382,10 +412,11 @@ def _iterate(ops, state, x):
     Wn, Wt = kn * tread.w * active, kt * tread.w * active
     phi_rel = np.where(active, tread.phi.ravel() - phi0[tread.line], 0.0)
     W2, W3, P2, P3, slip_changes = Wt, Wt, None, None, 0
-    if law.friction and not start:  # the return mapping at x, linearised (docs/model.md §9.3)
+    friction_on = math.isfinite(state.mu) and not start
+    if friction_on:  # the return mapping at x, linearised (docs/model.md §9.3)
         W2, W3, P2, P3, slip_changes = _friction_weights(ops, state, x, active, overlap, E, phi_rel)
     refactor = state.lines is None or changes
-    if law.friction and not start and not refactor:
+    if friction_on and not refactor:
         refactor = not (np.array_equal(W2, state.weights[0]) and np.array_equal(W3, state.weights[1]))
     if refactor:  # the first iteration, a new set, or new friction weights
         state.system.factorize(ops.assemble(Wn, W2, W3) if ops.axial_closure else ops.assemble(Wn, W2))
@@ -490,24 +521,23 @@ def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None):
     kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
     g = stick_gap(ops, x, active, E, phi_rel).reshape((2,) + shape)
     p_n = (kn * np.maximum(overlap, 0.0) * active).reshape(shape)
-    march, slip_state = friction.march_slip(g, p_n, ops.law.mu, kt, active.reshape(shape), slip_state)
+    march, slip_state = friction.march_slip(g, p_n, state.mu, kt, active.reshape(shape), slip_state)
     return march, g, slip_state
 
 
 def _friction_weights(ops, state, x, active, overlap, E, phi_rel):
     """Tangent weights (W2, W3) (N/mm), offsets (P2, P3) (N) of the march at x, and the partition's changes.
 
-    The diagonal of the consistent tangent (zero stiffness along the sliding
-    direction, ``friction.tangent_weights``) with its own offset, so that W g + P
-    is the march's traction w p_t at x: the fixed point is the Coulomb state
-    whatever the weights, the weights set the rate (docs/model.md §9.3).
+    The weights of ``FRICTION_TANGENT`` with their own offset, so that W g + P is the
+    march's traction w p_t at x: the fixed point is the Coulomb state whatever the
+    weights, the weights set the rate (docs/model.md §9.3).
     """
     tread = ops.disc.tread
     kt = ops.scene["contact"]["tangential_penalty"]
     march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip)
     if state.slip.cycled:
         log.warning("rolling: the stick/slip partition cycles; frozen from here")
-    D = friction.tangent_weights(march, g, kt).diagonal
+    D = _slip_tangent(march, g, kt)
     w = tread.w
     W2, W3 = w * D[0].ravel(), w * D[1].ravel()
     P2 = w * (march.p_t[0].ravel() - D[0].ravel() * g[0].ravel())
@@ -531,6 +561,18 @@ def final_march(ops, state, out):
         tread.phi, march.active, march.sliding, tread.w.reshape(tread.phi.shape), march.utilization
     )
     return {"march": march, "zones": zones, "frozen": state.slip.frozen is not None}
+
+
+def _slip_tangent(march, g, kt):
+    """(D22, D33) per point for ``FRICTION_TANGENT``; any choice keeps the fixed point (D g + p0 = p_t)."""
+    if FRICTION_TANGENT == "consistent":
+        return friction.tangent_weights(march, g, kt).diagonal
+    D = np.broadcast_to(kt * march.active, (2,) + march.active.shape).astype(float)
+    if FRICTION_TANGENT == "secant":
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(march.sliding, march.bound / np.hypot(*march.trial), 1.0)
+        D = D * np.where(np.isfinite(ratio), ratio, 0.0)
+    return D
 
 
 def _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start):
