@@ -241,6 +241,8 @@ def _solve(scene, disc, start, t_start, law):
     x = None if start is None else start.x
     out, rel, converged, reason = None, 1.0, False, None
     stages = friction_stages(law.mu)  # adhesion first, then μ (docs/model.md §9.6)
+    if start is not None and law.slip is not None:  # from free rolling at μ: a slip ratio without adhesion first
+        stages = stages[-1:]
     state.mu = stages.pop(0)
     stage_start = 0
     for it in range(1, opts["max_iterations"] * (1 + len(stages)) + 1):

@@ -1,0 +1,175 @@
+"""Rolling with Coulomb friction, driving/braking and cornering (docs/model.md §9), on a coarse mesh.
+
+Each test names the bug it catches; the tolerances are set from measurements on this mesh.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from skroll.rolling import RollingNotConverged, solve_rolling
+from skroll.scene import SceneError, load_scene
+from skroll.scope import ScopeError
+
+COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
+FULL = ["mesh.half_model=false"]
+
+
+def coarse(*overrides):
+    return load_scene(overrides=COARSE + list(overrides))
+
+
+@pytest.fixture(scope="module")
+def adhesion():
+    return solve_rolling(coarse())
+
+
+@pytest.fixture(scope="module")
+def sliding():
+    # μ = 0.3: the tread edge and the exit slide in free rolling
+    return solve_rolling(coarse("contact.friction_coefficient=0.3"))
+
+
+def test_huge_mu_equals_adhesion(adhesion):
+    # catches: a friction path that changes the adhesion answer (offsets, weights, torque row)
+    r = solve_rolling(coarse("contact.friction_coefficient=1e6"))
+    assert r["traction"]["sliding_fraction"] == 0.0
+    for key in ("rolling_resistance_N", "rolling_resistance_drum_N", "slip_mm_per_rad"):
+        assert r["rolling"][key] == pytest.approx(adhesion["rolling"][key], rel=1e-6)
+    assert r["approach_mm"] == pytest.approx(adhesion["approach_mm"], rel=1e-6)
+    p, pa = np.array(r["profile"]["shear_MPa"]), np.array(adhesion["profile"]["shear_MPa"])
+    assert np.abs(p - pa).max() <= 1e-6 * np.abs(pa).max()
+
+
+def test_infinite_mu_reports_no_friction(adhesion):
+    t = adhesion["traction"]
+    assert t["friction_force_N"] == 0.0 and "slip_zones" not in t
+    assert "sliding_displacement" not in adhesion.point_data
+
+
+def test_energy_balance_gains_the_friction_term(sliding):
+    # catches: friction power left out of (or double counted in) the balance, a wrong sign of W
+    r, t = sliding["rolling"], sliding["traction"]
+    assert sliding["converged"]
+    assert t["friction_force_N"] > 0 and 0 < t["sliding_fraction"] < 1
+    supplied = r["rolling_resistance_N"] + t["friction_force_N"] + r["energy_out_N"]
+    dissipated = r["rolling_resistance_N"] + t["friction_force_N"]
+    assert r["energy_balance_error"] == pytest.approx(abs(supplied - r["rolling_resistance_drum_N"]) / dissipated)
+    assert r["energy_balance_error"] < 0.10  # the coarse mesh's adhesion residual is 6.9 %
+    assert t["friction_power_W"] == pytest.approx(t["friction_force_N"] * 60 / 3.6, rel=1e-9)
+
+
+def test_slip_zones_and_fields(sliding):
+    t = sliding["traction"]
+    zones = t["slip_zones"]
+    assert zones and all(z["entry_x2_mm"] < z["exit_x2_mm"] for z in zones)
+    slides = [z for z in zones if z["transition_x2_mm"] is not None]
+    assert slides and all(z["entry_x2_mm"] <= z["transition_x2_mm"] <= z["exit_x2_mm"] for z in slides)
+    # |p_t| ≤ μ p_n along the centre line, where the profile gives both
+    shear, bound = np.array(sliding["profile"]["shear_MPa"]), np.array(sliding["profile"]["friction_bound_MPa"])
+    assert np.all(np.abs(shear) <= bound * (1 + 1e-3) + 1e-3 * bound.max())
+    q = sliding.point_data["sliding_displacement"]
+    assert q.shape[1] == 3 and np.abs(q).max() > 0
+    # the stick/slip fixed point is gated: measured 1.5 % of the peak pressure here (μ = 0.3, frozen
+    # partition), 0.08 % and 0.23 % on the default mesh at μ = 1.0 and 0.8
+    check = next(c for c in sliding["quality"]["checks"] if c["name"] == "coulomb_consistent")
+    assert check["value"] == t["coulomb_residual"] < 0.03
+    assert check["passed"] == (t["coulomb_residual"] <= 0.01)
+
+
+def test_elastic_rubber_resistance_is_friction_alone():
+    # G* = 0: nothing dissipates in the rubber, F_R = 0; the drum work goes into friction (and the
+    # discretisation residual of the adhesion solve, measured by its μ = inf twin)
+    el = ["rubber.viscous_shear_modulus=0.0"]
+    stick = solve_rolling(coarse(*el))["rolling"]
+    r = solve_rolling(coarse(*el, "contact.friction_coefficient=0.3"))
+    ro, t = r["rolling"], r["traction"]
+    assert ro["rolling_resistance_N"] == 0.0
+    assert t["friction_force_N"] > 0
+    residual = ro["rolling_resistance_drum_N"] - t["friction_force_N"] - ro["energy_out_N"]
+    assert abs(residual) <= abs(stick["rolling_resistance_drum_N"] - stick["energy_out_N"]) * 1.5
+
+
+@pytest.fixture(scope="module")
+def kappa_adhesion():
+    return {k: solve_rolling(coarse('operation.drive="slip_ratio"', f"operation.slip_ratio={k}")) for k in (-2e-3, 2e-3)}
+
+
+def test_slip_ratio_is_odd_about_free_rolling(adhesion, kappa_adhesion):
+    # catches: κ applied with the wrong reference radius or sign, an even term in F2(κ)
+    F0 = adhesion["traction"]["longitudinal_force_N"]
+    up, down = (kappa_adhesion[k]["traction"]["longitudinal_force_N"] - F0 for k in (2e-3, -2e-3))
+    assert up < 0 < down  # driving pulls the drum along: the drum's force on the tire turns backward
+    assert up == pytest.approx(-down, rel=0.05)
+    for r in kappa_adhesion.values():
+        assert r["converged"] and r["traction"]["effective_radius_mm"] == pytest.approx(
+            312.8 + adhesion["rolling"]["slip_mm_per_rad"]
+        )
+
+
+def test_axle_torque_is_met(adhesion):
+    # catches: the torque target applied per model instead of per tire (half model: mirror 2)
+    r = solve_rolling(coarse('operation.drive="axle_torque"', "operation.axle_torque=-1e5"))
+    assert r["traction"]["axle_torque_Nmm"] == pytest.approx(-1e5, rel=1e-6)
+    ro = r["rolling"]
+    axle = r["traction"]["axle_force_equivalent_N"]
+    assert axle == pytest.approx(-1e5 / (312.8 + ro["slip_mm_per_rad"]))
+    assert ro["rolling_resistance_drum_N"] < adhesion["rolling"]["rolling_resistance_drum_N"] + axle / 2
+
+
+@pytest.fixture(scope="module")
+def cornering():
+    return {a: solve_rolling(coarse(*FULL, f"operation.slip_angle={a}")) for a in (-1.0, 1.0)}
+
+
+def test_slip_angle_lateral_force_and_moment_are_odd(cornering):
+    # catches: the drift column or its R0 tan α right-hand side dropped or with a wrong sign
+    plus, minus = cornering[1.0]["traction"], cornering[-1.0]["traction"]
+    assert abs(plus["lateral_force_N"]) > 100
+    assert plus["lateral_force_N"] == pytest.approx(-minus["lateral_force_N"], rel=1e-6)
+    assert plus["aligning_moment_Nmm"] == pytest.approx(-minus["aligning_moment_Nmm"], rel=1e-6)
+    assert plus["pressure_centre_x3_mm"] == pytest.approx(-minus["pressure_centre_x3_mm"], rel=1e-6)
+    assert cornering[1.0]["rolling"]["energy_balance_error"] < 0.10
+
+
+def test_zero_slip_angle_full_model_equals_half_model(adhesion):
+    r = solve_rolling(coarse(*FULL))
+    for key in ("rolling_resistance_N", "rolling_resistance_drum_N", "slip_mm_per_rad"):
+        assert r["rolling"][key] == pytest.approx(adhesion["rolling"][key], rel=1e-6)
+    assert abs(r["traction"]["lateral_force_N"]) < 1e-6 * 11500
+
+
+def test_scene_refuses_conflicting_operation():
+    with pytest.raises(SceneError, match="mesh.half_model"):
+        coarse("operation.slip_angle=2")
+    with pytest.raises(SceneError, match="operation.drive"):
+        coarse("operation.axle_torque=1000")
+    with pytest.raises(SceneError, match="operation.drive"):
+        coarse("operation.slip_ratio=0.1")
+    with pytest.raises(SceneError, match="friction_coefficient"):
+        coarse("contact.friction_coefficient=0")
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["contact.friction_coefficient=0.1"],
+        ["contact.friction_coefficient=0.5", "rubber.epsilon0=1e-4"],
+        ["contact.friction_coefficient=1.0", 'operation.drive="slip_ratio"', "operation.slip_ratio=0.3"],
+    ],
+)
+def test_hard_cases_converge_or_fail_clearly(overrides):
+    # never a NaN or an unflagged wrong number: converged and finite, else a named error
+    try:
+        r = solve_rolling(coarse(*overrides, "rolling.keep_unconverged=true"))
+    except (RollingNotConverged, ScopeError) as err:
+        assert str(err)
+        return
+    values = [r["rolling"]["rolling_resistance_N"], r["traction"]["longitudinal_force_N"]]
+    assert all(math.isfinite(v) for v in values)
+    if not r["converged"]:
+        assert r["reason"]
+        assert not r["quality"]["trusted"]
+    elif r["traction"]["coulomb_residual"] > 0.01:
+        assert not r["quality"]["trusted"]
