@@ -221,7 +221,7 @@ def _traction(ops, out, forces, travel, omega, profile):
     """
     scene, disc, law = ops.scene, ops.disc, ops.law
     tread, mirror = disc.tread, disc.mirror
-    R0, speed = scene["tire"]["outer_radius"], scene["operation"]["speed_kmh"] * KMH
+    speed = scene["operation"]["speed_kmh"] * KMH
     half = mirror == 2.0
     p_t3 = np.zeros_like(out.p_t2) if out.p_t3 is None else out.p_t3
     y = (disc.interpolation @ out.u).reshape(3, -1)
@@ -233,7 +233,6 @@ def _traction(ops, out, forces, travel, omega, profile):
         drum = (F2 + law.tan_alpha * F3) / math.sqrt(1.0 + law.tan_alpha**2)
     free = law.slip is None and law.torque == 0.0
     axle = 0.0 if free else float(out.torque)
-    slip = float(out.z[1])
     drive = scene["operation"]["drive"]
     kappa = scene["operation"]["slip_ratio"] if drive == "slip_ratio" else float("nan")
     load = mirror * float(tread.w @ out.p_n)
@@ -288,8 +287,10 @@ def _zones_table(disc, zones):
     x3 = disc.surface.x[2][:, 0]
     rows = []
     for k in np.flatnonzero(np.isfinite(zones.entry)):
+
         def x2(phi):
             return float(R0 * math.sin(phi)) if math.isfinite(phi) else None
+
         rows.append(
             {
                 "x3_mm": float(x3[k]),

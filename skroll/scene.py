@@ -74,14 +74,14 @@ SCHEMA = {
         "axle_torque": {
             "default": 0.0,
             "type": "float",
-            "doc": "M_axle with operation.drive = \"axle_torque\" (> 0 brakes, < 0 drives), N.mm",
+            "doc": 'M_axle with operation.drive = "axle_torque" (> 0 brakes, < 0 drives), N.mm',
         },
         "slip_ratio": {
             "default": 0.0,
             "type": "float",
             "gt": -1,
             "lt": 1,
-            "doc": "kappa = (omega R_e - V)/V with operation.drive = \"slip_ratio\" (> 0 drives), 1",
+            "doc": 'kappa = (omega R_e - V)/V with operation.drive = "slip_ratio" (> 0 drives), 1',
         },
         "slip_angle": {
             "default": 0.0,

@@ -93,7 +93,9 @@ def test_elastic_rubber_resistance_is_friction_alone():
 
 @pytest.fixture(scope="module")
 def kappa_adhesion():
-    return {k: solve_rolling(coarse('operation.drive="slip_ratio"', f"operation.slip_ratio={k}")) for k in (-2e-3, 2e-3)}
+    return {
+        k: solve_rolling(coarse('operation.drive="slip_ratio"', f"operation.slip_ratio={k}")) for k in (-2e-3, 2e-3)
+    }
 
 
 def test_slip_ratio_is_odd_about_free_rolling(adhesion, kappa_adhesion):
