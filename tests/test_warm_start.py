@@ -1,0 +1,77 @@
+"""Warm starts: a solve started from a neighbour's result converges to the cold answer; sweeps chain
+their points deterministically, whatever the number of jobs."""
+
+import logging
+
+import numpy as np
+import pytest
+
+from skroll import load_scene, solve_rolling, solve_static
+from skroll.sweep import chains, run_sweep
+
+COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "rolling.tolerance=1e-8"]
+
+
+def scene(*extra):
+    return load_scene(overrides=COARSE + list(extra))
+
+
+@pytest.mark.parametrize(
+    "case",
+    [[], ["rubber.epsilon0=1e-4"], ["drum.radius=400"]],
+    ids=["paper", "eps0_1e-4", "drum_400"],
+)
+def test_warm_rolling_equals_cold(case):
+    neighbour = solve_rolling(scene(*case, "operation.load=10000"))
+    cold = solve_rolling(scene(*case))
+    warm = solve_rolling(scene(*case), start=neighbour)
+    assert warm["converged"] and warm["solver"]["iterations"] <= cold["solver"]["iterations"] + 2
+    for key in ("rolling_resistance_N", "rolling_resistance_drum_N", "slip_mm_per_rad"):
+        assert warm["rolling"][key] == pytest.approx(cold["rolling"][key], rel=1e-6)
+    assert warm["approach_mm"] == pytest.approx(cold["approach_mm"], rel=1e-6)
+
+
+def test_warm_start_from_far_away_still_converges_to_the_cold_answer():
+    far = solve_rolling(scene("operation.load=5750"))  # half the load
+    warm, cold = solve_rolling(scene(), start=far), solve_rolling(scene())
+    assert warm["rolling"]["rolling_resistance_N"] == pytest.approx(cold["rolling"]["rolling_resistance_N"], rel=1e-6)
+
+
+def test_a_failing_warm_start_falls_back_to_a_cold_solve(caplog):
+    good = solve_rolling(scene("operation.load=10000"))
+    good.start.x[:] = 1e3  # a wrecked start: the warm iteration diverges at once
+    with caplog.at_level(logging.WARNING, logger="skroll"):
+        result = solve_rolling(scene(), start=good)
+    assert "warm start did not converge" in caplog.text
+    cold = solve_rolling(scene())
+    assert result["rolling"]["rolling_resistance_N"] == pytest.approx(cold["rolling"]["rolling_resistance_N"], rel=1e-9)
+
+
+def test_warm_static_equals_cold():
+    neighbour = solve_static(scene("operation.load=9000"))
+    warm, cold = solve_static(scene(), start=neighbour), solve_static(scene())
+    assert warm["approach_mm"] == pytest.approx(cold["approach_mm"], rel=1e-10)
+    assert warm["solver"]["iterations"] <= cold["solver"]["iterations"]
+
+
+def test_a_start_of_another_geometry_is_ignored():
+    other = solve_static(scene("mesh.n_fine=12"))
+    assert solve_static(scene(), start=other)["approach_mm"] == pytest.approx(
+        solve_static(scene())["approach_mm"], rel=1e-12
+    )
+
+
+def test_chains_follow_neighbours_and_do_not_depend_on_jobs():
+    points = [{"operation.load": v} for v in (11500, 5000, 8000, 6000, 10000, 7000)]
+    scenes = [scene(f"operation.load={p['operation.load']}") for p in points]
+    got = chains(points, scenes, list(range(6)), "roll", length=4)
+    loads = [[points[i]["operation.load"] for i in c] for c in got]
+    assert loads == [[11500, 10000, 8000, 7000], [6000, 5000]]  # a greedy path from the first point
+
+
+def test_sweep_results_are_the_same_whatever_jobs():
+    variations = {"operation.load": [6000, 7000, 8000, 9000, 10000]}
+    one = run_sweep(scene(), variations, jobs=1, progress=False)
+    two = run_sweep(scene(), variations, jobs=2, progress=False)
+    assert [r["status"] for r in one] == ["ok"] * 5
+    np.testing.assert_array_equal([r["F_R"] for r in one], [r["F_R"] for r in two])
