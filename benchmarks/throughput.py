@@ -1,0 +1,181 @@
+"""Throughput of skroll against the unit, before and after, measured side by side.
+
+    python benchmarks/throughput.py [--before PATH] [--pairs 7] [--only single|sweep|calibrate|make_all]
+
+PATH is a checkout of the code to compare against (default: none, only this tree).  Every
+measurement runs in fresh processes with ``PYTHONPATH`` set to the tree measured, alternating
+the trees, because the machine's speed drifts by up to 1.5× within minutes:
+
+* ``single``: the default rolling solve (paper's scene, default mesh) against the unit — one
+  assembly + one factorization + one solve of a rolling-like matrix on the same mesh
+  (``benchmarks/unit_cost.py``) — in ``--pairs`` alternating pairs of fresh processes; the ratio
+  of the medians and of each pair;
+* ``sweep``: the 7-load sweep 5–11.5 kN (one process, ``jobs = 1``): total, per point, per point
+  over the unit (the new tree chains its points and warm-starts each from the one before);
+* ``calibrate``: ``skroll calibrate`` with its default fit, wall time;
+* ``make_all``: ``python paper_figures/make_all.py`` (full run) into a temporary directory, wall time.
+
+Writes the tables to stdout and, with ``--write``, to ``benchmarks/results/throughput.md``.
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+LOADS = [5000, 6000, 7000, 8000, 9000, 10000, 11500]
+
+_SINGLE = r"""
+import json, sys, time
+sys.path.insert(0, sys.argv[1] + "/benchmarks")
+from skroll.scene import load_scene
+scene = load_scene()
+if sys.argv[2] == "unit":
+    from unit_cost import unit_cost
+    t = unit_cost(scene)
+    print(json.dumps({"s": t["assembly_s"] + t["factorization_s"] + t["solve_s"]}))
+else:
+    from skroll.discretize import discretize
+    from skroll.rolling import solve_rolling
+    disc = discretize(scene)  # the unit has no mesh build either
+    t0 = time.perf_counter(); r = solve_rolling(scene, disc=disc); s = time.perf_counter() - t0
+    print(json.dumps({"s": s, "F_R": r["rolling"]["rolling_resistance_N"], "iterations": r["solver"]["iterations"]}))
+"""
+
+_SWEEP = r"""
+import json, sys, time
+from skroll.sweep import run_sweep
+loads = json.loads(sys.argv[1])
+t0 = time.perf_counter()
+rows = run_sweep(None, {"operation.load": loads}, mode="roll", jobs=1, progress=False)
+s = time.perf_counter() - t0
+print(json.dumps({"s": s, "F_R": [r["F_R"] for r in rows], "iterations": [r["iterations"] for r in rows]}))
+"""
+
+
+def _run(tree, code, *args, timeout=3600):
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run(
+        [sys.executable, "-c", code, *map(str, args)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=tree,
+    )
+    if out.returncode:
+        raise RuntimeError(f"{tree}: {out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _wall(tree, command, timeout=7200):
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    t0 = time.perf_counter()
+    out = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout, cwd=tree)
+    if out.returncode not in (0, 3):  # calibrate: 3 = ran but missed its target
+        raise RuntimeError(f"{tree}: {' '.join(map(str, command))}: {out.stderr[-2000:]}")
+    return time.perf_counter() - t0
+
+
+def single(trees, pairs):
+    rows = {name: {"solve": [], "unit": [], "ratio": []} for name in trees}
+    for _ in range(pairs):
+        for name, tree in trees.items():
+            solve = _run(tree, _SINGLE, tree, "solve")
+            unit = _run(tree, _SINGLE, tree, "unit")
+            rows[name]["solve"].append(solve["s"])
+            rows[name]["unit"].append(unit["s"])
+            rows[name]["ratio"].append(solve["s"] / unit["s"])
+            rows[name]["F_R"], rows[name]["iterations"] = solve["F_R"], solve["iterations"]
+    lines = [
+        "| tree | rolling solve, median (s) | unit, median (s) | ratio of medians | pair ratios | F_R (N) "
+        "| iterations |",
+        "|---|---:|---:|---:|---|---:|---:|",
+    ]
+    for name, r in rows.items():
+        ms, mu = statistics.median(r["solve"]), statistics.median(r["unit"])
+        lines.append(
+            f"| {name} | {ms:.3f} | {mu:.3f} | {ms / mu:.2f} | "
+            f"{min(r['ratio']):.2f}–{max(r['ratio']):.2f} | {r['F_R']:.6f} | {r['iterations']} |"
+        )
+    return rows, lines
+
+
+def sweep(trees, unit):
+    lines = [
+        "| tree | 7-load sweep (s) | per point (s) | per point / unit | iterations | F_R at 11.5 kN (N) |",
+        "|---|---:|---:|---:|---|---:|",
+    ]
+    out = {}
+    for name, tree in trees.items():
+        r = _run(tree, _SWEEP, json.dumps(LOADS))
+        per = r["s"] / len(LOADS)
+        out[name] = r
+        lines.append(
+            f"| {name} | {r['s']:.2f} | {per:.2f} | {per / unit[name]:.2f} | "
+            f"{', '.join(map(str, r['iterations']))} | {r['F_R'][-1]:.6f} |"
+        )
+    return out, lines
+
+
+def walls(trees, what):
+    lines = [f"| tree | {what} wall (s) |", "|---|---:|"]
+    out = {}
+    for name, tree in trees.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            if what == "calibrate":
+                command = [
+                    sys.executable,
+                    "-c",
+                    "import sys; from skroll.cli import main; sys.exit(main(sys.argv[1:]))",
+                    "calibrate",
+                    "--out",
+                    tmp,
+                    "--quiet",
+                ]
+            else:
+                command = [sys.executable, "paper_figures/make_all.py", "--out", tmp, "--quiet"]
+            out[name] = _wall(tree, command)
+        lines.append(f"| {name} | {out[name]:.0f} |")
+    return out, lines
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--before", default=None, help="a checkout of the code to compare against")
+    parser.add_argument("--pairs", type=int, default=7)
+    parser.add_argument("--only", action="append", choices=["single", "sweep", "calibrate", "make_all"])
+    parser.add_argument("--write", action="store_true", help="write benchmarks/results/throughput.md")
+    args = parser.parse_args()
+    trees = ({"before": Path(args.before).resolve()} if args.before else {}) | {"after": ROOT}
+    only = args.only or ["single", "sweep", "calibrate", "make_all"]
+    text = [
+        f"# Throughput\n\n`python benchmarks/throughput.py {' '.join(sys.argv[1:])}` "
+        f"({os.cpu_count()} cores; fresh processes, trees alternated)\n"
+    ]
+    unit = None
+    if "single" in only or "sweep" in only:
+        rows, lines = single(trees, args.pairs if "single" in only else 1)
+        unit = {name: statistics.median(r["unit"]) for name, r in rows.items()}
+        if "single" in only:
+            text += ["## Default rolling solve against the unit\n", *lines, ""]
+    if "sweep" in only:
+        text += ["## The 7-load sweep 5–11.5 kN (jobs = 1)\n", *sweep(trees, unit)[1], ""]
+    for what in ("calibrate", "make_all"):
+        if what in only:
+            text += [f"## {what}\n", *walls(trees, what)[1], ""]
+    report = "\n".join(text)
+    print(report)
+    if args.write:
+        (HERE / "results" / "throughput.md").write_text(report + "\n")
+
+
+if __name__ == "__main__":
+    main()
