@@ -54,17 +54,13 @@ from .post import Result, rolling_result
 from .scene import validate
 from .scope import ScopeError, check_approach, check_contact, check_penalties
 from .tensor import to_cartesian
+from .traction import TangentialLaw, final_march, friction_stages, friction_weights, tractions
 from .viscous import ViscousMarch
 
 log = logging.getLogger(__name__)
 
 # PARDISO on one thread below this size (docs/numerics.md#pardiso-threads)
 SINGLE_THREAD_MAX_DOFS = 30_000
-# the tangential weights of the friction stage's linear solves (docs/model.md §9.3): "initial" (kt at
-# every point, q lagged: the adhesion matrix and its factorization; stable, slow where much slides),
-# "secant" (kt μ p_n/|p*| at the sliding points) or "consistent" (the diagonal of the tangent at
-# fixed upstream slip, zero stiffness along the sliding direction: cycles, measured in the report)
-FRICTION_TANGENT = "initial"
 
 
 class RollingNotConverged(NotConverged):
@@ -82,35 +78,6 @@ class RollingOperators:
     assemble: object  # weights (Wn, Wt[, Wt]) → A, on one sparsity pattern
     axial_closure: bool  # d_l = u3(φ0_l) too (not in plane strain)
     law: "TangentialLaw" = None  # friction, slip angle and the longitudinal condition (docs/model.md §9)
-
-
-@dataclass(frozen=True)
-class TangentialLaw:
-    """The tangential law and operating point of docs/model.md §9: μ (inf = adhesion), tan α,
-    the prescribed axle torque M_axle (N·mm) and, for a slip ratio, the prescribed slip s (mm/rad)."""
-
-    mu: float = math.inf
-    tan_alpha: float = 0.0
-    torque: float = 0.0
-    slip: float | None = None
-
-    @property
-    def friction(self):
-        return math.isfinite(self.mu)
-
-    @classmethod
-    def from_scene(cls, scene, slip=None):
-        op = scene["operation"]
-        return cls(
-            mu=scene["contact"]["friction_coefficient"],
-            tan_alpha=math.tan(math.radians(op["slip_angle"])),
-            torque=op["axle_torque"] if op["drive"] == "axle_torque" else 0.0,
-            slip=slip,
-        )
-
-    def travel(self, R0, s):
-        """Drum surface travel per radian of tire rotation, (R0 + s)/cos α (mm/rad)."""
-        return (R0 + s) if self.tan_alpha == 0 else (R0 + s) * math.sqrt(1.0 + self.tan_alpha**2)
 
 
 @dataclass
@@ -297,13 +264,8 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None):
         if converged and _balanced(out, scene, law) and out.info["integrator"] == opts["integrator"]:
             if not stages:
                 break
-            # the next continuation stage: friction from the converged state of the last
-            log.info("rolling %2d: stage mu = %g converged; mu = %g from here", it, state.mu, stages[0])
-            state.mu, stage_start = stages.pop(0), it
-            state.slip, state.sliding = friction.SlipState(), None
+            stage_start, x, rel, converged = _next_stage(state, stages, it), out.x, 1.0, False
             anderson.reset()
-            x, rel = out.x, 1.0
-            converged = False
             continue
         converged = False
         if out.changes and state.history.repeats(out.active):
@@ -322,24 +284,33 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None):
         )
     if not converged:
         reason = _failure(reason, out, opts, history)
+    return _finish(ops, state, out, converged, reason, history, it, t_start)
+
+
+def _finish(ops, state, out, converged, reason, history, iterations, t_start):
+    """The result of the last iterate, with its timings and what a later solve can start from."""
     state.timing.update(
         row_integration_s=state.march.seconds,
         setup_s=state.system.setup_s,
         solve_s=state.system.solve_s,
         total_s=time.perf_counter() - t_start,
     )
-    if law.friction:
+    if ops.law.friction:
         out.friction = final_march(ops, state, out)
-    result = rolling_result(ops, state, out, converged, reason, history, it)
+    result = rolling_result(ops, state, out, converged, reason, history, iterations)
     r = ops.rubber
     operators = (rubber_key((r.bulk_modulus, r.shear_modulus + r.viscous_shear_modulus)), ops.K, ops.assemble)
-    result.start = Start("rolling", disc, operators, state.system.handover(), state.active, out.x, state.march.ev_last)
+    system = state.system.handover()
+    result.start = Start("rolling", ops.disc, operators, system, state.active, out.x, state.march.ev_last)
     return result
 
 
-def friction_stages(mu):
-    """The continuation in μ: adhesion (inf), then μ; [inf] without friction."""
-    return [math.inf] if not math.isfinite(mu) else [math.inf, mu]
+def _next_stage(state, stages, it):
+    """Move to the next continuation stage: friction from the converged state of the last; its first iteration."""
+    log.info("rolling %2d: stage mu = %g converged; mu = %g from here", it, state.mu, stages[0])
+    state.mu = stages.pop(0)
+    state.slip, state.sliding = friction.SlipState(), None
+    return it
 
 
 def _choose_integrator(march, rel, opts):
@@ -413,8 +384,45 @@ def _record(it, rel, remaining, out, integrator):
 def _iterate(ops, state, x):
     """One outer iteration from x = (u, z) (None: the start, u = 0, e^v = 0)."""
     disc, scene, law = ops.disc, ops.scene, ops.law
-    kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
+    kt = scene["contact"]["tangential_penalty"]
     R0 = scene["tire"]["outer_radius"]
+    tread, C = disc.tread, disc.normal
+    start = x is None
+    u, e, ev, info, active, changes, phi0, E, lines, Wn, phi_rel = _frozen_contact(ops, state, x)
+    W2, W3, P2, P3, slip_changes = _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel)
+    r_a = C.T @ (Wn * tread.gap_shape)
+    if not start:
+        r_a = r_a + disc.internal_force(2.0 * ops.rubber.viscous_shear_modulus * to_cartesian(ev, disc.points.phi))
+    if P2 is not None:
+        r_a = r_a + tread.T2.T @ P2 + (tread.T3.T @ P3 if ops.axial_closure else 0.0)
+    ua, U = _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start)
+    conditions = rolling_conditions(
+        disc, scene["operation"]["load"], u, Wn, W2, phi_rel, E, lines[: 0 if start else None], ops.axial_closure,
+        offset=P2, torque=law.torque, slip=law.slip,
+    )  # fmt: skip
+    z = bordered_solve(ua, U, conditions)
+    if start:
+        z = np.concatenate([z, np.zeros((1 + ops.axial_closure) * len(lines))])
+    u_new = ua + U @ z[: U.shape[1]]
+    # diagnostics from the new state, with the e^v it was solved for
+    p_n = Wn * (tread.gap_shape + z[0] - C @ u_new) / np.maximum(tread.w, 1e-300)
+    c_of = np.zeros(len(phi0))
+    c_of[lines] = z[2 : 2 + len(lines)]
+    p_t3 = None
+    if P2 is None and law.tan_alpha == 0:
+        p_t2 = kt * active * (z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u_new)
+    else:
+        p_t2, p_t3 = tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u_new)
+    forces = energy.contact_forces(disc, p_n, p_t2, u_new)
+    F_R = energy.dissipated_power(disc, info["dissipation"]) / law.travel(R0, z[1]) if not start else 0.0
+    load_error = forces["load"] - scene["operation"]["load"]
+    return Iterate(u_new, z, changes, active, e, ev, info, p_n, p_t2, load_error, float(forces["torque"]), F_R,
+                   p_t3, slip_changes)  # fmt: skip
+
+
+def _frozen_contact(ops, state, x):
+    """The march of e^v at x, the contact set, the entry points and the normal weights of this iteration."""
+    disc, scene = ops.disc, ops.scene
     tread, C = disc.tread, disc.normal
     start = x is None
     if start:
@@ -432,12 +440,21 @@ def _iterate(ops, state, x):
     phi0, E = entry_points(overlap, tread.phi)
     lines = np.flatnonzero(np.isfinite(phi0))
     check_contact(disc, active)
-    Wn, Wt = kn * tread.w * active, kt * tread.w * active
+    Wn = scene["contact"]["normal_penalty"] * tread.w * active
     phi_rel = np.where(active, tread.phi.ravel() - phi0[tread.line], 0.0)
+    return u, e, ev, info, active, changes, phi0, E, lines, Wn, phi_rel
+
+
+def _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel):
+    """Tangential weights and offsets (adhesion, or the Coulomb march at x), and the matrix factorized for them."""
+    disc, tread = ops.disc, ops.disc.tread
+    start = x is None
+    Wt = ops.scene["contact"]["tangential_penalty"] * tread.w * active
     W2, W3, P2, P3, slip_changes = Wt, Wt, None, None, 0
     friction_on = math.isfinite(state.mu) and not start
     if friction_on:  # the return mapping at x, linearised (docs/model.md §9.3)
-        W2, W3, P2, P3, slip_changes = _friction_weights(ops, state, x, active, overlap, E, phi_rel)
+        overlap = tread.gap_shape + x[disc.n_dofs] - disc.normal @ x[: disc.n_dofs]
+        W2, W3, P2, P3, slip_changes = friction_weights(ops, state, x, active, overlap, E, phi_rel)
     refactor = state.lines is None or changes
     if friction_on and not refactor:
         refactor = not (np.array_equal(W2, state.weights[0]) and np.array_equal(W3, state.weights[1]))
@@ -449,154 +466,7 @@ def _iterate(ops, state, x):
             state.lines = lines
     if not np.array_equal(lines, state.lines):
         raise ScopeError("a tread line entered or left the contact patch at a frozen active set")
-    r_a = C.T @ (Wn * tread.gap_shape)
-    if not start:
-        r_a = r_a + disc.internal_force(2.0 * ops.rubber.viscous_shear_modulus * to_cartesian(ev, disc.points.phi))
-    if P2 is not None:
-        r_a = r_a + tread.T2.T @ P2 + (tread.T3.T @ P3 if ops.axial_closure else 0.0)
-    ua, U = _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start)
-    conditions = rolling_conditions(
-        disc,
-        scene["operation"]["load"],
-        u,
-        Wn,
-        W2,
-        phi_rel,
-        E,
-        lines[: 0 if start else None],
-        ops.axial_closure,
-        offset=P2,
-        torque=law.torque,
-        slip=law.slip,
-    )
-    z = bordered_solve(ua, U, conditions)
-    if start:
-        z = np.concatenate([z, np.zeros((1 + ops.axial_closure) * len(lines))])
-    u_new = ua + U @ z[: U.shape[1]]
-    # diagnostics from the new state, with the e^v it was solved for
-    p_n = Wn * (tread.gap_shape + z[0] - C @ u_new) / np.maximum(tread.w, 1e-300)
-    c_of = np.zeros(len(phi0))
-    c_of[lines] = z[2 : 2 + len(lines)]
-    p_t3 = None
-    if P2 is None and law.tan_alpha == 0:
-        p_t2 = kt * active * (z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u_new)
-    else:
-        p_t2, p_t3 = _tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u_new)
-    forces = energy.contact_forces(disc, p_n, p_t2, u_new)
-    F_R = energy.dissipated_power(disc, info["dissipation"]) / law.travel(R0, z[1]) if not start else 0.0
-    return Iterate(
-        u_new,
-        z,
-        changes,
-        active,
-        e,
-        ev,
-        info,
-        p_n,
-        p_t2,
-        forces["load"] - scene["operation"]["load"],
-        float(forces["torque"]),
-        F_R,
-        p_t3,
-        slip_changes,
-    )
-
-
-def _tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u):
-    """(p_t2, p_t3) (MPa) of the linearised law w p_t = W g + P at the new (u, z); P None: adhesion."""
-    tread, law = ops.disc.tread, ops.law
-    R0 = ops.scene["tire"]["outer_radius"]
-    w = np.maximum(tread.w, 1e-300)
-    g2 = z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u
-    p_t2 = (W2 * g2 + (0.0 if P2 is None else P2)) / w
-    if not ops.axial_closure:
-        return p_t2, np.zeros_like(p_t2)
-    d_of = np.zeros_like(c_of)
-    d_of[lines] = z[2 + len(lines) : 2 + 2 * len(lines)]
-    g3 = d_of[tread.line] + (R0 + z[1]) * law.tan_alpha * phi_rel - tread.T3 @ u
-    p_t3 = (W3 * g3 + (0.0 if P3 is None else P3)) / w
-    return p_t2, p_t3
-
-
-def stick_gap(ops, x, active, E, phi_rel):
-    """The adhesion gap (g2, g3) (mm) at the tread points of the state x = (u, z), flattened line-major.
-
-    The entry displacements are interpolated from u (E u2, E u3: what the closures
-    c_l, d_l equal), so only u and the slip s of z are used; g3 carries the lateral
-    drift (R0 + s) tan α (φ − φ0) (docs/model.md §9.1).
-    """
-    disc, law = ops.disc, ops.law
-    tread = disc.tread
-    u, s = x[: disc.n_dofs], x[disc.n_dofs + 1]
-    u2 = tread.T2 @ u
-    g2 = active * (s * phi_rel + (E @ u2)[tread.line] - u2)
-    if not ops.axial_closure:
-        return np.stack([g2, np.zeros_like(g2)])
-    u3 = tread.T3 @ u
-    drift = (ops.scene["tire"]["outer_radius"] + s) * law.tan_alpha * phi_rel
-    return np.stack([g2, active * ((E @ u3)[tread.line] + drift - u3)])
-
-
-def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None):
-    """The Coulomb march (``friction.march_slip``) at the state x with its pressure: (march, gap, new SlipState)."""
-    disc, scene = ops.disc, ops.scene
-    tread = disc.tread
-    shape = tread.phi.shape
-    kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
-    g = stick_gap(ops, x, active, E, phi_rel).reshape((2,) + shape)
-    p_n = (kn * np.maximum(overlap, 0.0) * active).reshape(shape)
-    march, slip_state = friction.march_slip(g, p_n, state.mu, kt, active.reshape(shape), slip_state)
-    return march, g, slip_state
-
-
-def _friction_weights(ops, state, x, active, overlap, E, phi_rel):
-    """Tangent weights (W2, W3) (N/mm), offsets (P2, P3) (N) of the march at x, and the partition's changes.
-
-    The weights of ``FRICTION_TANGENT`` with their own offset, so that W g + P is the
-    march's traction w p_t at x: the fixed point is the Coulomb state whatever the
-    weights, the weights set the rate (docs/model.md §9.3).
-    """
-    tread = ops.disc.tread
-    kt = ops.scene["contact"]["tangential_penalty"]
-    march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip)
-    if state.slip.cycled:
-        log.warning("rolling: the stick/slip partition cycles; frozen from here")
-    D = _slip_tangent(march, g, kt)
-    w = tread.w
-    W2, W3 = w * D[0].ravel(), w * D[1].ravel()
-    P2 = w * (march.p_t[0].ravel() - D[0].ravel() * g[0].ravel())
-    P3 = w * (march.p_t[1].ravel() - D[1].ravel() * g[1].ravel())
-    sliding = march.sliding.ravel()
-    changes = int((sliding != state.sliding).sum()) if state.sliding is not None else int(sliding.sum())
-    state.sliding = sliding
-    return W2, W3, P2, P3, changes
-
-
-def final_march(ops, state, out):
-    """The Coulomb march at the final state, for the results: {"march", "zones", "frozen"}."""
-    disc = ops.disc
-    tread = disc.tread
-    overlap = tread.gap_shape + out.z[0] - disc.normal @ out.u
-    phi0, E = entry_points(np.where(out.active, np.maximum(overlap, 1e-12), np.minimum(overlap, -1e-12)), tread.phi)
-    phi_rel = np.where(out.active, tread.phi.ravel() - phi0[tread.line], 0.0)
-    slip_state = state.slip if state.slip.frozen is not None else None
-    march, _, _ = march_at(ops, state, out.x, out.active, overlap, E, phi_rel, slip_state)
-    zones = friction.slip_zones(
-        tread.phi, march.active, march.sliding, tread.w.reshape(tread.phi.shape), march.utilization
-    )
-    return {"march": march, "zones": zones, "frozen": state.slip.frozen is not None}
-
-
-def _slip_tangent(march, g, kt):
-    """(D22, D33) per point for ``FRICTION_TANGENT``; any choice keeps the fixed point (D g + p0 = p_t)."""
-    if FRICTION_TANGENT == "consistent":
-        return friction.tangent_weights(march, g, kt).diagonal
-    D = np.broadcast_to(kt * march.active, (2,) + march.active.shape).astype(float)
-    if FRICTION_TANGENT == "secant":
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(march.sliding, march.bound / np.hypot(*march.trial), 1.0)
-        D = D * np.where(np.isfinite(ratio), ratio, 0.0)
-    return D
+    return W2, W3, P2, P3, slip_changes
 
 
 def _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start):
