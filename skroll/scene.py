@@ -193,6 +193,111 @@ SCHEMA = {
             "doc": "write results marked converged = false instead of stopping with an error",
         },
     },
+    # self-heating (docs/model.md §10): read only by ``skroll heat`` / skroll.heating; SI units here
+    "thermal": {
+        "ambient_temperature": {
+            "default": 25.0,
+            "type": "float",
+            "gt": -273.15,
+            "doc": "T_air, ambient air (and drum) temperature, degC",
+        },
+        "reference_temperature": {
+            "default": 25.0,
+            "type": "float",
+            "gt": -273.15,
+            "doc": "T_ref, temperature at which the [rubber] constants hold (a_T = 1), degC",
+        },
+        "conductivity": {
+            "default": 0.25,
+            "type": "float",
+            "gt": 0,
+            "doc": "k, thermal conductivity of the rubber, W/(m K) (filled NR/SBR 0.2-0.3)",
+        },
+        "heat_capacity": {
+            "default": 2.0e6,
+            "type": "float",
+            "gt": 0,
+            "doc": "rho c, volumetric heat capacity of the rubber, J/(m3 K) (1.8-2.2e6)",
+        },
+        "convection": {
+            "default": "mcadams",
+            "type": ("mcadams", "given"),
+            "doc": "film coefficient of tread and sides: McAdams' forced-convection correlation at the "
+            "surface speed, or thermal.h_tread / thermal.h_side as given",
+        },
+        "h_tread": {"default": 60.0, "type": "float", "ge": 0, "doc": "h on the tread (convection = given), W/(m2 K)"},
+        "h_side": {"default": 60.0, "type": "float", "ge": 0, "doc": "h on the side walls (convection = given), W/(m2 K)"},
+        "h_scale": {
+            "default": 1.0,
+            "type": "float",
+            "ge": 0,
+            "doc": "factor on the correlation's h (convection = mcadams), 1",
+        },
+        "tread_conductance": {
+            "default": 0.0,
+            "type": "float",
+            "ge": 0,
+            "doc": "revolution-averaged conductance tread -> drum at the ambient temperature, added to h_tread, W/(m2 K)",
+        },
+        "rim": {
+            "default": "convective",
+            "type": ("convective", "fixed"),
+            "doc": "rim condition: a convective path through rim and hub (h_rim) or a fixed rim_temperature",
+        },
+        "h_rim": {
+            "default": 25.0,
+            "type": "float",
+            "ge": 0,
+            "doc": "conductance rubber/rim -> air through the steel rim and hub (rim = convective), W/(m2 K)",
+        },
+        "rim_temperature": {
+            "default": 25.0,
+            "type": "float",
+            "gt": -273.15,
+            "doc": "rim temperature (rim = fixed), degC",
+        },
+        "shift_law": {
+            "default": "wlf",
+            "type": ("wlf", "arrhenius", "none"),
+            "doc": "temperature shift a_T of the flow coefficient: B/omega becomes (B/omega)/a_T(T)",
+        },
+        "wlf_c1": {"default": 6.14, "type": "float", "ge": 0, "doc": "WLF C1 about reference_temperature, 1"},
+        "wlf_c2": {"default": 146.6, "type": "float", "gt": 0, "doc": "WLF C2 about reference_temperature, K"},
+        "activation_energy": {
+            "default": 60.0,
+            "type": "float",
+            "ge": 0,
+            "doc": "E_a of the Arrhenius shift (shift_law = arrhenius), kJ/mol",
+        },
+        "tolerance": {
+            "default": 0.1,
+            "type": "float",
+            "gt": 0,
+            "doc": "coupling: stop when the temperature changes by less than this between iterations, K",
+        },
+        "max_iterations": {"default": 20, "type": "int", "ge": 1, "doc": "coupling: fixed-point iterations"},
+        "relaxation": {
+            "default": 1.0,
+            "type": "float",
+            "gt": 0,
+            "le": 1,
+            "doc": "coupling: T = T_old + relaxation (T_new - T_old), 1",
+        },
+        "time_step": {"default": 30.0, "type": "float", "gt": 0, "doc": "transient: time step (BDF2), s"},
+        "refresh": {
+            "default": 2.0,
+            "type": "float",
+            "gt": 0,
+            "doc": "transient: new rolling solve when T moved by more than this since the last, K",
+        },
+        "refine": {
+            "default": 1,
+            "type": "int",
+            "ge": 1,
+            "le": 8,
+            "doc": "section mesh: quads per 3D element row cell, per direction",
+        },
+    },
 }
 
 _BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge), ("lt", "<", operator.lt), ("le", "<=", operator.le))
