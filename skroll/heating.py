@@ -21,7 +21,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import material
-from .accelerate import Anderson
 from .discretize import for_scene
 from .material import Rubber
 from .post import KMH
@@ -33,9 +32,26 @@ from .viscous import ViscousMarch
 
 log = logging.getLogger(__name__)
 
-#: temperature iterates kept by the Anderson acceleration of the coupling (the map T -> T is
-#: strongly decreasing: hot rubber dissipates less, so the plain iteration oscillates)
-ANDERSON_DEPTH = 4
+
+
+class Aitken:
+    """Aitken's dynamic relaxation of a vector fixed point T = G(T) (Irons & Tuck 1969; as used for
+    partitioned fluid-structure coupling, Küttler & Wall 2008): T ← T + ω_n r_n, r_n = G(T_n) − T_n,
+    ω_n = −ω_{n−1} r_{n−1}·(r_n − r_{n−1}) / |r_n − r_{n−1}|², from ω_0 and clipped to [0.05, 1].
+    The coupling's map is strongly decreasing (hot rubber dissipates less), so the plain iteration
+    oscillates; the relaxation finds the damping from the observed residuals."""
+
+    def __init__(self, omega0):
+        self.omega, self.previous = omega0, None
+
+    def step(self, T, r):
+        if self.previous is not None:
+            dr = r - self.previous
+            denom = float(dr @ dr)
+            if denom > 0:
+                self.omega = float(np.clip(-self.omega * (self.previous @ dr) / denom, 0.05, 1.0))
+        self.previous = r
+        return T + self.omega * r
 
 
 class HeatingNotConverged(RuntimeError):
@@ -226,8 +242,8 @@ def steady_heating(scene, disc=None, force=False, cold=None):
 
     Iteration n: q̄ from the rolling result at T_{n−1} (T_0 = ambient), G(T_{n−1}) the steady
     temperature of q̄; stop when max |G(T_{n−1}) − T_{n−1}| < ``thermal.tolerance`` (T_n = G(T_{n−1})),
-    else T_n from Anderson acceleration of the relaxed map T + relaxation (G(T) − T), and the rolling
-    solve at T_n, started from the previous one.  Raises ``HeatingNotConverged``.
+    else T_n = T_{n−1} + ω_n (G(T_{n−1}) − T_{n−1}) with Aitken's ω_n (from ``thermal.relaxation``), and
+    the rolling solve at T_n, started from the previous one.  Raises ``HeatingNotConverged``.
     """
     t0 = time.perf_counter()
     c = Coupling.of(scene, disc, force)
@@ -237,12 +253,14 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     if cold is None:
         cold = c.solve(None if uniform else T)
     result, history = cold, []
-    anderson = Anderson(ANDERSON_DEPTH)
+    relax = Aitken(th["relaxation"])
     for it in range(1, th["max_iterations"] + 1):
         q, figures = c.source(result)
         T_new = c.conduction.steady(q)
         change = float(np.abs(T_new - T).max())
-        T = anderson.update(T, T + th["relaxation"] * (T_new - T)) if change >= th["tolerance"] else T_new
+        done = change < th["tolerance"]
+        # without a shift the map does not depend on T: the full step
+        T = T_new if done or th["shift_law"] == "none" else relax.step(T, T_new - T)
         history.append(
             {
                 "iteration": it,
@@ -256,7 +274,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
             "heat %2d: max |dT| %.3g K, peak %.2f degC, F_R %.5g N, P %.4g W",
             it, change, T.max(), result["rolling"]["rolling_resistance_N"], figures["power_W"],
         )
-        if change < th["tolerance"]:
+        if done:
             break
         if not np.all(np.isfinite(T)):
             raise HeatingNotConverged("the thermal fixed point diverged (temperature not finite)", history)
@@ -306,6 +324,8 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
                        time.perf_counter() - t0)
     summary.update(minutes=minutes, time_step_s=minutes * 60.0 / n, steps=n,
                    stored_heat_J=c.conduction.stored(T, c.ambient))
+    summary["storage_rate_W"] = summary["source_integral_W"] - summary["heat_out_total_W"]
+    del summary["heat_balance_error"]  # not at steady state: the difference is being stored
     return Heating(state["result"], cold, T, state["q"], summary, c, curve)
 
 
@@ -315,7 +335,7 @@ def write_heating(heating, out_dir):
     warm-up, warmup.csv; each atomically.  Returns the directory."""
     from pathlib import Path
 
-    from skfem import MeshQuad
+    import meshio
 
     from .output import atomic_write, open_atomic, write_results
 
@@ -323,12 +343,10 @@ def write_heating(heating, out_dir):
     (out / "thermal.vtu").unlink(missing_ok=True)
     (out / "warmup.csv").unlink(missing_ok=True)
     mesh = heating.coupling.section.mesh
-    mm = MeshQuad(mesh.p * 1e3, mesh.t)
-    atomic_write(
-        out / "thermal.vtu",
-        lambda tmp: mm.save(str(tmp), point_data={"temperature_C": heating.T},
-                            cell_data={"heat_source_W_m3": [heating.q]}),
-    )
+    points = np.vstack([mesh.p * 1e3, np.zeros(mesh.p.shape[1])]).T  # (r, x3, 0) in mm
+    section = meshio.Mesh(points, [("quad", mesh.t.T)], point_data={"temperature_C": heating.T},
+                          cell_data={"heat_source_W_m3": [heating.q]})
+    atomic_write(out / "thermal.vtu", lambda tmp: section.write(str(tmp)))
     if heating.curve is not None:
         with open_atomic(out / "warmup.csv", newline="") as f:
             f.write("time_s,peak_temperature_C,mean_temperature_C,rolling_resistance_N,power_W,rolling_solves\n")

@@ -122,7 +122,7 @@ def section_mesh(r, xi, tire, half_model=True, plane_strain=False, refine=1):
     H0, Hi = tire["tread_width"], tire["base_width"]
     r, xi = np.asarray(r, float), np.asarray(xi, float)
     rr, xx = _refined(r, refine), _refined(xi, refine)
-    base = MeshQuad.init_tensor(rr, xx).with_defaults()
+    base = MeshQuad.init_tensor(rr, xx)
     centre = base.p[:, base.t].mean(axis=1)
     ir = np.clip(np.searchsorted(r, centre[0]) - 1, 0, len(r) - 2)
     iz = np.clip(np.searchsorted(xi, centre[1]) - 1, 0, len(xi) - 2)
@@ -132,9 +132,12 @@ def section_mesh(r, xi, tire, half_model=True, plane_strain=False, refine=1):
 
     mesh = base.morphed(lambda p: p[0] * MM, lambda p: 0.5 * p[1] * width(p) * MM)
     half = bool(half_model and not plane_strain and xi[0] >= 0.0)
-    names = {"rim": "left", "tread": "right", "side": "top"}
-    boundaries = {k: mesh.boundaries[v] for k, v in names.items()}
-    low = mesh.boundaries["bottom"]
+    # named in tensor coordinates, on the unmorphed grid (the same facet numbering)
+    def on(axis, value):
+        return base.facets_satisfying(lambda x: np.isclose(x[axis], value, rtol=0, atol=1e-9), boundaries_only=True)
+
+    boundaries = {"rim": on(0, r[0]), "tread": on(0, r[-1]), "side": on(1, xi[-1])}
+    low = on(1, xi[0])
     if half:
         boundaries["symmetry"] = low
     else:
@@ -292,6 +295,6 @@ class Conduction:
     def mean(self, T):
         """Volume mean of a nodal T over the ring (°C)."""
         b = self.section.basis
-        vals = b.interpolate(T).value
+        vals = np.asarray(b.interpolate(T))
         rw = b.dx * b.mapping.F(b.X)[0]
         return float((vals * rw).sum() / rw.sum())
