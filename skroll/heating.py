@@ -33,7 +33,6 @@ from .viscous import ViscousMarch
 log = logging.getLogger(__name__)
 
 
-
 class Aitken:
     """Aitken's dynamic relaxation of a vector fixed point T = G(T) (Irons & Tuck 1969; as used for
     partitioned fluid-structure coupling, Küttler & Wall 2008): T ← T + ω_n r_n, r_n = G(T_n) − T_n,
@@ -272,7 +271,11 @@ def steady_heating(scene, disc=None, force=False, cold=None):
         )
         log.info(
             "heat %2d: max |dT| %.3g K, peak %.2f degC, F_R %.5g N, P %.4g W",
-            it, change, T.max(), result["rolling"]["rolling_resistance_N"], figures["power_W"],
+            it,
+            change,
+            T.max(),
+            result["rolling"]["rolling_resistance_N"],
+            figures["power_W"],
         )
         if done:
             break
@@ -314,16 +317,26 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
 
     def record(t, T):
         r = state["result"]["rolling"]
-        curve.append((t, float(T.max()), c.conduction.mean(T), r["rolling_resistance_N"],
-                      state["figures"]["power_W"], state["solves"]))
+        curve.append(
+            (
+                t,
+                float(T.max()),
+                c.conduction.mean(T),
+                r["rolling_resistance_N"],
+                state["figures"]["power_W"],
+                state["solves"],
+            )
+        )
 
     dt = th["time_step"]
     n = max(1, math.ceil(minutes * 60.0 / dt - 1e-9))
     T = c.conduction.transient(T0, q_of, minutes * 60.0 / n, n, order=order, callback=record)
-    summary = _summary(c, T, state["q"], state["figures"], state["result"], cold, state["solves"],
-                       time.perf_counter() - t0)
-    summary.update(minutes=minutes, time_step_s=minutes * 60.0 / n, steps=n,
-                   stored_heat_J=c.conduction.stored(T, c.ambient))
+    summary = _summary(
+        c, T, state["q"], state["figures"], state["result"], cold, state["solves"], time.perf_counter() - t0
+    )
+    summary.update(
+        minutes=minutes, time_step_s=minutes * 60.0 / n, steps=n, stored_heat_J=c.conduction.stored(T, c.ambient)
+    )
     summary["storage_rate_W"] = summary["source_integral_W"] - summary["heat_out_total_W"]
     del summary["heat_balance_error"]  # not at steady state: the difference is being stored
     return Heating(state["result"], cold, T, state["q"], summary, c, curve)
@@ -344,8 +357,12 @@ def write_heating(heating, out_dir):
     (out / "warmup.csv").unlink(missing_ok=True)
     mesh = heating.coupling.section.mesh
     points = np.vstack([mesh.p * 1e3, np.zeros(mesh.p.shape[1])]).T  # (r, x3, 0) in mm
-    section = meshio.Mesh(points, [("quad", mesh.t.T)], point_data={"temperature_C": heating.T},
-                          cell_data={"heat_source_W_m3": [heating.q]})
+    section = meshio.Mesh(
+        points,
+        [("quad", mesh.t.T)],
+        point_data={"temperature_C": heating.T},
+        cell_data={"heat_source_W_m3": [heating.q]},
+    )
     atomic_write(out / "thermal.vtu", lambda tmp: section.write(str(tmp)))
     if heating.curve is not None:
         with open_atomic(out / "warmup.csv", newline="") as f:

@@ -226,7 +226,12 @@ SCHEMA = {
             "surface speed, or thermal.h_tread / thermal.h_side as given",
         },
         "h_tread": {"default": 60.0, "type": "float", "ge": 0, "doc": "h on the tread (convection = given), W/(m2 K)"},
-        "h_side": {"default": 60.0, "type": "float", "ge": 0, "doc": "h on the side walls (convection = given), W/(m2 K)"},
+        "h_side": {
+            "default": 60.0,
+            "type": "float",
+            "ge": 0,
+            "doc": "h on the side walls (convection = given), W/(m2 K)",
+        },
         "h_scale": {
             "default": 1.0,
             "type": "float",
@@ -237,7 +242,7 @@ SCHEMA = {
             "default": 0.0,
             "type": "float",
             "ge": 0,
-            "doc": "revolution-averaged conductance tread -> drum at the ambient temperature, added to h_tread, W/(m2 K)",
+            "doc": "revolution-averaged conductance tread -> drum (at ambient), added to h_tread, W/(m2 K)",
         },
         "rim": {
             "default": "convective",

@@ -132,6 +132,7 @@ def section_mesh(r, xi, tire, half_model=True, plane_strain=False, refine=1):
 
     mesh = base.morphed(lambda p: p[0] * MM, lambda p: 0.5 * p[1] * width(p) * MM)
     half = bool(half_model and not plane_strain and xi[0] >= 0.0)
+
     # named in tensor coordinates, on the unmorphed grid (the same facet numbering)
     def on(axis, value):
         return base.facets_satisfying(lambda x: np.isclose(x[axis], value, rtol=0, atol=1e-9), boundaries_only=True)
@@ -142,8 +143,9 @@ def section_mesh(r, xi, tire, half_model=True, plane_strain=False, refine=1):
         boundaries["symmetry"] = low
     else:
         boundaries["side"] = np.concatenate([boundaries["side"], low])
-    return Section(mesh, Basis(mesh, ElementQuad1(), intorder=4), ir + (len(r) - 1) * iz, 2.0 if half else 1.0,
-                   boundaries)
+    return Section(
+        mesh, Basis(mesh, ElementQuad1(), intorder=4), ir + (len(r) - 1) * iz, 2.0 if half else 1.0, boundaries
+    )
 
 
 def annulus_section(Ri, R0, height, n_r, n_z, refine=1):
@@ -219,8 +221,9 @@ class Conduction:
             self.film_bases[name] = fb
             self.f_film += H @ np.full(b.N, Tb)
         self.A = (self.K + sum((H for H, _ in self.film.values()), sp.csr_matrix(self.K.shape))).tocsr()
-        self.D = np.unique(np.concatenate([b.get_dofs(section.boundaries[n]).all() for n in boundary.fixed]
-                                          or [np.zeros(0, int)])).astype(int)
+        self.D = np.unique(
+            np.concatenate([b.get_dofs(section.boundaries[n]).all() for n in boundary.fixed] or [np.zeros(0, int)])
+        ).astype(int)
         self.T_D = np.zeros(b.N)
         for name, T in boundary.fixed.items():
             self.T_D[b.get_dofs(section.boundaries[name]).all()] = T
@@ -259,7 +262,7 @@ class Conduction:
         each step.  Returns the final T."""
         T_prev, T = None, np.array(T0, float)
         t = 0.0
-        for n in range(n_steps):
+        for _ in range(n_steps):
             f = self.load(q_of(T, t)) + self.f_film
             if order == 1 or T_prev is None:
                 A, key = self.step_matrix(dt, 1)

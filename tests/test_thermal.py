@@ -162,8 +162,14 @@ def test_a_very_large_film_coefficient_keeps_the_tire_at_ambient():
     films = ["thermal.convection=given", "thermal.h_tread=1e9", "thermal.h_side=1e9", "thermal.h_rim=1e9"]
     h = steady_heating(load_scene(overrides=COARSE + CALIBRATED + films + ["thermal.shift_law=none"]))
     c = h.coupling.conduction
-    surface = np.unique(np.concatenate([h.coupling.section.basis.get_dofs(h.coupling.section.boundaries[n]).all()
-                                        for n in ("tread", "side", "rim")]))
+    surface = np.unique(
+        np.concatenate(
+            [
+                h.coupling.section.basis.get_dofs(h.coupling.section.boundaries[n]).all()
+                for n in ("tread", "side", "rim")
+            ]
+        )
+    )
     assert np.abs(h.T[surface] - 25.0).max() < 1e-3
     fixed = Conduction(c.section, 0.25, 2e6, Boundary({}, {n: 25.0 for n in ("tread", "side", "rim")}))
     assert np.abs(h.T - fixed.steady(h.q)).max() < 1e-3

@@ -68,8 +68,10 @@ def run(args, parser):
         except (FileNotFoundError, RuntimeError) as err:
             fail(PROG, err, EXIT_FAILED)
             for h in getattr(err, "history", [])[-5:]:
-                print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
-                      file=sys.stderr)
+                print(
+                    "  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
+                    file=sys.stderr,
+                )
             return EXIT_FAILED
     try:
         write_heating(heating, out)
@@ -93,12 +95,17 @@ def summary_lines(heating):
         + ("rolling solves" if heating.curve else "coupling iterations")
         + f", {t['wall_time_s']:.1f} s",
         f"  peak temperature   {t['peak_temperature_C']:.2f} degC at r = {t['peak_r_mm']:.1f} mm, "
-        f"x3 = {t['peak_x3_mm']:.1f} mm; mean {t['mean_temperature_C']:.2f} degC (ambient {t['ambient_temperature_C']:g})",
+        f"x3 = {t['peak_x3_mm']:.1f} mm; mean {t['mean_temperature_C']:.2f} degC "
+        f"(ambient {t['ambient_temperature_C']:g})",
         f"  rolling resistance cold {t['rolling_resistance_cold_N']:.5g} N, hot {t['rolling_resistance_hot_N']:.5g} N "
         f"(F_R/F1 = {t['coefficient_hot']:.5f})",
         f"  heat               P = {t['power_W']:.5g} W; out "
         + ", ".join(f"{k} {v:.4g}" for k, v in t["heat_out_W"].items())
-        + (f" W, storing {t['storage_rate_W']:.4g} W" if heating.curve else f" W (balance {t['heat_balance_error']:.1e})"),
+        + (
+            f" W, storing {t['storage_rate_W']:.4g} W"
+            if heating.curve
+            else f" W (balance {t['heat_balance_error']:.1e})"
+        ),
         f"  film coefficients  tread {h['tread']:.3g}, side {h['side']:.3g}, rim {rim} W/(m2 K)",
     ]
     if heating.curve:
