@@ -20,7 +20,7 @@ COMMANDS = {
     "roll": (solve, "free steady rolling: contact, rolling resistance, heat source", None),
     "sweep": (sweep, "solve a scene at every point of a product of field values", sweep.DESCRIPTION),
     "calibrate": (calibrate, "fit rubber parameters to a rolling-resistance target", calibrate.DESCRIPTION),
-    "heat": (heat, "self-heating: steady temperature of the section and hot rolling resistance", heat.DESCRIPTION),
+    "heat": (heat, "self-heating: section temperature, hot rolling resistance", heat.DESCRIPTION),
 }
 
 EPILOG = """exit codes (README.md, "Exit codes"):
