@@ -33,6 +33,12 @@ from .viscous import ViscousMarch
 log = logging.getLogger(__name__)
 
 
+# loosest rolling tolerance of an inner solve of the steady coupling, and of a transient refresh
+# (docs/numerics.md#self-heating-coupling)
+INNER_TOLERANCE_MAX = 1e-3
+INNER_TOLERANCE_TRANSIENT = 1e-4
+
+
 class Aitken:
     """Aitken's dynamic relaxation of a vector fixed point T = G(T) (Irons & Tuck 1969; as used for
     partitioned fluid-structure coupling, Küttler & Wall 2008): T ← T + ω_n r_n, r_n = G(T_n) − T_n,
@@ -143,10 +149,17 @@ class Coupling:
         r = Rubber.from_scene(self.scene)
         return r if flow_factor is None else replace(r, b_over_omega=r.b_over_omega * flow_factor)
 
-    def solve(self, T, start=None):
-        """The rolling result at the section temperature T (None: the scene's rubber, a_T = 1)."""
+    def solve(self, T, start=None, tolerance=None):
+        """The rolling result at the section temperature T (None: the scene's rubber, a_T = 1).
+
+        ``tolerance``: a looser rolling.tolerance for an inner solve of the coupling, whose
+        temperature is itself not converged yet (never tighter than the scene's).
+        """
         f = None if T is None else self.flow_factor(T)
-        result = solve_rolling(self.scene, self.disc, start=start, flow_factor=f)
+        scene = self.scene
+        if tolerance is not None and tolerance > scene["rolling"]["tolerance"]:
+            scene = {**scene, "rolling": {**scene["rolling"], "tolerance": tolerance}}
+        result = solve_rolling(scene, self.disc, start=start, flow_factor=f)
         result.flow_factor = f
         return result
 
@@ -236,6 +249,14 @@ class Heating:
     curve: list = None
 
 
+def inner_tolerance(scene, change, rise):
+    """The rolling tolerance worth an inner solve of the coupling: a tenth of the temperature change
+    left, relative to the temperature rise (a relative error ε in F_R moves T by about ε · rise), between
+    the scene's rolling.tolerance and INNER_TOLERANCE_MAX."""
+    wanted = 0.1 * change / max(rise, 1.0)
+    return min(max(wanted, scene["rolling"]["tolerance"]), INNER_TOLERANCE_MAX)
+
+
 def steady_heating(scene, disc=None, force=False, cold=None):
     """The coupled steady state of a validated scene: ``Heating``.
 
@@ -281,7 +302,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
             break
         if not np.all(np.isfinite(T)):
             raise HeatingNotConverged("the thermal fixed point diverged (temperature not finite)", history)
-        result = c.solve(T, start=result)
+        result = c.solve(T, start=result, tolerance=inner_tolerance(c.scene, change, T.max() - c.ambient))
     else:
         raise HeatingNotConverged(
             f"the thermal fixed point did not converge in thermal.max_iterations = {th['max_iterations']} "
@@ -289,6 +310,11 @@ def steady_heating(scene, disc=None, force=False, cold=None):
             "thermal.relaxation or raise thermal.max_iterations",
             history,
         )
+    if result["scene"]["rolling"]["tolerance"] > c.scene["rolling"]["tolerance"]:
+        # the reported hot state at the scene's own tolerance: its solve, its source, its temperature
+        result = c.solve(T, start=result)
+        q, figures = c.source(result)
+        T = c.conduction.steady(q)
     summary = _summary(c, T, q, figures, result, cold, it, time.perf_counter() - t0)
     summary["history"] = history
     return Heating(result, cold, T, q, summary, c)
@@ -310,7 +336,8 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
 
     def q_of(T, t):
         if th["shift_law"] != "none" and np.abs(T - state["T_solved"]).max() > th["refresh"]:
-            state["result"] = c.solve(T, start=state["result"])
+            tolerance = inner_tolerance(c.scene, th["refresh"], T.max() - c.ambient)
+            state["result"] = c.solve(T, start=state["result"], tolerance=min(tolerance, INNER_TOLERANCE_TRANSIENT))
             state["q"], state["figures"] = c.source(state["result"])
             state["T_solved"], state["solves"] = T.copy(), state["solves"] + 1
         return state["q"]
