@@ -224,6 +224,54 @@ SCHEMA = {
             "doc": "write results marked converged = false instead of stopping with an error",
         },
     },
+    "accuracy": {
+        "target": {
+            "default": 0.0,
+            "type": "float",
+            "ge": 0,
+            "lt": 1,
+            "doc": "skroll roll: relative error of F_R wanted, solved on a ladder of meshes with an error "
+            "estimate (docs/numerics.md#accuracy-on-request); 0 = one solve on the scene's mesh, 1",
+        },
+        "refinement": {
+            "default": 1.5,
+            "type": "float",
+            "gt": 1,
+            "le": 2,
+            "doc": "factor of the element counts from one rung of the ladder to the next, in every direction, 1",
+        },
+        "max_rungs": {"default": 5, "type": "int", "ge": 3, "le": 8, "doc": "rungs of the ladder at most"},
+        "mesh_from_physics": {
+            "default": True,
+            "type": "bool",
+            "doc": "size the coarsest rung from the static footprint (else: the scene's mesh is the coarsest)",
+        },
+        "elements_per_contact_length": {
+            "default": 8.0,
+            "type": "float",
+            "ge": 2,
+            "doc": "coarsest rung: elements along the static contact length, 1",
+        },
+        "elements_per_thickness": {
+            "default": 4,
+            "type": "int",
+            "ge": 1,
+            "doc": "coarsest rung: radial elements at least (more where they would be over 3x the "
+            "circumferential spacing)",
+        },
+        "elements_per_half_width": {
+            "default": 3,
+            "type": "int",
+            "ge": 1,
+            "doc": "coarsest rung: axial elements across half the width at least (more where over 4x the spacing)",
+        },
+        "sector_study": {
+            "default": True,
+            "type": "bool",
+            "doc": "estimate the sector's truncation (E_out/F_R, one enlarged-sector solve) and grow it, "
+            "up to the full ring, until below a third of the target",
+        },
+    },
 }
 
 _BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge), ("lt", "<", operator.lt), ("le", "<=", operator.le))
