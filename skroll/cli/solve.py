@@ -7,6 +7,7 @@ failed solve, 4 DIR or a file in it cannot be written, 6 converged but not trust
 large for this machine (the rest: :mod:`skroll.cli`).
 """
 
+import argparse
 import contextlib
 import logging
 import sys
@@ -37,8 +38,28 @@ def add_arguments(parser):
         "--force", action="store_true", help="solve a mesh the size guard refuses as too large for this machine"
     )
     parser.add_argument(
+        "--accuracy",
+        type=accuracy_value,
+        default=None,
+        metavar="TARGET",
+        help="roll: estimated relative error of F_R wanted, e.g. 1%% or 0.01: a ladder of meshes with an error "
+        "estimate instead of one solve (sets accuracy.target; docs/numerics.md#accuracy-on-request)",
+    )
+    parser.add_argument(
         "--accept-untrusted", action="store_true", help="exit 0 for a converged result that failed its quality checks"
     )
+
+
+def accuracy_value(text):
+    """``--accuracy``: "1%" or "0.01" as a fraction in (0, 1)."""
+    raw = text.strip()
+    try:
+        value = float(raw[:-1]) / 100.0 if raw.endswith("%") else float(raw)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a relative error such as 1% or 0.01") from None
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be between 0 and 100 %")
+    return value
 
 
 @contextlib.contextmanager
@@ -58,6 +79,10 @@ def _log_to_stderr(quiet):
 
 
 def _solve(mode, scene, force):
+    if mode == "roll" and scene["accuracy"]["target"] > 0:
+        from ..accuracy import solve_accurate
+
+        return solve_accurate(scene, force=force)
     if mode == "static":
         from ..static import solve_static
 
@@ -75,7 +100,12 @@ def run(args, parser):
         return fail(PROG, err, EXIT_WRITE)
     with _log_to_stderr(args.quiet):
         try:
-            result = _solve(args.command, load_scene(args.scene, args.overrides), args.force)
+            overrides = list(args.overrides)
+            if args.accuracy is not None:
+                if args.command != "roll":
+                    return fail(PROG, SceneError("--accuracy: only for skroll roll"), EXIT_USAGE)
+                overrides.append(f"accuracy.target={args.accuracy!r}")
+            result = _solve(args.command, load_scene(args.scene, overrides), args.force)
         except SizeError as err:
             return fail(PROG, err, EXIT_TOO_LARGE)
         except SceneError as err:
@@ -124,6 +154,12 @@ def summary_lines(result):
             f"  slip               {r['slip_mm_per_rad']:.4g} mm/rad, omega {r['omega_rad_s']:.4g} rad/s, "
             f"power {r['dissipated_power_W']:.4g} W ({r['integrator']})",
         ]
+        if "error_estimate" in s:
+            from ..accuracy import estimate_line
+
+            e = s["error_estimate"]
+            mesh = " x ".join(map(str, e["rungs"][-1]))
+            lines.append(f"  {estimate_line(s)}: mesh {mesh} ({len(e['rungs'])} rungs), sector {e['sector']['chosen']}")
         if c.get("active_set_frozen"):
             lines.append(
                 f"  WARNING            the contact set cycled and was frozen: "
