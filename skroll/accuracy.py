@@ -504,7 +504,10 @@ def _estimates(rungs, results, fine_half_angle):
 def estimate_line(summary):
     """The CLI's line "F_R = 196.2 ± 0.8 N (estimated)" of a summary with an error_estimate."""
     e = summary["error_estimate"]
-    digits = max(0, 1 - int(math.floor(math.log10(max(e["estimate_N"], 1e-12)))))
+    # one significant digit of the estimate, two when it starts with a 1 (0.8, 1.5, 4)
+    est = max(e["estimate_N"], 1e-12)
+    lead = int(math.floor(math.log10(est)))
+    digits = max(0, -lead + (1 if est / 10.0**lead < 2.0 else 0))
     text = f"F_R = {e['value_N']:.{digits}f} ± {e['estimate_N']:.{digits}f} N (estimated)"
     if not e["met"]:
         text += f", target {100 * e['target']:.3g} % NOT met"

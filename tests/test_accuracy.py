@@ -1,0 +1,183 @@
+"""Accuracy on request (skroll/accuracy.py): the extrapolation on manufactured sequences, the ladder on
+the coarse paper scene against one finer solve, the sector study, the fine zone, the rung transfer, the CLI."""
+
+import argparse
+import math
+
+import pytest
+
+from skroll import accuracy
+from skroll.accuracy import (
+    coarse_counts,
+    extrapolate,
+    fine_zone_for,
+    footprint,
+    rung_counts,
+    sector_study,
+    solve_accurate,
+    transfer,
+    with_mesh,
+)
+from skroll.cli.solve import accuracy_value
+from skroll.discretize import discretize
+from skroll.rolling import solve_rolling
+from skroll.scene import load_scene
+
+COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
+
+
+# --- the extrapolation alone --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("order", [1.0, 2.0, 3.0])
+def test_richardson_recovers_limit_and_order(order):
+    h = [0.1 / 1.5**k for k in range(3)]
+    f = [10.0 + 3.0 * x**order for x in h]
+    e = extrapolate(h, f)
+    assert e["method"] == "richardson"
+    assert e["order"] == pytest.approx(order, rel=1e-6)
+    assert e["extrapolated"] == pytest.approx(10.0, rel=1e-9)
+    true_error = abs(f[-1] - 10.0)
+    assert e["estimate"] == pytest.approx(accuracy.SAFETY * true_error, rel=1e-6)
+    assert e["relative_estimate"] == pytest.approx(e["estimate"] / f[-1])
+
+
+def test_richardson_uses_the_last_three_of_a_longer_ladder_and_uneven_ratios():
+    h = [0.2, 0.13, 0.09, 0.05]
+    f = [5.0 - 2.0 * x**2 + (0.3 if x == 0.2 else 0.0) for x in h]  # the first rung is off the curve
+    e = extrapolate(h, f)
+    assert e["method"] == "richardson" and e["order"] == pytest.approx(2.0, rel=1e-6)
+    assert e["extrapolated"] == pytest.approx(5.0, rel=1e-9)
+
+
+def test_non_monotone_ladder_falls_back_to_the_spread_and_says_so():
+    e = extrapolate([0.1, 0.0667, 0.0444], [196.54, 196.90, 195.77])
+    assert e["method"] == "spread"
+    assert "not monotone" in e["note"]
+    assert e["estimate"] == pytest.approx(196.90 - 195.77)
+    assert e["order"] is None
+
+
+def test_an_order_outside_the_sane_range_falls_back_to_the_spread():
+    h = [0.1 / 1.5**k for k in range(3)]
+    f = [1.0 + 50.0 * x**7 for x in h]  # order 7 > ORDER_RANGE[1]
+    e = extrapolate(h, f)
+    assert e["method"] == "spread" and "outside" in e["note"]
+    assert e["order"] == pytest.approx(7.0, rel=1e-6)
+    assert e["estimate"] == pytest.approx(abs(f[0] - f[-1]))
+
+
+def test_two_rungs_assume_order_one_and_one_rung_gives_no_estimate():
+    e = extrapolate([0.1, 0.05], [2.0, 1.5])
+    assert e["method"] == "two rungs" and e["extrapolated"] == pytest.approx(1.0)
+    assert e["estimate"] == pytest.approx(0.5)
+    assert extrapolate([0.1], [2.0])["estimate"] is None
+
+
+def test_mesh_counts():
+    assert rung_counts((24, 4, 3), 1.5, 0) == (24, 4, 3)
+    assert rung_counts((24, 4, 3), 1.5, 2) == (54, 9, 7)
+    assert rung_counts((24, 4, 1), 1.5, 2, plane_strain=True) == (54, 9, 1)
+    acc = load_scene()["accuracy"]
+    tire = load_scene()["tire"]
+    # the paper's static footprint (62.5 mm): the coarse mesh of the defaults study
+    assert coarse_counts(acc, tire, 62.5, 0.3) == (24, 4, 3)
+    # a contact three times shorter: three times finer along φ, the radial elements at most 3 h_c
+    n_fine, n_radial, n_axial = coarse_counts(acc, tire, 62.5 / 3, 0.3)
+    assert n_fine == 72 and n_radial >= 6 and n_axial >= 4
+
+
+# --- the fine zone follows the patch ----------------------------------------------------------
+
+
+def test_fine_zone_rule():
+    assert fine_zone_for(0.1, 0.3, math.pi / 3) == (0.3, False)
+    a, adapted = fine_zone_for(0.2, 0.3, math.pi / 3)
+    assert adapted and a == pytest.approx(0.4)
+    assert fine_zone_for(0.6, 0.3, math.pi / 3)[0] == pytest.approx(0.9 * math.pi / 3)
+
+
+def test_a_patch_reaching_the_graded_zone_is_detected_and_the_zone_adapted():
+    # a fine zone of ±0.08 rad around a patch of ±0.1 rad: the patch is in the graded zone
+    scene = load_scene(overrides=["mesh.fine_half_angle=0.08"])
+    length, patch, a, notes = footprint(accuracy._Solver(), scene)
+    assert patch > 0.08
+    assert a >= accuracy.FINE_MARGIN * 0.08 and a >= patch
+    assert notes and "widened" in notes[0]
+    # on the default zone nothing changes
+    _, _, a_default, notes_default = footprint(accuracy._Solver(), load_scene())
+    assert a_default == 0.3 and not notes_default
+
+
+# --- the rung transfer --------------------------------------------------------------------------
+
+
+def test_transfer_warm_starts_the_finer_rung_to_the_cold_answer():
+    coarse = solve_rolling(load_scene(overrides=COARSE))
+    fine_scene = load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"])
+    cold = solve_rolling(fine_scene)
+    start = transfer(coarse, discretize(fine_scene))
+    n = start.disc.n_dofs
+    assert start.x[n] == pytest.approx(coarse.start.x[coarse.start.disc.n_dofs])  # u0 taken over
+    warm = solve_rolling(fine_scene, start=start)
+    assert warm["converged"]
+    F_cold, F_warm = cold["rolling"]["rolling_resistance_N"], warm["rolling"]["rolling_resistance_N"]
+    assert F_warm == pytest.approx(F_cold, rel=1e-4)
+    assert warm["solver"]["iterations"] < cold["solver"]["iterations"]
+
+
+# --- the sector study -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("epsilon0, grows", [(0.1, True), (0.01, False)])
+def test_the_sector_grows_for_slow_flow_only(epsilon0, grows):
+    scene = load_scene(overrides=[f"rubber.epsilon0={epsilon0}"])
+    half, estimate, rows, _ = sector_study(accuracy._Solver(), scene, 0.02, (24, 4, 3), 0.3)
+    assert (half != math.pi / 3) == grows, rows
+    assert estimate <= 0.02 / 3
+    assert rows[0]["energy_out_over_F_R"] > 0.02 / 3 if grows else rows[0]["energy_out_over_F_R"] < 0.02 / 3
+    if not grows:
+        assert rows[0]["check_change"] < 0.02 / 3  # checked by one enlarged sector
+
+
+# --- the ladder on the coarse paper scene ---------------------------------------------------------
+
+
+def test_ladder_on_the_coarse_paper_scene_bounds_the_difference_to_one_finer_solve():
+    scene = load_scene(overrides=["accuracy.elements_per_contact_length=6", "accuracy.target=0.02"])
+    result = solve_accurate(scene)
+    e = result["error_estimate"]
+    assert e["met"] and e["relative_estimate"] < 0.02
+    assert len(e["rungs"]) >= 3 and e["sector"]["chosen"] == "±1.047 rad"
+    for name in accuracy.QUANTITIES:
+        q = e["quantities"][name]
+        assert len(q["rungs"]) == len(e["rungs"]) and q["method"] in ("richardson", "spread")
+    assert e["cost"]["solves"][0]["what"] == "static footprint"
+    base = e["rungs"][0]
+    finer = rung_counts(base, e["refinement"], len(e["rungs"]))
+    reference = solve_rolling(with_mesh(scene, finer, e["fine_half_angle_rad"]))
+    F, F_ref = result["rolling"]["rolling_resistance_N"], reference["rolling"]["rolling_resistance_N"]
+    assert F == e["value_N"]
+    assert abs(F - F_ref) <= e["estimate_N"]
+
+
+# --- the CLI option -------------------------------------------------------------------------------
+
+
+def test_accuracy_option_values():
+    assert accuracy_value("1%") == pytest.approx(0.01)
+    assert accuracy_value("0.02") == pytest.approx(0.02)
+    for bad in ("0", "150%", "one", "-1%"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            accuracy_value(bad)
+
+
+def test_plain_run_stays_one_solve():
+    assert load_scene()["accuracy"]["target"] == 0.0
+    with pytest.raises(ValueError):
+        solve_accurate(load_scene())
+
+
+def test_estimate_line():
+    summary = {"error_estimate": {"value_N": 196.23, "estimate_N": 0.81, "met": True, "target": 0.01}}
+    assert accuracy.estimate_line(summary) == "F_R = 196.2 ± 0.8 N (estimated)"
