@@ -22,6 +22,8 @@ import subprocess
 import sys
 import time
 
+from skroll.accuracy import richardson as _richardson
+
 DEFAULT_MESH = (48, 8, 6)
 COARSE_MESH = (24, 4, 3)
 LADDER = [(24, 4, 3), (36, 6, 4), (48, 8, 6), (72, 12, 9), (96, 16, 12)]
@@ -153,32 +155,8 @@ def emit(text=""):
 # ---------------------------------------------------------------------------
 
 
-def richardson(h, f):
-    """Observed order p and extrapolated value from three (h, f), h decreasing (not necessarily a constant ratio).
-
-    Solves (f1 − f2)/(f2 − f3) = (h1^p − h2^p)/(h2^p − h3^p) for p by bisection; None when the
-    differences change sign (no monotone convergence) or no p in (0.05, 12] fits.
-    """
-    (h1, h2, h3), (f1, f2, f3) = h, f
-    d12, d23 = f1 - f2, f2 - f3
-    if d23 == 0 or d12 * d23 <= 0:
-        return None, None
-    target = d12 / d23
-
-    def ratio(p):
-        return (h1**p - h2**p) / (h2**p - h3**p)
-
-    lo, hi = 0.05, 12.0
-    if not (ratio(lo) - target) * (ratio(hi) - target) < 0:
-        return None, None
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if (ratio(lo) - target) * (ratio(mid) - target) <= 0:
-            hi = mid
-        else:
-            lo = mid
-    p = 0.5 * (lo + hi)
-    return p, f3 - d23 * h3**p / (h2**p - h3**p)  # f = f_inf + C h^p
+# the observed order and extrapolated value of three (h, f): one implementation, skroll's (accuracy.py)
+richardson = _richardson
 
 
 def study_ladder(quick, extra):
