@@ -39,6 +39,7 @@ import contextlib
 import ctypes
 import hashlib
 import json
+import math
 import multiprocessing
 import os
 import signal
@@ -59,8 +60,8 @@ from .scene import as_scene, scene_to_toml
 from .size import available_memory_bytes, check_size
 
 MODES = ("roll", "static")
-#: points per warm-started chain: a sweep's chains run in parallel, each point of a chain starts from
-#: the one before (docs/numerics.md#warm-starts)
+#: most points per warm-started chain: a sweep's chains run in parallel, each point of a chain starts
+#: from the one before (docs/numerics.md#warm-starts)
 CHAIN_LENGTH = 4
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 LOCK_NAME = ".skroll-sweep.lock"
@@ -281,11 +282,10 @@ def chains(points, scenes, todo, mode, length=None):
 
     Points are grouped by geometry (a warm start needs the same mesh); inside a group a greedy
     nearest-neighbour path through the varied values (each scaled by its range) starting from the
-    first point in point order, cut into pieces of ``length`` (default :data:`CHAIN_LENGTH`).  The
-    chains depend on the points only, never on the number of jobs, so a sweep's results are the
-    same whatever ``jobs``.
+    first point in point order, cut into pieces of ``length`` (default: the group spread over this
+    machine's cores, at most :data:`CHAIN_LENGTH`, at least 2).  The chains depend on the points and
+    the machine only, never on the number of jobs, so a sweep's results are the same whatever ``jobs``.
     """
-    length = length or CHAIN_LENGTH
     groups = {}
     for i in todo:
         key = json.dumps([scenes[i][s] for s in GEOMETRY] + [scenes[i]["contact"]["quadrature"], mode], default=str)
@@ -294,7 +294,8 @@ def chains(points, scenes, todo, mode, length=None):
     for members in groups.values():
         path = _nearest_neighbour_path([_coordinates(points[i]) for i in members])
         ordered = [members[k] for k in path]
-        out += [ordered[k : k + length] for k in range(0, len(ordered), length)]
+        n = length or min(CHAIN_LENGTH, max(2, math.ceil(len(ordered) / (os.cpu_count() or 1))))
+        out += [ordered[k : k + n] for k in range(0, len(ordered), n)]
     return out
 
 
