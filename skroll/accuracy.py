@@ -392,6 +392,7 @@ def solve_accurate(scene, force=False, target=None):
     """
     t_start = time.perf_counter()
     scene = validate(scene)
+    requested = copy.deepcopy(scene)
     acc = scene["accuracy"]
     target = acc["target"] if target is None else target
     if not target > 0:
@@ -486,6 +487,8 @@ def solve_accurate(scene, force=False, target=None):
             "solves": solver.solves,
         },
         "notes": notes,
+        # the scene asked for (its accuracy.target > 0): summary["scene"] is the finest rung's one solve
+        "requested_scene": requested,
     }
     return final
 

@@ -27,6 +27,15 @@ CSV_COLUMNS = [
     "energy_balance_error",
     "iterations",
     "wall_time_s",
+    # accuracy on request (accuracy.target > 0, ``skroll sweep --accuracy``): from the point's
+    # error_estimate; empty for a plain one-solve point
+    "accuracy_target",
+    "F_R_error_estimate",
+    "F_R_relative_error_estimate",
+    "F_R_extrapolated",
+    "error_method",
+    "accuracy_met",
+    "accuracy_mesh",
 ]
 
 
@@ -187,7 +196,7 @@ def _csv_cell(value):
 
 def read_csv(path):
     """Rows of a sweep.csv as dicts, numbers converted back (empty cells become None)."""
-    text_columns = ("point", "status", "error")
+    text_columns = ("point", "status", "error", "error_method", "accuracy_mesh")
     with open(path, newline="") as file:
         return [
             {k: v if k in text_columns else (parse_value(v) if v != "" else None) for k, v in row.items()}

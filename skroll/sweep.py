@@ -236,6 +236,7 @@ def _row_values(summary, mode):
     rolling = summary.get("rolling", {})
     solver = summary.get("solver", {})
     return {
+        **_error_values(summary.get("error_estimate")),
         "load_N": summary.get("load_N"),
         "approach_mm": summary.get("approach_mm"),
         "F_R": rolling.get("rolling_resistance_N"),
@@ -245,6 +246,32 @@ def _row_values(summary, mode):
         "iterations": solver.get("iterations"),
         "wall_time_s": solver.get("wall_time_s"),
     }
+
+
+def _error_values(e):
+    """The error columns of sweep.csv from a point's error_estimate (all None without one)."""
+    if not e:
+        return {}
+    q = e.get("quantities", {}).get("rolling_resistance_N", {})
+    return {
+        "accuracy_target": e.get("target"),
+        "F_R_error_estimate": e.get("estimate_N"),
+        "F_R_relative_error_estimate": e.get("relative_estimate"),
+        "F_R_extrapolated": q.get("extrapolated"),
+        "error_method": q.get("method"),
+        "accuracy_met": int(bool(e.get("met"))),
+        "accuracy_mesh": "x".join(str(c) for c in e["rungs"][-1]) if e.get("rungs") else None,
+    }
+
+
+def _accurate(scene, mode):
+    """Whether the point is solved on the ladder of skroll.accuracy (roll with accuracy.target > 0)."""
+    return mode == "roll" and scene["accuracy"]["target"] > 0
+
+
+def _requested_scene(summary):
+    """The scene a results.json answers: the requested one of a ladder (error_estimate), else its own."""
+    return (summary.get("error_estimate") or {}).get("requested_scene") or summary["scene"]
 
 
 def _status(summary):
@@ -329,7 +356,11 @@ def _solve_point(scene, mode, point_dir=None, keep_fields=False, start=None):
             write_text_atomic(out / "scene.toml", scene_to_toml(scene))
             for stale in ("error.txt", "results.json"):
                 (out / stale).unlink(missing_ok=True)
-        if mode == "roll":
+        if _accurate(scene, mode):  # the ladder of meshes (not warm-started from the chain)
+            from .accuracy import solve_accurate
+
+            result = solve_accurate(scene)
+        elif mode == "roll":
             from .rolling import solve_rolling
 
             result = solve_rolling(scene, start=start)
@@ -361,7 +392,8 @@ def _solve_point(scene, mode, point_dir=None, keep_fields=False, start=None):
             except OSError:
                 pass
         return row, None
-    return row, result.start
+    # a ladder's finest rung is another mesh than the scene's: the next point of the chain starts cold
+    return row, None if _accurate(scene, mode) else result.start
 
 
 def _sha256(path):
@@ -408,7 +440,7 @@ def _reuse(point_dir, digest, mode, keep_fields=False):
         return None
     try:
         summary = json.loads(path.read_text())
-        if scene_hash(summary["scene"], mode) != digest:
+        if scene_hash(_requested_scene(summary), mode) != digest:
             return None
         expected = "rolling" if mode == "roll" else "static"
         if summary.get("mode") != expected or summary.get("converged") is not True:
@@ -508,6 +540,7 @@ def run_sweep(
     executor=None,
     max_points=MAX_POINTS,
     force=False,
+    accuracy=None,
 ):
     """Solve base_scene at every point of the Cartesian product of variations.
 
@@ -528,6 +561,11 @@ def run_sweep(
     max_points : refuse (SweepError, before anything runs) a sweep of more points; None: no cap.
     force : do not refuse points whose mesh the size guard (``skroll.size``) finds too large for
         this machine's memory shared by the jobs (SizeError, before anything runs).
+    accuracy : relative error of F_R wanted at every point (sets accuracy.target of the base
+        scene; mode "roll" only): each point is solved on the ladder of :mod:`skroll.accuracy`
+        (not warm-started from its chain predecessor) and its row gets the error columns
+        (``F_R_error_estimate``, ``F_R_extrapolated``, ``error_method``, ...).  None: the scene's
+        own accuracy.target (0 by default: one solve per point, the error columns empty).
 
     Raises SweepError if another sweep holds out's lock (see the module docstring).
 
@@ -538,7 +576,12 @@ def run_sweep(
     """
     if mode not in MODES:
         raise SweepError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
-    points, names, scenes, labels = _plan(as_scene(base_scene), variations, mode, max_points)
+    base_scene = as_scene(base_scene)
+    if accuracy is not None:
+        if mode != "roll":
+            raise SweepError("accuracy: only for mode roll (the ladder solves free rolling)")
+        base_scene = as_scene(base_scene, {"accuracy.target": float(accuracy)})
+    points, names, scenes, labels = _plan(base_scene, variations, mode, max_points)
     if not force and scheduler is None:
         _check_sizes(scenes, mode, jobs)
     out = Path(out) if out is not None else None

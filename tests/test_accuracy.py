@@ -2,6 +2,7 @@
 the coarse paper scene against one finer solve, the sector study, the fine zone, the rung transfer, the CLI."""
 
 import argparse
+import json
 import math
 
 import pytest
@@ -18,10 +19,13 @@ from skroll.accuracy import (
     transfer,
     with_mesh,
 )
+from skroll.cli import main as skroll
 from skroll.cli.solve import accuracy_value
 from skroll.discretize import discretize
+from skroll.points import SweepError, read_csv
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
+from skroll.sweep import run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 
@@ -181,3 +185,62 @@ def test_plain_run_stays_one_solve():
 def test_estimate_line():
     summary = {"error_estimate": {"value_N": 196.23, "estimate_N": 0.81, "met": True, "target": 0.01}}
     assert accuracy.estimate_line(summary) == "F_R = 196.2 ± 0.8 N (estimated)"
+
+
+# --- a sweep with accuracy ------------------------------------------------------------------------
+
+ERROR_COLUMNS = (
+    "accuracy_target",
+    "F_R_error_estimate",
+    "F_R_relative_error_estimate",
+    "F_R_extrapolated",
+    "error_method",
+    "accuracy_met",
+    "accuracy_mesh",
+)
+# a cheap ladder: coarsest rung 12 x 4 x 3 from the footprint, three rungs, the scene's sector
+CHEAP_LADDER = COARSE + [
+    "accuracy.elements_per_contact_length=4",
+    "accuracy.sector_study=false",
+    "accuracy.max_rungs=3",
+]
+
+
+def test_sweep_with_accuracy_fills_the_error_columns_and_resumes(tmp_path):
+    argv = ["--vary", "operation.load=8000,11500", "--jobs", "1", "--quiet", "--no-fields"]
+    argv += [a for s in CHEAP_LADDER for a in ("--set", s)]
+    assert skroll(["sweep", *argv, "--out", str(tmp_path / "acc"), "--accuracy", "5%"]) == 0
+    rows = read_csv(tmp_path / "acc" / "sweep.csv")
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    for r in rows:
+        summary = json.loads((tmp_path / "acc" / r["point"] / "results.json").read_text())
+        e = summary["error_estimate"]
+        assert r["accuracy_target"] == pytest.approx(0.05)
+        assert r["F_R"] == pytest.approx(e["value_N"], rel=1e-12)
+        assert r["F_R_error_estimate"] == pytest.approx(e["estimate_N"], rel=1e-12) and r["F_R_error_estimate"] > 0
+        assert r["F_R_relative_error_estimate"] == pytest.approx(e["relative_estimate"], rel=1e-12)
+        assert r["error_method"] == e["quantities"]["rolling_resistance_N"]["method"] in ("richardson", "spread")
+        assert r["accuracy_met"] == int(e["met"])
+        assert r["accuracy_mesh"] == "x".join(map(str, e["rungs"][-1])) and len(e["rungs"]) == 3
+        assert e["requested_scene"]["accuracy"]["target"] == 0.05
+    # resumed: the ladder points are read back (their results.json answers the requested scene)
+    again = run_sweep(
+        load_scene(overrides=CHEAP_LADDER),
+        {"operation.load": [8000, 11500]},
+        out=tmp_path / "acc",
+        jobs=1,
+        progress=False,
+        accuracy=0.05,
+    )
+    assert [r["solved"] for r in again] == [0, 0]
+    assert [r["F_R_error_estimate"] for r in again] == [r["F_R_error_estimate"] for r in rows]
+    # without accuracy: one solve per point, the error columns empty
+    plain = run_sweep(load_scene(overrides=CHEAP_LADDER), {"operation.load": [8000, 11500]}, jobs=1, progress=False)
+    assert [r["status"] for r in plain] == ["ok", "ok"]
+    assert all("error_estimate" not in r["summary"] for r in plain)
+    assert all(r.get(c) is None for r in plain for c in ERROR_COLUMNS)
+    assert skroll(["sweep", *argv, "--out", str(tmp_path / "plain")]) == 0
+    for r in read_csv(tmp_path / "plain" / "sweep.csv"):
+        assert all(r[c] in (None, "") for c in ERROR_COLUMNS)  # empty cells (text columns read back as "")
+    with pytest.raises(SweepError, match="only for mode roll"):
+        run_sweep(load_scene(overrides=COARSE), {"operation.load": [8000]}, mode="static", accuracy=0.05)

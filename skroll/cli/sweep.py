@@ -5,7 +5,7 @@ Command line::
     skroll sweep [SCENE.toml] --vary operation.load=6000,8000,11500 --vary drum.radius=1000,inf
                  [--range operation.speed_kmh=30:70:5] [--set section.key=value ...]
                  [--mode roll|static] [--jobs N] [--out DIR] [--scheduler ADDRESS] [--no-fields]
-                 [--max-points N]
+                 [--max-points N] [--accuracy TARGET]
 
 Writes what :func:`skroll.sweep.run_sweep` writes into DIR (default ``sweep``) and prints a
 one-line account and the failed points.  Exit codes: 0 every point ok, 1 a point failed or an input
@@ -20,6 +20,7 @@ from ..points import MAX_POINTS, SweepError, parse_range, parse_vary
 from ..scene import SceneError, load_scene
 from ..sweep import MODES, run_sweep
 from .common import add_scene_arguments, guarded
+from .solve import accuracy_value
 
 PROG = "skroll sweep"
 DESCRIPTION = (
@@ -65,6 +66,14 @@ def add_arguments(parser):
         metavar="N",
         help=f"refuse a sweep of more points than N before solving anything (default {MAX_POINTS})",
     )
+    parser.add_argument(
+        "--accuracy",
+        type=accuracy_value,
+        default=None,
+        metavar="TARGET",
+        help="roll: estimated relative error of F_R wanted at every point, e.g. 1%%: each point solved on a "
+        "ladder of meshes (as skroll roll --accuracy); sweep.csv gets the error columns",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument("--force", action="store_true", help="solve points the size guard refuses as too large")
 
@@ -95,6 +104,7 @@ def _sweep(args):
         progress=not args.quiet,
         max_points=args.max_points,
         force=args.force,
+        accuracy=args.accuracy,
     )
     failed = [r for r in rows if r["status"] != "ok"]
     solved = sum(r["solved"] for r in rows)
