@@ -113,6 +113,31 @@ def test_a_patch_reaching_the_graded_zone_is_detected_and_the_zone_adapted():
     assert a_default == 0.3 and not notes_default
 
 
+def test_a_rolling_patch_outgrowing_the_fine_zone_restarts_the_ladder_on_a_wider_zone():
+    # the scene's mesh as the coarsest rung, its fine zone ±0.1 rad: the rolling patch (~0.1 rad) fills it
+    scene = load_scene(
+        overrides=[
+            "mesh.n_fine=12",
+            "mesh.n_radial=4",
+            "mesh.n_axial=3",
+            "mesh.fine_half_angle=0.1",
+            "accuracy.mesh_from_physics=false",
+            "accuracy.sector_study=false",
+            "accuracy.max_rungs=3",
+            "accuracy.target=0.05",
+        ]
+    )
+    result = solve_accurate(scene)
+    e = result["error_estimate"]
+    assert e["fine_zone_restarts"] == 1 and "ladder restarted" in e["notes"][0]
+    patch = result["contact"]["patch_half_angle_rad"]
+    assert e["fine_half_angle_rad"] == pytest.approx(0.2) and e["fine_half_angle_rad"] >= accuracy.FINE_MARGIN * patch
+    assert e["rungs"][0] == [24, 4, 3]  # as fine a spacing on the twice wider zone
+    assert result["scene"]["mesh"]["fine_half_angle"] == pytest.approx(0.2)
+    rungs = [s for s in e["cost"]["solves"] if s["what"].startswith("rung")]
+    assert [s["warm"] for s in rungs] == [False, False, True, True]  # each rung from the one before
+
+
 # --- the rung transfer --------------------------------------------------------------------------
 
 
@@ -157,6 +182,8 @@ def test_ladder_on_the_coarse_paper_scene_bounds_the_difference_to_one_finer_sol
         q = e["quantities"][name]
         assert len(q["rungs"]) == len(e["rungs"]) and q["method"] in ("richardson", "spread")
     assert e["cost"]["solves"][0]["what"] == "static footprint"
+    rungs = [s for s in e["cost"]["solves"] if s["what"].startswith("rung")]
+    assert all(s["warm"] for s in rungs) and len(rungs) == len(e["rungs"]) - 1  # rung 0 is the sector solve
     base = e["rungs"][0]
     finer = rung_counts(base, e["refinement"], len(e["rungs"]))
     reference = solve_rolling(with_mesh(scene, finer, e["fine_half_angle_rad"]))
