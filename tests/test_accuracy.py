@@ -42,7 +42,7 @@ def test_richardson_recovers_limit_and_order(order):
     assert e["order"] == pytest.approx(order, rel=1e-6)
     assert e["extrapolated"] == pytest.approx(10.0, rel=1e-9)
     true_error = abs(f[-1] - 10.0)
-    assert e["estimate"] == pytest.approx(accuracy.SAFETY * true_error, rel=1e-6)
+    assert e["estimate"] == pytest.approx(1.25 * true_error, rel=1e-6)  # Roache's factor for three grids
     assert e["relative_estimate"] == pytest.approx(e["estimate"] / f[-1])
 
 
@@ -167,6 +167,34 @@ def test_the_sector_grows_for_slow_flow_only(epsilon0, grows):
     assert rows[0]["energy_out_over_F_R"] > 0.02 / 3 if grows else rows[0]["energy_out_over_F_R"] < 0.02 / 3
     if not grows:
         assert rows[0]["check_change"] < 0.02 / 3  # checked by one enlarged sector
+
+
+class _SectorSolver:
+    """F_R and E_out per sector, no solve: ±π/3 leaks (E_out/F_R 1 %), ±π/2 leaks little but the
+    enlarged ±2π/3 changes F_R by 0.8 %, ±2π/3 is within 0.1 % of the ring."""
+
+    TABLE = {math.pi / 3: (100.0, 1.0), math.pi / 2: (100.5, 0.3), 2 * math.pi / 3: (101.3, 0.1), None: (101.35, 0.0)}
+
+    def __init__(self):
+        self.sectors = []
+
+    def roll(self, scene, start=None, label=""):
+        half = accuracy.sector_half_angle(scene)
+        key = None if half is None else min(self.TABLE.keys() - {None}, key=lambda h: abs(h - half))
+        self.sectors.append(key)
+        F, E = self.TABLE[key]
+        return {"rolling": {"rolling_resistance_N": F, "energy_out_N": E}}
+
+
+def test_the_sector_study_grows_on_the_energy_out_and_on_the_enlarged_check():
+    solver = _SectorSolver()
+    half, estimate, rows, first = sector_study(solver, load_scene(), 0.02, (24, 4, 3), 0.3)  # limit 0.667 %
+    assert [r["accepted"] for r in rows] == [False, False, True]
+    assert "check_change" not in rows[0]  # E_out/F_R = 1 % over the limit: grown without a check solve
+    assert rows[1]["check_change"] == pytest.approx(0.8 / 100.5)  # E_out below, the check over: grown
+    assert half == pytest.approx(2 * math.pi / 3) and estimate == pytest.approx(0.1 / 101.3)
+    assert solver.sectors == [math.pi / 3, math.pi / 2, 2 * math.pi / 3, None]
+    assert first["rolling"]["rolling_resistance_N"] == 101.3  # the chosen sector's solve, the first rung
 
 
 # --- the ladder on the coarse paper scene ---------------------------------------------------------
