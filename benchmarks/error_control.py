@@ -96,6 +96,12 @@ def run_scene(key, overrides, target):
     }
 
 
+def _used(q):
+    """ ", used 2" where the order of the extrapolation is not the observed one (skroll.accuracy.ORDER_CAP)."""
+    used = q.get("order_used")
+    return f", used {used:.2g}" if q["method"] == "richardson" and used is not None and used != q["order"] else ""
+
+
 def row(label, r):
     e = r["error_estimate"]
     q = e["quantities"]["rolling_resistance_N"]
@@ -104,7 +110,10 @@ def row(label, r):
         " × ".join(map(str, e["rungs"][-1])) + f" ({len(e['rungs'])} rungs)",
         e["sector"]["chosen"] + (f", a = {e['fine_half_angle_rad']:.3g}" if e["fine_zone_restarts"] else ""),
         f"{r['F_R_N']:.4g}",
-        f"{100 * r['estimate']:.2f} % ({q['method']}" + (f", p = {q['order']:.2g})" if q["order"] else ")"),
+        f"{100 * r['estimate']:.2f} % ({q['method']}"
+        + (f", p = {q['order']:.2g}" if q["order"] else "")
+        + _used(q)
+        + ")",
         f"{100 * e['sector_relative_estimate']:.2f} %",
         f"{100 * r['true_error']:.2f} %",
         "yes" if r["bounded"] else "**no**",

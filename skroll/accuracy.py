@@ -15,7 +15,8 @@
 3. **the ladder**: the counts are multiplied by ``accuracy.refinement`` in every direction, each
    rung starts from the previous rung's solution interpolated onto it (``transfer``), and after
    three rungs the error of F_R on the finest is estimated by ``extrapolate`` (Richardson with the
-   observed order, or the spread of the last rungs where the order is outside ``ORDER_RANGE`` or
+   observed order, capped to ``FORMAL_ORDER`` where it is above ``ORDER_CAP``, or the spread of
+   the last rungs where the order is outside ``ORDER_RANGE`` or
    the ladder is not monotone); the ladder stops when mesh + sector estimate < target.  A rolling
    patch that comes within 1/``FINE_MARGIN`` of the fine zone's edge widens the zone and restarts
    the ladder (recorded): the patch never reaches the graded zone silently.
@@ -41,6 +42,11 @@ log = logging.getLogger(__name__)
 # observed orders outside this range are not trusted: the spread of the last rungs stands in
 # (trilinear hexahedra: 2 for smooth energies; F_R,drum converges at first order)
 ORDER_RANGE = (0.5, 4.0)
+# an observed order above ORDER_CAP is not trusted for the extrapolation: Richardson with
+# FORMAL_ORDER (the trilinear elements' order) instead; three rungs that look faster than the
+# elements can converge are pre-asymptotic (ε0 = 0.1: observed 3.5, Richardson with it 2× low)
+ORDER_CAP = 2.5
+FORMAL_ORDER = 2.0
 # the Richardson estimate |f_n - f_inf| is multiplied by this (Roache's factor for three grids)
 SAFETY = 1.25
 # sector half-angles tried in turn after the scene's own; None = the full ring (nothing cut off)
@@ -92,18 +98,20 @@ def richardson(h, f):
     return p, f3 - d23 * h3**p / (h2**p - h3**p)  # f = f_inf + C h^p
 
 
-def extrapolate(h, f, order_range=ORDER_RANGE, safety=SAFETY):
+def extrapolate(h, f, order_range=ORDER_RANGE, safety=SAFETY, order_cap=ORDER_CAP, formal_order=FORMAL_ORDER):
     """The error estimate of the last of the values f on the mesh sizes h (decreasing).
 
     Returns {"rungs", "h", "value" (the last), "extrapolated", "estimate" (absolute),
-    "relative_estimate", "order", "method", "note"}.  Three or more rungs: Richardson on the last
-    three, estimate safety·|f_n − f_∞|, if the last three are monotone and the observed order is
-    in order_range; else the spread max |f_i − f_n| of the last three (method "spread", the note
-    says why).  Two rungs: the spread of the two, an assumed order 1 (method "two rungs").
+    "relative_estimate", "order" (observed), "order_used", "method", "note"}.  Three or more
+    rungs: Richardson on the last three, estimate safety·|f_n − f_∞|, if the last three are
+    monotone and the observed order is in order_range, with the observed order, or with
+    formal_order where the observed one is above order_cap (the note says so); else the spread
+    max |f_i − f_n| of the last three (method "spread", the note says why).  Two rungs: the spread
+    of the two, an assumed order 1 (method "two rungs").
     """
     h, f = [float(v) for v in h], [float(v) for v in f]
     out = {"rungs": f, "h": h, "value": f[-1] if f else None, "extrapolated": None, "estimate": None}
-    out.update(relative_estimate=None, order=None, method="none", note="")
+    out.update(relative_estimate=None, order=None, order_used=None, method="none", note="")
     if len(f) < 2:
         out["note"] = "one rung: no estimate"
         return out
@@ -130,8 +138,18 @@ def extrapolate(h, f, order_range=ORDER_RANGE, safety=SAFETY):
             note=f"observed order {p:.3g} outside [{lo:g}, {hi:g}]: the spread of the last three rungs",
         )
         return _relative(out)
-    out.update(extrapolated=f_inf, estimate=safety * abs(f[-1] - f_inf), method="richardson")
-    out["note"] = f"Richardson with the observed order {p:.3g}, safety factor {safety:g}"
+    if p > order_cap:  # faster than the elements converge: pre-asymptotic, extrapolate with their order
+        (_, h2, h3), f2 = h[-3:], f[-2]
+        q = formal_order
+        f_inf = f[-1] - (f2 - f[-1]) * h3**q / (h2**q - h3**q)
+        note = (
+            f"observed order {p:.3g} above {order_cap:g}, faster than the trilinear elements' formal order "
+            f"{q:g} (pre-asymptotic): Richardson with the order {q:g}, safety factor {safety:g}"
+        )
+    else:
+        q, note = p, f"Richardson with the observed order {p:.3g}, safety factor {safety:g}"
+    out.update(extrapolated=f_inf, estimate=safety * abs(f[-1] - f_inf), method="richardson", order_used=q)
+    out["note"] = note
     return _relative(out)
 
 

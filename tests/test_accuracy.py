@@ -33,7 +33,7 @@ COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 # --- the extrapolation alone --------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("order", [1.0, 2.0, 3.0])
+@pytest.mark.parametrize("order", [1.0, 2.0, 2.4])
 def test_richardson_recovers_limit_and_order(order):
     h = [0.1 / 1.5**k for k in range(3)]
     f = [10.0 + 3.0 * x**order for x in h]
@@ -43,6 +43,26 @@ def test_richardson_recovers_limit_and_order(order):
     assert e["extrapolated"] == pytest.approx(10.0, rel=1e-9)
     true_error = abs(f[-1] - 10.0)
     assert e["estimate"] == pytest.approx(1.25 * true_error, rel=1e-6)  # Roache's factor for three grids
+    assert e["order_used"] == e["order"] and "observed order" in e["note"]
+
+
+def test_an_observed_order_above_the_elements_order_is_capped_to_it():
+    # f = 10 + 3 h^3.5: observed 3.5 > ORDER_CAP 2.5, Richardson with the formal order 2
+    h = [0.1 / 1.5**k for k in range(3)]
+    f = [10.0 + 3.0 * x**3.5 for x in h]
+    e = extrapolate(h, f)
+    assert accuracy.ORDER_CAP == 2.5 and accuracy.FORMAL_ORDER == 2.0
+    assert e["method"] == "richardson" and e["order"] == pytest.approx(3.5, rel=1e-6) and e["order_used"] == 2.0
+    assert "above 2.5" in e["note"] and "order 2" in e["note"]
+    d23 = f[1] - f[2]
+    f_inf2 = f[2] - d23 * h[2] ** 2 / (h[1] ** 2 - h[2] ** 2)  # Richardson with p = 2
+    assert e["extrapolated"] == pytest.approx(f_inf2, rel=1e-12)
+    assert e["estimate"] == pytest.approx(1.25 * abs(f[2] - f_inf2), rel=1e-9)
+    true_error = abs(f[2] - 10.0)
+    assert e["estimate"] > 2.0 * true_error  # bounds it (with p = 3.5 it would be 1.25x)
+    # below the cap the observed order is trusted
+    g = [10.0 + 3.0 * x**2.45 for x in h]
+    assert extrapolate(h, g)["order_used"] == pytest.approx(2.45, rel=1e-6)
     assert e["relative_estimate"] == pytest.approx(e["estimate"] / f[-1])
 
 
