@@ -149,6 +149,15 @@ class Coupling:
         r = Rubber.from_scene(self.scene)
         return r if flow_factor is None else replace(r, b_over_omega=r.b_over_omega * flow_factor)
 
+    def cold_start(self, cold=None):
+        """(T = ambient on the section, the rolling result there: ``cold`` if given)."""
+        th = self.scene["thermal"]
+        T = np.full(self.section.basis.N, self.ambient)
+        if cold is None:
+            uniform = th["ambient_temperature"] == th["reference_temperature"] or th["shift_law"] == "none"
+            cold = self.solve(None if uniform else T)
+        return T, cold
+
     def solve(self, T, start=None, tolerance=None):
         """The rolling result at the section temperature T (None: the scene's rubber, a_T = 1).
 
@@ -268,10 +277,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     t0 = time.perf_counter()
     c = Coupling.of(scene, disc, force)
     th = c.scene["thermal"]
-    T = np.full(c.section.basis.N, c.ambient)
-    uniform = th["ambient_temperature"] == th["reference_temperature"] or th["shift_law"] == "none"
-    if cold is None:
-        cold = c.solve(None if uniform else T)
+    T, cold = c.cold_start(cold)
     result, history = cold, []
     relax = Aitken(th["relaxation"])
     for it in range(1, th["max_iterations"] + 1):
@@ -326,10 +332,7 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     t0 = time.perf_counter()
     c = Coupling.of(scene, disc, force)
     th = c.scene["thermal"]
-    T0 = np.full(c.section.basis.N, c.ambient)
-    uniform = th["ambient_temperature"] == th["reference_temperature"] or th["shift_law"] == "none"
-    if cold is None:
-        cold = c.solve(None if uniform else T0)
+    T0, cold = c.cold_start(cold)
     state = {"result": cold, "T_solved": T0, "solves": 1}
     state["q"], state["figures"] = c.source(cold)
     curve = [(0.0, c.ambient, c.ambient, cold["rolling"]["rolling_resistance_N"], state["figures"]["power_W"], 1)]

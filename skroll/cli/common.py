@@ -53,3 +53,23 @@ def guarded(prog, action, usage_errors):
         return fail(prog, err, EXIT_WRITE)
     except OSError as err:
         return fail(prog, err, EXIT_FAILED)
+
+
+def solved(prog, action):
+    """(action(), None), or (None, exit code) after the one-line error of a failed solve: too large 7,
+    bad input 2, a failed solve or missing file 1 (with the last iterations of its history)."""
+    from ..scene import SceneError
+    from ..size import SizeError
+
+    try:
+        return action(), None
+    except SizeError as err:
+        return None, fail(prog, err, EXIT_TOO_LARGE)
+    except SceneError as err:
+        return None, fail(prog, err, EXIT_USAGE)
+    except (FileNotFoundError, RuntimeError) as err:
+        fail(prog, err, EXIT_FAILED)
+        for h in getattr(err, "history", [])[-5:]:
+            line = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items())
+            print("  " + line, file=sys.stderr)
+        return None, EXIT_FAILED

@@ -9,20 +9,16 @@ atomically.  Exit codes as ``skroll roll``: 0 done, 1 a solve or the coupling fa
 4 output, 6 the hot rolling result failed its quality checks, 7 too large.
 """
 
-import sys
-
 from ..output import OutputError, prepare_out_dir
-from ..scene import SceneError, load_scene
-from ..size import SizeError
+from ..scene import load_scene
 from .common import (
-    EXIT_FAILED,
     EXIT_OK,
-    EXIT_TOO_LARGE,
     EXIT_UNTRUSTED,
     EXIT_USAGE,
     EXIT_WRITE,
     add_scene_arguments,
     fail,
+    solved,
 )
 from .solve import _log_to_stderr
 
@@ -55,24 +51,16 @@ def run(args, parser):
     except OSError as err:
         return fail(PROG, err if isinstance(err, OutputError) else OutputError(str(err)), EXIT_WRITE)
     with _log_to_stderr(args.quiet):
-        try:
+
+        def solve():
             scene = load_scene(args.scene, args.overrides)
             if args.transient:
-                heating = warm_up(scene, args.minutes, force=args.force)
-            else:
-                heating = steady_heating(scene, force=args.force)
-        except SizeError as err:
-            return fail(PROG, err, EXIT_TOO_LARGE)
-        except SceneError as err:
-            return fail(PROG, err, EXIT_USAGE)
-        except (FileNotFoundError, RuntimeError) as err:
-            fail(PROG, err, EXIT_FAILED)
-            for h in getattr(err, "history", [])[-5:]:
-                print(
-                    "  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
-                    file=sys.stderr,
-                )
-            return EXIT_FAILED
+                return warm_up(scene, args.minutes, force=args.force)
+            return steady_heating(scene, force=args.force)
+
+        heating, code = solved(PROG, solve)
+    if code is not None:
+        return code
     try:
         write_heating(heating, out)
     except OutputError as err:

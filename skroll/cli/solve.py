@@ -10,21 +10,18 @@ large for this machine (the rest: :mod:`skroll.cli`).
 import argparse
 import contextlib
 import logging
-import sys
 
 from ..output import OutputError, prepare_out_dir, write_results
 from ..scene import SceneError, load_scene
-from ..size import SizeError
 from .common import (
-    EXIT_FAILED,
     EXIT_NOT_CONVERGED,
     EXIT_OK,
-    EXIT_TOO_LARGE,
     EXIT_UNTRUSTED,
     EXIT_USAGE,
     EXIT_WRITE,
     add_scene_arguments,
     fail,
+    solved,
 )
 
 PROG = "skroll"
@@ -99,25 +96,14 @@ def run(args, parser):
     except OutputError as err:
         return fail(PROG, err, EXIT_WRITE)
     with _log_to_stderr(args.quiet):
-        try:
-            overrides = list(args.overrides)
-            if args.accuracy is not None:
-                if args.command != "roll":
-                    return fail(PROG, SceneError("--accuracy: only for skroll roll"), EXIT_USAGE)
-                overrides.append(f"accuracy.target={args.accuracy!r}")
-            result = _solve(args.command, load_scene(args.scene, overrides), args.force)
-        except SizeError as err:
-            return fail(PROG, err, EXIT_TOO_LARGE)
-        except SceneError as err:
-            return fail(PROG, err, EXIT_USAGE)
-        except (FileNotFoundError, RuntimeError) as err:
-            fail(PROG, err, EXIT_FAILED)
-            for h in getattr(err, "history", [])[-5:]:
-                print(
-                    "  " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in h.items()),
-                    file=sys.stderr,
-                )
-            return EXIT_FAILED
+        overrides = list(args.overrides)
+        if args.accuracy is not None:
+            if args.command != "roll":
+                return fail(PROG, SceneError("--accuracy: only for skroll roll"), EXIT_USAGE)
+            overrides.append(f"accuracy.target={args.accuracy!r}")
+        result, code = solved(PROG, lambda: _solve(args.command, load_scene(args.scene, overrides), args.force))
+    if code is not None:
+        return code
     try:
         write_results(result, out)
     except OutputError as err:
