@@ -35,8 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from .output import open_atomic, write_json, write_text_atomic
+from .processes import output_lock, process_pool
 from .scene import as_scene, scene_to_toml
-from .sweep import output_lock, process_pool, run_sweep
+from .sweep import run_sweep
 from .targets import COMPUTED_BAND, MEASURED_BAND, CalibrationError, make_target, residuals, target_F_R
 
 DEFAULT_LOADS = (6000.0, 8500.0, 11500.0)  # N

@@ -36,19 +36,13 @@ killed sweep leaves a whole table of what is done.
 
 import concurrent.futures as cf
 import contextlib
-import ctypes
 import hashlib
 import json
 import math
-import multiprocessing
 import os
-import signal
-import socket
 import sys
-import threading
 import time
 import traceback
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +50,7 @@ import numpy as np
 from .discretize import GEOMETRY
 from .output import jsonable, write_results, write_text_atomic
 from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash, write_csv
+from .processes import output_lock, process_pool
 from .scene import as_scene, scene_to_toml
 from .size import available_memory_bytes, check_size
 
@@ -63,174 +58,6 @@ MODES = ("roll", "static")
 #: most points per warm-started chain: a sweep's chains run in parallel, each point of a chain starts
 #: from the one before (docs/numerics.md#warm-starts)
 CHAIN_LENGTH = 4
-_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-LOCK_NAME = ".skroll-sweep.lock"
-#: a lock file that cannot be read (a holder killed between creating and writing it) is stale after this, s
-LOCK_UNREADABLE_STALE_S = 30.0
-#: how often a worker's watchdog looks for its parent, s
-WATCHDOG_INTERVAL_S = 0.5
-
-
-# ----------------------------------------------------------------------------- the output lock
-
-_HELD = {}  # real path of a directory -> how many nested sweeps of this process hold its lock
-
-
-def _pid_alive(pid):
-    """Whether process pid exists on this host (a zombie counts as dead)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return True
-    return state != "Z"
-
-
-def _read_lock(path):
-    """(raw text, holder dict or None if unreadable); raises FileNotFoundError if there is no lock."""
-    text = Path(path).read_text()
-    try:
-        holder = json.loads(text)
-        if not isinstance(holder, dict) or not isinstance(holder.get("pid"), int):
-            holder = None
-    except ValueError:
-        holder = None
-    return text, holder
-
-
-def _stale(path, holder):
-    """A lock is stale if its process is dead on this host, or unreadable and older than LOCK_UNREADABLE_STALE_S."""
-    if holder is None:
-        try:
-            return time.time() - Path(path).stat().st_mtime > LOCK_UNREADABLE_STALE_S
-        except FileNotFoundError:
-            return True
-    return holder.get("hostname") == socket.gethostname() and not _pid_alive(holder["pid"])
-
-
-def _take_over(path, text):
-    """Remove the stale lock whose content was text, unless another process replaced it meanwhile."""
-    aside = path.with_name(f"{LOCK_NAME}.stale.{os.getpid()}")
-    try:
-        os.replace(path, aside)
-    except FileNotFoundError:
-        return
-    try:
-        if aside.read_text() != text:  # not the stale lock any more: someone took it over first, put it back
-            with contextlib.suppress(FileExistsError):
-                os.link(aside, path)
-    finally:
-        aside.unlink(missing_ok=True)
-
-
-def _busy(directory, path, holder):
-    who = (
-        f"pid {holder['pid']} on {holder.get('hostname', '?')}, started {holder.get('started', '?')}"
-        if holder
-        else "a lock being written"
-    )
-    return SweepError(
-        f"{directory} is in use by another sweep ({who}; lock file {path}): wait for it to end or "
-        "use another --out; if that sweep is gone (another host cannot be checked), delete the lock file"
-    )
-
-
-def _acquire(directory):
-    path = Path(directory) / LOCK_NAME
-    me = {
-        "pid": os.getpid(),
-        "hostname": socket.gethostname(),
-        "started": datetime.now(UTC).isoformat(timespec="seconds"),
-    }
-    for _ in range(5):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                text, holder = _read_lock(path)
-            except FileNotFoundError:
-                continue  # released meanwhile
-            if not _stale(path, holder):
-                raise _busy(directory, path, holder) from None
-            _take_over(path, text)
-            continue
-        with os.fdopen(fd, "w") as file:
-            file.write(json.dumps(me) + "\n")
-            file.flush()
-            os.fsync(file.fileno())
-        return path, me
-    raise SweepError(f"{directory}: could not take the sweep lock {path} (other sweeps keep taking it)")
-
-
-def _release(path, me):
-    with contextlib.suppress(OSError):
-        if _read_lock(path)[1] == me:
-            path.unlink()
-
-
-@contextlib.contextmanager
-def output_lock(directory):
-    """Hold the sweep lock of directory (see the module docstring) for the ``with`` block.
-
-    Nested use by one process (a calibration holding its cache while its sweeps run) is allowed.
-    Raises SweepError if another live process holds it.
-    """
-    key = os.path.realpath(directory)
-    if key in _HELD:
-        _HELD[key] += 1
-        try:
-            yield Path(directory) / LOCK_NAME
-        finally:
-            _HELD[key] -= 1
-        return
-    path, me = _acquire(directory)
-    _HELD[key] = 1
-    try:
-        yield path
-    finally:
-        del _HELD[key]
-        _release(path, me)
-
-
-# ----------------------------------------------------------------------------- one point
-
-
-def _limit_threads(threads):
-    """One point per process, so cap each process's BLAS/OpenMP threads."""
-    for var in _THREAD_VARIABLES:
-        os.environ.setdefault(var, str(threads))
-
-
-def _set_parent_death_signal():
-    """Linux: have the kernel SIGKILL this process when its parent thread ends; False if unavailable."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # 1 = PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return False
-
-
-def _watch_parent(parent):
-    """Exit this process as soon as its parent is gone (it is re-parented: the parent pid changes)."""
-    while True:
-        if os.getppid() != parent:
-            os._exit(70)
-        time.sleep(WATCHDOG_INTERVAL_S)
-
-
-def _init_worker(threads, parent, death_signal):
-    """Worker initializer: cap the threads, and die with the parent (see the module docstring)."""
-    _limit_threads(threads)
-    if death_signal:
-        _set_parent_death_signal()
-    threading.Thread(target=_watch_parent, args=(parent,), name="skroll-watchdog", daemon=True).start()
 
 
 def _row_values(summary, mode):
@@ -558,7 +385,7 @@ def run_sweep(
     keep_fields : also write each point's fields.vtu.
     progress : print a progress line per finished point to stderr (False: silent; or a stream).
     executor : an open ``concurrent.futures.Executor`` to run the points on (reused across
-        sweeps, e.g. by the calibration; see :func:`process_pool`) instead of a new pool.
+        sweeps, e.g. by the calibration; see ``processes.process_pool``) instead of a new pool.
     max_points : refuse (SweepError, before anything runs) a sweep of more points; None: no cap.
     force : do not refuse points whose mesh the size guard (``skroll.size``) finds too large for
         this machine's memory shared by the jobs (SizeError, before anything runs).
@@ -680,24 +507,6 @@ def _run_locally(todo, args, finish, jobs, executor):
     else:
         with process_pool(jobs) as pool:
             _run_on(pool, todo, args, finish)
-
-
-def process_pool(jobs=None):
-    """A pool of ``jobs`` local worker processes (spawned; BLAS threads capped at cores / jobs) that
-    die with this process.
-
-    The kernel's parent-death signal is tied to the thread that starts a worker, so it is set only
-    for a pool made in the main thread (whose workers it starts, on submit); every worker also has
-    a watchdog thread that exits it within WATCHDOG_INTERVAL_S of the parent's end.
-    """
-    jobs = jobs or os.cpu_count() or 1
-    threads = max(1, (os.cpu_count() or 1) // jobs)
-    return cf.ProcessPoolExecutor(
-        max_workers=jobs,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_init_worker,
-        initargs=(threads, os.getpid(), threading.current_thread() is threading.main_thread()),
-    )
 
 
 def _run_on(pool, todo, args, finish):

@@ -19,8 +19,9 @@ import pytest
 
 from skroll.cli import main as skroll
 from skroll.points import SweepError, read_csv
+from skroll.processes import LOCK_NAME
 from skroll.scene import load_scene
-from skroll.sweep import LOCK_NAME, run_sweep
+from skroll.sweep import run_sweep
 
 COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2"]
 SKROLL = [sys.executable, "-c", "import sys; from skroll.cli import main; sys.exit(main())"]
