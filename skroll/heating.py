@@ -16,15 +16,14 @@ Units: the rolling side mm, N, MPa, s; the heat side SI (W, W/m³, m) and °C (`
 import logging
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import material
 from .discretize import for_scene
-from .material import Rubber
 from .post import KMH
-from .rolling import solve_rolling
+from .rolling import rubber_of, solve_rolling
 from .scene import validate
 from .tensor import trace
 from .thermal import Boundary, Conduction, section_mesh, shift_of_scene
@@ -145,10 +144,6 @@ class Coupling:
             raise ValueError("flow factor not finite")
         return f
 
-    def rubber(self, flow_factor):
-        r = Rubber.from_scene(self.scene)
-        return r if flow_factor is None else replace(r, b_over_omega=r.b_over_omega * flow_factor)
-
     def cold_start(self, cold=None):
         """(T = ambient on the section, the rolling result there: ``cold`` if given)."""
         th = self.scene["thermal"]
@@ -174,7 +169,9 @@ class Coupling:
 
     def source(self, result):
         """(q̄ per section cell (W/m³), energy figures (W)) of a rolling result: ``revolution_source``."""
-        return revolution_source(result, self.disc, self.rubber(getattr(result, "flow_factor", None)), self.section)
+        return revolution_source(
+            result, self.disc, rubber_of(self.scene, self.disc, getattr(result, "flow_factor", None)), self.section
+        )
 
 
 def revolution_source(result, disc, rubber, section):

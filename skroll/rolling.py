@@ -184,7 +184,7 @@ def _solve_warm_or_cold(scene, disc, start, t_start, law, flow_factor):
         return _solve(scene, disc, None, t_start, law, flow_factor)
 
 
-def _rubber(scene, disc, flow_factor):
+def rubber_of(scene, disc, flow_factor=None):
     """The scene's rubber, its B/ω scaled point by point by flow_factor ((n_points,), > 0, row-wise constant)."""
     rubber = Rubber.from_scene(scene)
     if flow_factor is None:
@@ -198,7 +198,7 @@ def _rubber(scene, disc, flow_factor):
 
 def _setup(scene, disc, start, law, flow_factor=None):
     t = time.perf_counter()
-    rubber = _rubber(scene, disc, flow_factor)
+    rubber = rubber_of(scene, disc, flow_factor)
     G = rubber.shear_modulus + rubber.viscous_shear_modulus
     axial = not disc.sector.plane_strain
     K, assemble = stiffness_and_assembly(disc, rubber.bulk_modulus, G, [disc.tread.T2] + [disc.tread.T3] * axial, start)
