@@ -1,4 +1,4 @@
-"""The ``skroll`` command: ``skroll {static,roll,sweep,calibrate,heat} ...``; argparse lives only in this package.
+"""The ``skroll`` command: ``skroll {static,roll,sweep,curve,calibrate,heat} ...``; argparse lives only in this package.
 
 Every error ends with one line on stderr and an exit code of :mod:`skroll.cli.common` (the table
 in README.md): the commands report their own errors; what still reaches :func:`main` is a write
@@ -11,7 +11,7 @@ import os
 import sys
 
 from ..output import OutputError
-from . import calibrate, heat, solve, sweep
+from . import calibrate, curve, heat, solve, sweep
 from .common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_WRITE, fail
 
 #: command -> (module with add_arguments(parser) and run(args, parser) -> exit code, help, description)
@@ -19,6 +19,7 @@ COMMANDS = {
     "static": (solve, "static footprint of the immovable tire pressed on the drum", None),
     "roll": (solve, "free steady rolling: contact, rolling resistance, heat source", None),
     "sweep": (sweep, "solve a scene at every point of a product of field values", sweep.DESCRIPTION),
+    "curve": (curve, "characteristic curve: F2(slip ratio) or F3, M_z(slip angle)", curve.DESCRIPTION),
     "calibrate": (calibrate, "fit rubber parameters to a rolling-resistance target", calibrate.DESCRIPTION),
     "heat": (heat, "self-heating: section temperature, hot rolling resistance", heat.DESCRIPTION),
 }
