@@ -123,7 +123,7 @@ def test_slope_at_free_rolling_is_the_adhesion_stiffness(longitudinal):
     )
     for mu in (math.inf, 1.0):
         rows = by_value(longitudinal, "kappa", mu)
-        assert rows[H]["converged"] and rows[-H]["converged"]
+        assert all(rows[k]["converged"] and rows[k]["trusted"] for k in (H, -H))
         slope = (rows[H]["F2_N"] - rows[-H]["F2_N"]) / (2 * H)
         assert slope == pytest.approx(stiffness, rel=2e-3)
 
