@@ -1,0 +1,96 @@
+"""Characteristic curves of the paper's tire at 11.5 kN: F2(κ), F3(α) and M_z(α) for μ = inf, 1.0, 0.8.
+
+The longitudinal force against the slip ratio on the half model, the lateral force and the
+aligning moment against the slip angle on the full model (``skroll.curves``: warm chains from
+free rolling outward).  Writes friction_curves.png, friction_curves_longitudinal.csv and
+friction_curves_lateral.csv.  Points that did not converge are kept in the CSV with their reason
+and drawn as open markers.
+
+    python paper_figures/friction_curves.py [--fast] [--out DIR] [--scene FILE] [--jobs N]
+"""
+
+import argparse
+import textwrap
+from pathlib import Path
+
+try:
+    from . import common
+except ImportError:  # run as a script
+    import common
+
+from skroll.curves import plot, run_curve, write_csv
+from skroll.output import atomic_write
+from skroll.scene import as_scene
+
+MUS = [1.0, 0.8]
+#: (max, points) of the full run and of --fast (coarse mesh)
+LONGITUDINAL = {False: (0.1, 11), True: (0.02, 5)}
+LATERAL = {False: (6.0, 7), True: (2.0, 3)}
+
+CAPTION = (
+    "F2 is the drum's force on the tire along the direction the tread moves through the patch "
+    "(> 0 braking, < 0 driving; kappa > 0 drives); dashed: ±mu F1. Each curve is solved as two warm "
+    "chains from free rolling outward. Open markers: points not converged or not trusted (the reason in "
+    "the CSV): with finite mu the stick/slip fixed point converges only while little of the patch slides."
+)
+
+
+def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False):
+    """Run both curves; returns {"longitudinal": rows, "lateral": rows, "png", "csv", ...}."""
+    from matplotlib.figure import Figure
+
+    out_dir = Path(out_dir)
+    base = as_scene(common.base_scene(scene, fast), {"operation.load": 11500.0})
+    full = as_scene(base, {"mesh.half_model": False})
+    kmax, kpoints = LONGITUDINAL[fast]
+    amax, apoints = LATERAL[fast]
+    progress = not quiet
+    rows = {
+        "longitudinal": run_curve(base, "longitudinal", kmax, kpoints, MUS, jobs=jobs, progress=progress),
+        "lateral": run_curve(full, "lateral", amax, apoints, MUS, jobs=jobs, progress=progress),
+    }
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csv = {k: write_csv(r, k, out_dir / f"friction_curves_{k}.csv") for k, r in rows.items()}
+    load = base["operation"]["load"]
+    fig = Figure(figsize=(16, 5.4))
+    axes = fig.subplots(1, 3)
+    plot(rows["longitudinal"], "longitudinal", load, axes[:1])
+    plot(rows["lateral"], "lateral", load, axes[1:])
+    axes[0].set_title(f"$F_2(\\kappa)$, mesh {common.mesh_label(base)}", fontsize=9)
+    axes[1].set_title(f"$F_3(\\alpha)$, mesh {common.mesh_label(full)}", fontsize=9)
+    axes[2].set_title(f"$M_z(\\alpha)$, mesh {common.mesh_label(full)}", fontsize=9)
+    counts = {k: f"{sum(x['converged'] and x['trusted'] for x in r)}/{len(r)}" for k, r in rows.items()}
+    fig.suptitle(
+        f"Characteristic curves, the paper's tire at F1 = {load / 1000:g} kN, V = {base['operation']['speed_kmh']:g} "
+        f"km/h, drum Rd = {common.fmt_radius(base['drum']['radius'])}; converged and trusted points: "
+        f"longitudinal {counts['longitudinal']}, lateral {counts['lateral']}",
+        fontsize=10,
+    )
+    fig.text(0.01, 0.01, "\n".join(textwrap.wrap(CAPTION, 200)), fontsize=7)
+    fig.tight_layout(rect=(0, 0.05, 1, 0.95))
+    png = atomic_write(out_dir / "friction_curves.png", lambda tmp: fig.savefig(tmp, dpi=110))
+    return {
+        **rows,
+        "png": str(png),
+        "csv": ", ".join(str(p) for p in csv.values()),
+        "converged": counts,
+        "caption": CAPTION,
+    }
+
+
+def cli(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--fast", action="store_true", help="coarse mesh, few points (about a minute)")
+    parser.add_argument("--out", default=str(common.DEFAULT_OUT), help="output directory")
+    parser.add_argument("--scene", default=None, help="base scene TOML (default: the paper's scene)")
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes")
+    args = parser.parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        parser.error("--jobs must be >= 1")
+    data = main(fast=args.fast, out_dir=args.out, scene=args.scene, jobs=args.jobs)
+    print(f"friction_curves: {data['png']}, {data['csv']}; converged and trusted {data['converged']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(cli())
