@@ -180,6 +180,18 @@ def test_cli_keeps_unconverged_points_marked(tmp_path):
         assert math.isfinite(float(r["F2_N"]))
 
 
+def test_cli_keeps_failed_points_with_their_error(tmp_path):
+    # catches: a point that raised dropped from the table, or given numbers, or exit 0
+    out = tmp_path / "c"
+    argv = ["curve", "longitudinal", "--max", "0.001", "--points", "2", "--one-sided", "--jobs", "1", "--quiet"]
+    assert main(argv + ["--out", str(out)] + [f"--set={s}" for s in COARSE + ["operation.load=60000"]]) == 1
+    with open(out / "longitudinal.csv", newline="") as file:
+        rows = list(csv.DictReader(file))
+    assert [r["kappa"] for r in rows] == ["0.0", "0.001"]
+    for r in rows:
+        assert r["F2_N"] == "" and r["converged"] == "0" and r["reason"].startswith("ScopeError: operation.load")
+
+
 @pytest.mark.parametrize(
     ("args", "names"),
     [
