@@ -80,7 +80,7 @@ def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=Fa
 
 def cli(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--fast", action="store_true", help="coarse mesh, few points (about a minute)")
+    parser.add_argument("--fast", action="store_true", help="coarse mesh (24x4x3), few points")
     parser.add_argument("--out", default=str(common.DEFAULT_OUT), help="output directory")
     parser.add_argument("--scene", default=None, help="base scene TOML (default: the paper's scene)")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes")
