@@ -296,7 +296,7 @@ def test_help_lists_every_command_on_one_line(capsys, monkeypatch):
     text = capsys.readouterr().out
     for name, (_module, help_text, _description) in COMMANDS.items():
         assert re.search(rf"^\s+{name}\s+{re.escape(help_text)}$", text, re.M), (name, text)
-    assert set(COMMANDS) == {"static", "roll", "sweep", "calibrate", "heat"}
+    assert set(COMMANDS) == {"static", "roll", "sweep", "curve", "calibrate", "heat"}
     assert "exit codes" in text and "130 interrupted" in text
 
 
