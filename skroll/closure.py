@@ -69,7 +69,9 @@ def bordered_solve(ua, U, conditions):
     return np.linalg.solve(M, rhs)
 
 
-def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial, offset=None, torque=0.0, slip=None):
+def rolling_conditions(
+    disc, target, u, Wn, Wt, phi_rel, E, lines, axial, offset=None, torque=0.0, slip=None, coupling=None, drift=0.0
+):
     """The rolling solve's conditions on z = (u0, s, c_l, d_l), as blocks for ``bordered_solve``.
 
     The load F1 = target (N); the axle torque M_t = Σ [p_n n_d-arm + p_t2 y1] w = 0 with the
@@ -82,7 +84,9 @@ def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial, offset
     Beyond free rolling (docs/model.md §9.5): ``Wt`` may be the circumferential
     tangent weights w D22 of the friction law, whose traction is w p_t2 = Wt g2 +
     ``offset`` (N per point); ``torque`` is the prescribed M_t (N·mm); ``slip``, if
-    not None, replaces the torque condition by s = slip (mm/rad).
+    not None, replaces the torque condition by s = slip (mm/rad); ``coupling``, if not None, the
+    sparse Q of the friction tangent on the stacked gaps (g2, g3), w p_t2 = Wt g2 + (Q g)_2 +
+    offset (``traction.upstream_coupling``), with ``drift`` = tan α in g3.
     """
     tread, nl = disc.tread, len(lines)
     nz = 2 + (1 + axial) * nl
@@ -92,18 +96,26 @@ def rolling_conditions(disc, target, u, Wn, Wt, phi_rel, E, lines, axial, offset
     # torque: Σ [kn a w (g + u0 − C u) lever_n + kt a w (s φ_rel + c − T2 u) y1] = 0
     y1, y2 = deformed_tread(disc, u)
     tn, tt = Wn * (y2 * (y1 / disc.scene["drum"]["radius"] + 1.0)), Wt * y1  # deformed arms, n_d at y2
+    n = tread.w.size
+    tt3 = np.zeros(n)
+    if coupling is not None:  # y1 · (Q g)_2 = (Q_22ᵀ y1) · g2 + (Q_23ᵀ y1) · g3
+        lever = coupling[:n].T @ y1
+        tt, tt3 = tt + lever[:n], lever[n:] if axial else tt3
     b_torque = np.zeros(nz)
-    b_torque[:2] = tn.sum(), tt @ phi_rel
+    R0 = disc.scene["tire"]["outer_radius"]
+    b_torque[:2] = tn.sum(), tt @ phi_rel + drift * (tt3 @ phi_rel)  # g3 = d_l + (R0 + s) tan α φ_rel − u3
     for j, k in enumerate(lines):
         b_torque[2 + j] = tt[tread.line == k].sum()
-    c_torque = -(tn @ tread.gap_shape)
+        if axial:
+            b_torque[2 + nl + j] = tt3[tread.line == k].sum()
+    c_torque = -(tn @ tread.gap_shape) - R0 * drift * (tt3 @ phi_rel)
     if offset is not None:
         c_torque = c_torque - y1 @ offset
     if torque:  # the rows are over the model, the target over the whole tire
         c_torque = c_torque + torque / disc.mirror
     conditions = [(a_load, b_load, c_load)]
     if slip is None:
-        conditions.append((-(disc.normal.T @ tn + tread.T2.T @ tt), b_torque, c_torque))
+        conditions.append((-(disc.normal.T @ tn + tread.T2.T @ tt + tread.T3.T @ tt3), b_torque, c_torque))
     else:  # the slip prescribed (a slip ratio): s = slip, the torque an output
         b_slip = np.zeros(nz)
         b_slip[1] = 1.0

@@ -31,6 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# a partition met this many times before is a cycle: the consistent tangent's first steps revisit
+# partitions on their way, so one recurrence does not yet mean a cycle
+CYCLE_REPEATS = 2
+
 
 @dataclass(frozen=True)
 class SlipMarch:
@@ -67,14 +71,14 @@ class SlipMarch:
 class SlipState:
     """What the march carries from one outer iteration to the next.
 
-    seen: the stick/slip partitions met so far (as bytes); frozen: a prescribed
+    seen: the stick/slip partitions met so far (as bytes, in order); frozen: a prescribed
     partition (n_lines, n_along) bool, or None while the return mapping decides;
     cycled: the last march met a partition again and froze it.  The policy is the
     rolling solve's for its active set (docs/model.md §8.4): a partition that recurs
     is kept from there on, and the march reports the pointwise ``excess`` it costs.
     """
 
-    seen: frozenset = frozenset()
+    seen: tuple = ()
     frozen: np.ndarray | None = None
     cycled: bool = False
 
@@ -144,9 +148,9 @@ def _record(state, sliding):
     key = np.packbits(sliding).tobytes() + bytes(str(sliding.shape), "ascii")
     if state.frozen is not None:
         return SlipState(state.seen, state.frozen, False)
-    if key in state.seen:
+    if state.seen.count(key) >= CYCLE_REPEATS:
         return SlipState(state.seen, sliding.copy(), True)
-    return SlipState(state.seen | {key}, None, False)
+    return SlipState(state.seen + (key,), None, False)
 
 
 @dataclass(frozen=True)
@@ -254,7 +258,8 @@ def tangent_weights(march, stick_gap, kt, weights=None):
     norm = np.hypot(*pstar)
     with np.errstate(divide="ignore", invalid="ignore"):
         n = np.where(norm > 0, pstar / norm, 0.0)
-        ratio = np.where(slide & (norm > 0), march.bound / norm, 0.0)
+        # ≤ 1: a slide prescribed by a frozen partition where |p*| < μ p_n keeps kt as its stiffness bound
+        ratio = np.where(slide & (norm > 0), np.minimum(march.bound / norm, 1.0), 0.0)
     eye = np.eye(2)[:, :, None, None]
     D_slip = kt * ratio * (eye - n[:, None] * n[None, :])
     D = np.where(slide, D_slip, kt * eye) * active

@@ -168,12 +168,14 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     drum = traction.pop("drum_force")
     dissipated = F_R + traction["friction_force_N"]
     supplied = F_R + traction["friction_force_N"] + E_out + traction["axle_force_equivalent_N"]
+    scale = max(dissipated, abs(traction["axle_force_equivalent_N"]))
     rolling = {
         "rolling_resistance_N": F_R,
         "rolling_resistance_drum_N": drum,
         "rolling_resistance_stress_power_N": energy.stress_power(disc, rubber, theta, out.e, out.ev) / travel,
         "energy_out_N": E_out,
-        "energy_balance_error": abs(supplied - drum) / dissipated if dissipated > 0 else float("nan"),
+        # over the largest power flow: driven or braked, the axle's power dwarfs the dissipation
+        "energy_balance_error": abs(supplied - drum) / scale if scale > 0 else float("nan"),
         "coefficient": F_R / scene["operation"]["load"],
         "omega_rad_s": omega,
         "omega_drum_rad_s": speed / Rd,
@@ -260,6 +262,8 @@ def _traction(ops, out, forces, travel, omega, profile):
     march, zones = out.friction["march"], out.friction["zones"]
     shape = tread.phi.shape
     P_f = mirror * friction.friction_power(march.work, tread.w.reshape(shape), tread.phi)
+    wrong = (np.abs(march.excess) * march.active * ((march.excess > 0) != march.sliding)).ravel()
+    violation = mirror * float(tread.w @ wrong)
     # the solved traction against the march at the solved state: 0 at the Coulomb fixed point
     mismatch = np.hypot(out.p_t2 - march.p_t[0].ravel(), p_t3 - march.p_t[1].ravel())
     traction.update(
@@ -269,6 +273,11 @@ def _traction(ops, out, forces, travel, omega, profile):
         sliding_fraction=zones.patch_fraction,
         slip_partition_frozen=bool(out.friction["frozen"]),
         coulomb_excess_MPa=float(np.max(march.excess * march.active * ~march.sliding, initial=0.0)),
+        # a frozen partition's cost: sticking past μ p_n, or sliding short of it (slip against the traction),
+        # as the tangential force it misplaces (N) and over the friction capacity μ F1
+        coulomb_violation_N=violation,
+        coulomb_violation=violation / (law.mu * load) if load > 0 else float("nan"),
+        coulomb_violation_peak_MPa=float(np.max(wrong, initial=0.0)),
         slip_zones=_zones_table(disc, zones),
     )
     profile["friction_bound_MPa"] = central_line_values(disc, march.bound.ravel())[1].tolist()

@@ -26,6 +26,9 @@ LIMITS = {
     "inconsistent_pressure": 0.01,
     # max |p_t − p_t(march at the result)| / peak pressure with friction: the stick/slip fixed point
     "coulomb_residual": 0.01,
+    # the tangential force a frozen stick/slip partition misplaces (its points sticking past μ p_n or
+    # sliding short of it), over the friction capacity μ F1
+    "coulomb_violation": 0.01,
 }
 
 
@@ -172,6 +175,19 @@ def _rolling_checks(summary, scene):
                 f"the tangential traction misses the Coulomb march at the result by {100 * res:.2g} % of the "
                 "peak pressure: the stick/slip fixed point is not converged (raise rolling.max_iterations, or "
                 "see docs/model.md §9.6)",
+            )
+        )
+    if "coulomb_violation" in tr:
+        v = tr["coulomb_violation"]
+        checks.append(
+            _check(
+                "coulomb_partition",
+                v,
+                LIMITS["coulomb_violation"],
+                v <= LIMITS["coulomb_violation"],
+                f"the frozen stick/slip partition violates Coulomb's law at some points (sticking past mu p_n or "
+                f"sliding short of it) by {100 * v:.2g} % of the friction capacity mu F1: refine the mesh or see "
+                "docs/model.md §9.6",
             )
         )
     if r["full_revolution"]:

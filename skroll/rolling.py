@@ -30,10 +30,12 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 
-from . import energy, friction
+from . import energy, friction, traction
 from .accelerate import Anderson, estimated_error, small_enough
 from .active_set import (
     ContactSystem,
@@ -61,6 +63,8 @@ log = logging.getLogger(__name__)
 
 # PARDISO on one thread below this size (docs/numerics.md#pardiso-threads)
 SINGLE_THREAD_MAX_DOFS = 30_000
+# the largest step in slip ratio between two solves of a prescribed κ (docs/model.md §9.7)
+SLIP_RATIO_STEP = 0.02
 
 
 class RollingNotConverged(NotConverged):
@@ -79,6 +83,14 @@ class RollingOperators:
     axial_closure: bool  # d_l = u3(φ0_l) too (not in plane strain)
     law: "TangentialLaw" = None  # friction, slip angle and the longitudinal condition (docs/model.md §9)
 
+    @cached_property
+    def tread_stiffness(self):
+        """The tire's own stiffness under each tread point along e2, diag(K) there per unit area (MPa/mm)."""
+        tread = self.disc.tread
+        k = abs(tread.T2).power(2) @ self.K.diagonal()
+        with np.errstate(divide="ignore"):
+            return np.where(tread.w > 0, k / np.maximum(tread.w, 1e-300), np.inf).reshape(tread.phi.shape)
+
 
 @dataclass
 class RollingState:
@@ -92,7 +104,10 @@ class RollingState:
     frozen: bool = False  # the set cycled and is kept from here
     slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
     sliding: np.ndarray = None  # the last march's partition
+    coupling: tuple = None  # (Q2, Q3) the upstream coupling of the friction tangent, or None
+    solve: object = None  # A⁻¹ of the current matrix with its coupling
     weights: tuple = None  # (W2, W3) the current matrix was factorized with (friction)
+    tangent: str = "consistent"  # the friction stage's linearization (traction.FRICTION_TANGENTS)
     mu: float = math.inf  # the friction coefficient of the current continuation stage
     march: ViscousMarch = None  # e^v(u), with its integrator choice and the ring's end state
     timing: dict = field(default_factory=dict)
@@ -160,28 +175,47 @@ def _solve_prescribed(scene, disc, start, t_start, law, force=False, flow_factor
 
 def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
     """A prescribed slip ratio κ (docs/model.md §9.5): free rolling of the same scene gives
-    R_e = R0 + s_free, then s = R_e/(1 + κ) − R0 is prescribed, warm-started from it."""
+    R_e = R0 + s_free, then s = R_e/(1 + κ) − R0 is prescribed, reached in steps of at most
+    ``SLIP_RATIO_STEP`` in κ, each warm-started from the last."""
     free_scene = {k: dict(v) for k, v in scene.items()}
     free_scene["operation"].update(drive="free", slip_ratio=0.0)
     free = solve_rolling(free_scene, disc, start, flow_factor=flow_factor)
     R0, kappa = scene["tire"]["outer_radius"], scene["operation"]["slip_ratio"]
     effective = R0 + free["rolling"]["slip_mm_per_rad"]
-    slip = effective / (1.0 + kappa) - R0
-    law = TangentialLaw.from_scene(scene, slip=slip)
-    result = _solve_prescribed(scene, free.start.disc, free, t_start, law, False, flow_factor)
+    steps = max(1, math.ceil(abs(kappa) / SLIP_RATIO_STEP - 1e-9))
+    result = free
+    for i in range(1, steps + 1):
+        k = kappa * i / steps
+        step_scene = {key: dict(v) for key, v in scene.items()}
+        step_scene["operation"]["slip_ratio"] = k
+        law = TangentialLaw.from_scene(step_scene, slip=effective / (1.0 + k) - R0)
+        if steps > 1:
+            log.info("rolling: slip ratio %.4g of %.4g", k, kappa)
+        result = _solve_prescribed(step_scene, result.start.disc, result, t_start, law, False, flow_factor)
     result.summary["traction"]["effective_radius_mm"] = effective
     result.summary["traction"]["free_rolling_resistance_N"] = free["rolling"]["rolling_resistance_N"]
     return result
 
 
 def _solve_warm_or_cold(scene, disc, start, t_start, law, flow_factor):
-    if start is None:
-        return _solve(scene, disc, None, t_start, law, flow_factor)
-    try:
-        return _solve(scene, disc, start, t_start, law, flow_factor)
-    except (NotConverged, ScopeError) as err:
-        log.warning("rolling: the warm start did not converge (%s); solving again from rest", err)
-        return _solve(scene, disc, None, t_start, law, flow_factor)
+    """The solve from ``start``, else from rest; with friction, with each linearization in turn until one converges."""
+    tangents = traction.FRICTION_TANGENTS if law.friction else traction.FRICTION_TANGENTS[:1]
+    for i, tangent in enumerate(tangents):
+        try:
+            if start is None or i > 0:
+                return _solve(scene, disc, None, t_start, law, flow_factor, tangent)
+            try:
+                return _solve(scene, disc, start, t_start, law, flow_factor, tangent)
+            except (NotConverged, ScopeError) as err:
+                log.warning("rolling: the warm start did not converge (%s); solving again from rest", err)
+                return _solve(scene, disc, None, t_start, law, flow_factor, tangent)
+        except NotConverged as err:
+            if i == len(tangents) - 1:
+                raise
+            log.warning(
+                "rolling: the friction stage did not converge with the %s linearization (%s); again with %s",
+                tangent, err, tangents[i + 1],
+            )  # fmt: skip
 
 
 def rubber_of(scene, disc, flow_factor=None):
@@ -222,14 +256,15 @@ def _setup(scene, disc, start, law, flow_factor=None):
     return ops, state
 
 
-def _solve(scene, disc, start, t_start, law, flow_factor=None):
+def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None):
     ops, state = _setup(scene, disc, start, law, flow_factor)
+    state.tangent = tangent or traction.FRICTION_TANGENTS[0]
     opts = scene["rolling"]
     anderson, history = Anderson(opts["anderson_depth"]), []
     x = None if start is None else start.x
     out, rel, converged, reason = None, 1.0, False, None
     stages = friction_stages(law.mu)  # adhesion first, then μ (docs/model.md §9.6)
-    if start is not None and law.slip is not None:  # from free rolling at μ: a slip ratio without adhesion first
+    if start is not None and law.slip is not None:  # a step in κ from a friction state: friction alone
         stages = stages[-1:]
     state.mu = stages.pop(0)
     stage_start = 0
@@ -247,6 +282,7 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None):
         rel_prev, rel = rel, _relative_change(out.u, x, disc.n_dofs)
         same_map = it > 1 and not (
             out.changes
+            or out.slip_changes
             or x.size != out.x.size
             or (previous_map is not None and out.info.get("integrator") != previous_map)
         )
@@ -389,7 +425,7 @@ def _iterate(ops, state, x):
     tread, C = disc.tread, disc.normal
     start = x is None
     u, e, ev, info, active, changes, phi0, E, lines, Wn, phi_rel = _frozen_contact(ops, state, x)
-    W2, W3, P2, P3, slip_changes = _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel)
+    W2, W3, P2, P3, Q, slip_changes = _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel)
     r_a = C.T @ (Wn * tread.gap_shape)
     if not start:
         r_a = r_a + disc.internal_force(2.0 * ops.rubber.viscous_shear_modulus * to_cartesian(ev, disc.points.phi))
@@ -398,7 +434,7 @@ def _iterate(ops, state, x):
     ua, U = _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start)
     conditions = rolling_conditions(
         disc, scene["operation"]["load"], u, Wn, W2, phi_rel, E, lines[: 0 if start else None], ops.axial_closure,
-        offset=P2, torque=law.torque, slip=law.slip,
+        offset=P2, torque=law.torque, slip=law.slip, coupling=Q, drift=law.tan_alpha,
     )  # fmt: skip
     z = bordered_solve(ua, U, conditions)
     if start:
@@ -412,7 +448,7 @@ def _iterate(ops, state, x):
     if P2 is None and law.tan_alpha == 0:
         p_t2 = kt * active * (z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u_new)
     else:
-        p_t2, p_t3 = tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u_new)
+        p_t2, p_t3 = tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u_new, Q)
     forces = energy.contact_forces(disc, p_n, p_t2, u_new)
     F_R = energy.dissipated_power(disc, info["dissipation"]) / law.travel(R0, z[1]) if not start else 0.0
     load_error = forces["load"] - scene["operation"]["load"]
@@ -450,11 +486,11 @@ def _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel):
     disc, tread = ops.disc, ops.disc.tread
     start = x is None
     Wt = ops.scene["contact"]["tangential_penalty"] * tread.w * active
-    W2, W3, P2, P3, slip_changes = Wt, Wt, None, None, 0
+    W2, W3, P2, P3, Q, slip_changes = Wt, Wt, None, None, None, 0
     friction_on = math.isfinite(state.mu) and not start
     if friction_on:  # the return mapping at x, linearised (docs/model.md §9.3)
         overlap = tread.gap_shape + x[disc.n_dofs] - disc.normal @ x[: disc.n_dofs]
-        W2, W3, P2, P3, slip_changes = friction_weights(ops, state, x, active, overlap, E, phi_rel)
+        W2, W3, P2, P3, Q, slip_changes = friction_weights(ops, state, x, active, overlap, E, phi_rel)
     refactor = state.lines is None or changes
     if friction_on and not refactor:
         refactor = not (np.array_equal(W2, state.weights[0]) and np.array_equal(W3, state.weights[1]))
@@ -464,9 +500,63 @@ def _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel):
         state.active, state.columns, state.weights = active, None, (W2, W3)
         if state.lines is None or changes:
             state.lines = lines
+    if refactor or not _same_coupling(Q, state.coupling):
+        state.columns, state.coupling, state.solve = None, Q, _coupled_solve(ops, state.system, Q)
     if not np.array_equal(lines, state.lines):
         raise ScopeError("a tread line entered or left the contact patch at a frozen active set")
-    return W2, W3, P2, P3, slip_changes
+    return W2, W3, P2, P3, Q, slip_changes
+
+
+def _same_coupling(a, b):
+    if a is None or b is None:
+        return a is b
+    return (a != b).nnz == 0
+
+
+def _stacked(ops):
+    """The tangential operators stacked as Q's gaps are: (T2; T3), or T2 in plane strain."""
+    tread = ops.disc.tread
+    return sp.vstack([tread.T2, tread.T3]).tocsr() if ops.axial_closure else tread.T2
+
+
+def _coupled_solve(ops, system, Q):
+    """A⁻¹ for A = A_s + Tᵀ Q T, T = (T2; T3): the upstream coupling of the friction tangent (not symmetric).
+
+    A_s is the factorized symmetric matrix; the coupling has one column per sliding point that
+    points stick after (a few per line), so Woodbury: A⁻¹ b = y − Z (I + V Z)⁻¹ V y with
+    y = A_s⁻¹ b, Z = A_s⁻¹ U, U = Tᵀ Q (its nonzero columns), V = those rows of T.
+    """
+    if Q is None:
+        return system
+    T = _stacked(ops)
+    Qc = Q[: T.shape[0], : T.shape[0]].tocsc()
+    cols = np.flatnonzero(np.diff(Qc.indptr))
+    U, V = (T.T @ Qc[:, cols]).toarray(), T[cols]
+    Z = system(U)
+    S = np.eye(U.shape[1]) + V @ Z
+
+    def solve(b):
+        y = system(b)
+        return y - Z @ np.linalg.solve(S, V @ y)
+
+    return solve
+
+
+def _tangential_forces(ops, state, W2, W3):
+    """f2(v), f3(v): the nodal forces Tᵀ (W g + Q g) of a gap v in e2 (or in e3) alone (N)."""
+    tread, Q = ops.disc.tread, state.coupling
+    T = None if Q is None else _stacked(ops)
+    n = tread.w.size
+
+    def force(v, W, Top, part):
+        f = Top.T @ (W * v)
+        if Q is None:
+            return f
+        g = np.zeros(T.shape[0])
+        g[part * n : (part + 1) * n] = v
+        return f + T.T @ (Q[: T.shape[0], : T.shape[0]] @ g)
+
+    return (lambda v: force(v, W2, tread.T2, 0)), (lambda v: force(v, W3, tread.T3, 1))
 
 
 def _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start):
@@ -476,24 +566,24 @@ def _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start):
     angle adds the drift (R0 + s) tan α φ_rel to the axial gap: tan α A⁻¹ T3ᵀ W3 φ_rel
     to the column of s and R0 times it to u_a.
     """
-    C, tread, system = ops.disc.normal, ops.disc.tread, state.system
+    C, tread = ops.disc.normal, ops.disc.tread
+    system = state.solve or state.system
+    f2, f3 = _tangential_forces(ops, state, W2, W3)
     tan_a, R0 = ops.law.tan_alpha, ops.scene["tire"]["outer_radius"]
     lines = state.lines
     if start:  # 3 right-hand sides instead of 2 + 2 n_lines (same iterates after it, to 1e-3 in the first change)
-        r_s = tread.T2.T @ (W2 * phi_rel)
+        r_s = f2(phi_rel)
         if tan_a:
-            drift = tread.T3.T @ (W3 * phi_rel)
+            drift = f3(phi_rel)
             r_a, r_s = r_a + R0 * tan_a * drift, r_s + tan_a * drift
         X = system(np.column_stack([r_a, C.T @ Wn, r_s]))
         return X[:, 0], X[:, 1:]
     if state.columns is None:
-        cols = [C.T @ Wn, tread.T2.T @ (W2 * tread.phi.ravel())] + [
-            tread.T2.T @ (W2 * (tread.line == k)) for k in lines
-        ]
+        cols = [C.T @ Wn, f2(tread.phi.ravel())] + [f2((tread.line == k).astype(float)) for k in lines]
         if ops.axial_closure:
-            cols += [tread.T3.T @ (W3 * (tread.line == k)) for k in lines]
+            cols += [f3((tread.line == k).astype(float)) for k in lines]
         if tan_a:
-            cols.append(tread.T3.T @ (W3 * tread.phi.ravel()))
+            cols.append(f3(tread.phi.ravel()))
         state.columns = system(np.column_stack(cols))
     columns, nl = state.columns, len(lines)
     us = columns[:, 1] - columns[:, 2 : 2 + nl] @ phi0[lines]

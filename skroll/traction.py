@@ -13,17 +13,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from . import friction
 from .closure import entry_points
 
 log = logging.getLogger(__name__)
 
-# the tangential weights of the friction stage's linear solves (docs/model.md §9.3): "initial" (kt at
-# every point, q lagged: the adhesion matrix and its factorization; stable, slow where much slides),
-# "secant" (kt μ p_n/|p*| at the sliding points) or "consistent" (the diagonal of the tangent at
-# fixed upstream slip, zero stiffness along the sliding direction: cycles, measured in the report)
-FRICTION_TANGENT = "initial"
+# the linearizations of the friction stage, in the order a solve tries them (docs/model.md §9.3;
+# benchmarks/results/friction_tangent.md): "consistent" (the return mapping's tangent with the
+# upstream coupling), then "initial" (kt at every point, q lagged: slow where much slides);
+# "secant" (kt μ p_n/|p*| at the sliding points, with the coupling) is there to be measured
+FRICTION_TANGENTS = ("consistent", "initial")
 
 
 @dataclass(frozen=True)
@@ -60,19 +61,21 @@ def friction_stages(mu):
     return [math.inf] if not math.isfinite(mu) else [math.inf, mu]
 
 
-def tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u):
-    """(p_t2, p_t3) (MPa) of the linearised law w p_t = W g + P at the new (u, z); P None: adhesion."""
+def tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u, Q=None):
+    """(p_t2, p_t3) (MPa) of the linearised law w p_t = W g + Q g + P at the new (u, z); P None: adhesion."""
     tread, law = ops.disc.tread, ops.law
     R0 = ops.scene["tire"]["outer_radius"]
     w = np.maximum(tread.w, 1e-300)
     g2 = z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u
-    p_t2 = (W2 * g2 + (0.0 if P2 is None else P2)) / w
     if not ops.axial_closure:
-        return p_t2, np.zeros_like(p_t2)
+        Qg2 = 0.0 if Q is None else Q[: g2.size, : g2.size] @ g2
+        return (W2 * g2 + (0.0 if P2 is None else P2) + Qg2) / w, np.zeros_like(g2)
     d_of = np.zeros_like(c_of)
     d_of[lines] = z[2 + len(lines) : 2 + 2 * len(lines)]
     g3 = d_of[tread.line] + (R0 + z[1]) * law.tan_alpha * phi_rel - tread.T3 @ u
-    p_t3 = (W3 * g3 + (0.0 if P3 is None else P3)) / w
+    Qg2, Qg3 = coupled(Q, g2, g3)
+    p_t2 = (W2 * g2 + (0.0 if P2 is None else P2) + Qg2) / w
+    p_t3 = (W3 * g3 + (0.0 if P3 is None else P3) + Qg3) / w
     return p_t2, p_t3
 
 
@@ -108,26 +111,100 @@ def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None):
 
 
 def friction_weights(ops, state, x, active, overlap, E, phi_rel):
-    """Tangent weights (W2, W3) (N/mm), offsets (P2, P3) (N) of the march at x, and the partition's changes.
+    """Tangent weights (W2, W3) (N/mm), offsets (P2, P3) (N), upstream coupling Q and the partition's changes.
 
-    The weights of ``FRICTION_TANGENT`` with their own offset, so that W g + P is the
-    march's traction w p_t at x: the fixed point is the Coulomb state whatever the
-    weights, the weights set the rate (docs/model.md §9.3).
+    The weights of ``state.tangent`` and, unless "initial", the coupling Q = (Q2, Q3) of the
+    sticking points to the last sliding point upstream of them (``upstream_coupling``), with
+    their own offset, so that W g + Q g + P is the march's traction w p_t at x: the fixed point
+    is the Coulomb state whatever the tangent, the tangent sets the rate (docs/model.md §9.3).
     """
     tread = ops.disc.tread
     kt = ops.scene["contact"]["tangential_penalty"]
     march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip)
     if state.slip.cycled:
         log.warning("rolling: the stick/slip partition cycles; frozen from here")
-    D = _slip_tangent(march, g, kt)
+    D = _slip_tangent(march, g, kt, state.tangent, ops.tread_stiffness)
     w = tread.w
     W2, W3 = w * D[0].ravel(), w * D[1].ravel()
-    P2 = w * (march.p_t[0].ravel() - D[0].ravel() * g[0].ravel())
-    P3 = w * (march.p_t[1].ravel() - D[1].ravel() * g[1].ravel())
+    Q = None
+    if state.tangent != "initial":
+        Q = upstream_coupling(march, friction.tangent_weights(march, g, kt).D, kt, tread.w.reshape(tread.phi.shape))
+    g2, g3 = g[0].ravel(), g[1].ravel()
+    Qg2, Qg3 = coupled(Q, g2, g3)
+    P2 = w * march.p_t[0].ravel() - W2 * g2 - Qg2
+    P3 = w * march.p_t[1].ravel() - W3 * g3 - Qg3
+    if state.tangent == "consistent":
+        reversed_ = _reversed_slides(state, march)
+        if reversed_.any():  # these points take the stick branch, w p_t = w kt (g − q_(k−1)), for one step
+            q_before = np.concatenate([np.zeros((2, march.q.shape[1], 1)), march.q[:, :, :-1]], axis=2)
+            r = reversed_.ravel()
+            W2, W3 = np.where(r, kt * w, W2), np.where(r, kt * w, W3)
+            P2 = np.where(r, -kt * w * q_before[0].ravel() - Qg2, P2)
+            P3 = np.where(r, -kt * w * q_before[1].ravel() - Qg3, P3)
     sliding = march.sliding.ravel()
     changes = int((sliding != state.sliding).sum()) if state.sliding is not None else int(sliding.sum())
     state.sliding = sliding
-    return W2, W3, P2, P3, changes
+    return W2, W3, P2, P3, Q, changes
+
+
+def _reversed_slides(state, march):
+    """Sliding points whose sliding direction turned by more than 90° since the last march, and not the last time.
+
+    Such a point has no sliding state to settle in: the traction ±μ p_n it is given pushes its
+    node past the stick band |p*| ≤ μ p_n (width 2 μ p_n/kt in gap) to the other side.  Solved once
+    on the stick branch it lands in the band, and the next march decides (docs/model.md §9.3).
+    """
+    norm = np.hypot(*march.trial)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = np.where(norm > 0, march.trial / norm, 0.0)
+    previous, flagged = getattr(state, "slide_direction", None), getattr(state, "reversed", None)
+    state.slide_direction = np.where(march.sliding, n, 0.0)
+    if previous is None or previous.shape != n.shape:
+        state.reversed = np.zeros(march.sliding.shape, bool)
+        return state.reversed
+    turned = march.sliding & (np.einsum("i...,i...->...", n, previous) < 0)
+    state.reversed = turned & ~flagged
+    return state.reversed
+
+
+def upstream_coupling(march, D, kt, w):
+    """Q, sparse (2n × 2n) on the stacked gaps (g2, g3) (N/mm): sticking points' traction on the last slide upstream.
+
+    A point k that sticks after its line slid at j (and stuck since) carries q_(k−1) = q_j =
+    g_j − μ p_n,j n_j/kt, so w p_t,k = w kt (g_k − g_j) + w μ p_n,j n_j: it depends on g_j with
+    ∂p_t,k/∂g_j = −(kt I − D_j) (D_j the 2 × 2 sliding tangent at j), the dependence the local
+    tangent leaves out.  Without it a sliding point, free to move along its sliding direction,
+    swings the trial of the sticking points after it by kt times its move, and the partition
+    cycles (docs/model.md §9.3).  D: (2, 2, n_lines, n_along) MPa/mm; w: (n_lines, n_along) mm².
+    None where no point sticks after a slide.
+    """
+    n_lines, n_along = march.active.shape
+    n = n_lines * n_along
+    last = np.full(n_lines, -1)
+    rows, cols, vals = [], [], []
+    for k in range(n_along):
+        on = march.active[:, k]
+        slide = march.sliding[:, k] & on
+        after = np.flatnonzero(on & ~slide & (last >= 0))
+        j = last[after]
+        for a in range(2):
+            for b in range(2):
+                rows.append(a * n + after * n_along + k)
+                cols.append(b * n + after * n_along + j)
+                vals.append(-w[after, k] * (kt * (a == b) - D[a, b][after, j]))
+        last = np.where(on, np.where(slide, k, last), -1)
+    rows = np.concatenate(rows)
+    if rows.size == 0:
+        return None
+    return sp.csr_matrix((np.concatenate(vals), (rows, np.concatenate(cols))), shape=(2 * n, 2 * n))
+
+
+def coupled(Q, g2, g3):
+    """(Q (g2, g3)) split into its circumferential and axial parts (N per point); zeros for Q None."""
+    if Q is None:
+        return 0.0, 0.0
+    f = Q @ np.concatenate([g2, g3])
+    return f[: g2.size], f[g2.size :]
 
 
 def final_march(ops, state, out):
@@ -145,13 +222,28 @@ def final_march(ops, state, out):
     return {"march": march, "zones": zones, "frozen": state.slip.frozen is not None}
 
 
-def _slip_tangent(march, g, kt):
-    """(D22, D33) per point for ``FRICTION_TANGENT``; any choice keeps the fixed point (D g + p0 = p_t)."""
-    if FRICTION_TANGENT == "consistent":
-        return friction.tangent_weights(march, g, kt).diagonal
+def _slip_tangent(march, g, kt, tangent, k_node=None):
+    """(D22, D33) per point for the ``tangent`` (MPa/mm); any choice keeps the fixed point (D g + p0 = p_t).
+
+    "consistent": the return mapping's local tangent kt (μ p_n/|p*|) (I − n nᵀ) at a sliding point,
+    given, along the sliding direction n, the stiffness k_node of the tire under the point instead
+    of none (N/mm per mm² of the point: the diagonal of K there).  With none, a sliding node is free
+    to move, swings by its whole elastic response per iteration and its partition cycles; with
+    its own stiffness the move is relaxed by about half.
+    """
+    if tangent == "consistent":
+        pstar, slide = march.trial, march.sliding
+        norm = np.hypot(*pstar)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            n = np.where(norm > 0, pstar / norm, 0.0)
+            ratio = np.where(slide & (norm > 0), np.minimum(march.bound / norm, 1.0), 0.0)
+        along = np.zeros_like(norm) if k_node is None else np.minimum(k_node, kt)
+        d22 = np.where(slide, kt * ratio * n[1] ** 2 + along * n[0] ** 2, kt)
+        d33 = np.where(slide, kt * ratio * n[0] ** 2 + along * n[1] ** 2, kt)
+        return np.stack([d22, d33]) * march.active
     D = np.broadcast_to(kt * march.active, (2,) + march.active.shape).astype(float)
-    if FRICTION_TANGENT == "secant":
+    if tangent == "secant":
         with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(march.sliding, march.bound / np.hypot(*march.trial), 1.0)
+            ratio = np.where(march.sliding, np.minimum(march.bound / np.hypot(*march.trial), 1.0), 1.0)
         D = D * np.where(np.isfinite(ratio), ratio, 0.0)
     return D

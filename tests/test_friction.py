@@ -6,7 +6,8 @@ Everything here is a line march on small arrays (no mesh, no solve): the whole f
 import numpy as np
 import pytest
 
-from skroll.friction import friction_power, march_slip, slip_zones, tangent_weights
+from skroll.friction import CYCLE_REPEATS, SlipState, friction_power, march_slip, slip_zones, tangent_weights
+from skroll.traction import upstream_coupling
 
 KT = 2000.0  # MPa/mm, the default tangential penalty
 
@@ -180,6 +181,9 @@ def test_a_partition_that_recurs_is_frozen_and_its_excess_reported():
     g, p_n, active = random_case(4)
     out, state = march_slip(g, p_n, 0.6, KT, active)
     assert state.frozen is None and not state.cycled
+    for _ in range(CYCLE_REPEATS - 1):  # met again, but not yet often enough to be a cycle
+        again, state = march_slip(g, p_n, 0.6, KT, active, state)
+        assert state.frozen is None and not state.cycled
     again, state = march_slip(g, p_n, 0.6, KT, active, state)
     assert state.cycled and np.array_equal(state.frozen, out.sliding)
     pushed, state2 = march_slip(1.5 * g, p_n, 0.6, KT, active, state)
@@ -209,3 +213,28 @@ def test_slip_zones_by_weight_and_friction_power():
     h = phi[0, 1] - phi[0, 0]
     wn = b * R * h * np.where((np.arange(9) == 0) | (np.arange(9) == 8), 0.5, 1.0)
     np.testing.assert_allclose(friction_power(work, np.tile(wn, (3, 1)), phi), b * R * work.sum(), rtol=1e-12)
+
+
+def test_upstream_coupling_completes_the_tangent_along_a_line():
+    # circumferential gaps only: the local tangent plus the coupling of the sticking points to the
+    # last slide upstream is the exact derivative of the march at a fixed partition (finite differences)
+    rng = np.random.default_rng(3)
+    n_lines, n_along, kt = 3, 30, 50.0
+    x = np.linspace(-1, 1, n_along)
+    p_n = np.tile(1.0 - x**2 + 0.01, (n_lines, 1))
+    active = np.ones(p_n.shape, bool)
+    active[:, :2] = active[:, -2:] = False
+    g = np.zeros((2, n_lines, n_along))
+    g[0] = 0.05 * (x + 1) + 0.01 * np.sin(7 * x) + 0.002 * rng.standard_normal(p_n.shape)
+    out, _ = march_slip(g, p_n, 1.0, kt, active)
+    tw = tangent_weights(out, g, kt)
+    Q = upstream_coupling(out, tw.D, kt, np.ones(p_n.shape))
+    assert Q is not None  # the case has sticking points after slides
+    d = np.zeros_like(g)
+    d[0] = rng.standard_normal(p_n.shape) * active
+    eps = 1e-7
+    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, SlipState(frozen=out.sliding))[0].p_t - out.p_t) / eps
+    lin = np.einsum("ij...,j...->i...", tw.D, d) + (Q @ d.reshape(-1)).reshape(d.shape)
+    np.testing.assert_allclose(lin[0], fd[0], atol=1e-5 * np.abs(fd[0]).max())
+    local = np.einsum("ij...,j...->i...", tw.D, d)
+    assert np.abs(local[0] - fd[0]).max() > 0.1 * np.abs(fd[0]).max()  # the local tangent alone misses it
