@@ -26,6 +26,7 @@ interval (else the march is redone implicitly, and implicit it stays); the itera
 that decide convergence are implicit, so the converged state is the implicit one.
 """
 
+import contextlib
 import logging
 import math
 import time
@@ -65,6 +66,7 @@ log = logging.getLogger(__name__)
 SINGLE_THREAD_MAX_DOFS = 30_000
 # the largest step in slip ratio between two solves of a prescribed κ (docs/model.md §9.7)
 SLIP_RATIO_STEP = 0.02
+SLIP_RATIO_MAX_STEP = 0.05
 
 
 class RollingNotConverged(NotConverged):
@@ -174,24 +176,38 @@ def _solve_prescribed(scene, disc, start, t_start, law, force=False, flow_factor
 
 
 def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
-    """A prescribed slip ratio κ (docs/model.md §9.5): free rolling of the same scene gives
-    R_e = R0 + s_free, then s = R_e/(1 + κ) − R0 is prescribed, reached in steps of at most
-    ``SLIP_RATIO_STEP`` in κ, each warm-started from the last."""
+    """A prescribed slip ratio κ (docs/model.md §9.5, §9.7): free rolling of the same scene gives
+    R_e = R0 + s_free, then s = R_e/(1 + κ) − R0 is prescribed, reached from free rolling in steps
+    in κ (``SLIP_RATIO_STEP`` first, grown by half after a step that converges, halved after one
+    that does not), each warm-started from the last, friction on."""
     free_scene = {k: dict(v) for k, v in scene.items()}
     free_scene["operation"].update(drive="free", slip_ratio=0.0)
     free = solve_rolling(free_scene, disc, start, flow_factor=flow_factor)
     R0, kappa = scene["tire"]["outer_radius"], scene["operation"]["slip_ratio"]
     effective = R0 + free["rolling"]["slip_mm_per_rad"]
-    steps = max(1, math.ceil(abs(kappa) / SLIP_RATIO_STEP - 1e-9))
-    result = free
-    for i in range(1, steps + 1):
-        k = kappa * i / steps
+    reached, result, step = 0.0, free, SLIP_RATIO_STEP
+    while reached != kappa:
+        k = kappa if abs(kappa - reached) <= step else reached + math.copysign(step, kappa)
         step_scene = {key: dict(v) for key, v in scene.items()}
         step_scene["operation"]["slip_ratio"] = k
         law = TangentialLaw.from_scene(step_scene, slip=effective / (1.0 + k) - R0)
-        if steps > 1:
-            log.info("rolling: slip ratio %.4g of %.4g", k, kappa)
-        result = _solve_prescribed(step_scene, result.start.disc, result, t_start, law, False, flow_factor)
+        try:
+            small = free.start.disc.n_dofs < SINGLE_THREAD_MAX_DOFS
+            with pardiso_threads(1) if small else contextlib.nullcontext():
+                trial = _solve(step_scene, free.start.disc, result.start, t_start, law, flow_factor)
+            if not trial["converged"] and k != kappa:
+                raise RollingNotConverged(trial["reason"])
+        except (NotConverged, ScopeError) as err:
+            step /= 2
+            if step < SLIP_RATIO_STEP / 16:
+                raise RollingNotConverged(
+                    f"rolling solve failed: operation.slip_ratio = {kappa:g} not reached: the step from "
+                    f"{reached:.4g} to {k:.4g} did not converge ({err})"
+                ) from err
+            log.warning("rolling: slip ratio %.4g not reached from %.4g; a smaller step", k, reached)
+            continue
+        log.info("rolling: slip ratio %.4g of %.4g reached", k, kappa)
+        reached, result, step = k, trial, min(1.5 * step, SLIP_RATIO_MAX_STEP)
     result.summary["traction"]["effective_radius_mm"] = effective
     result.summary["traction"]["free_rolling_resistance_N"] = free["rolling"]["rolling_resistance_N"]
     return result
@@ -262,7 +278,8 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None):
     opts = scene["rolling"]
     anderson, history = Anderson(opts["anderson_depth"]), []
     x = None if start is None else start.x
-    out, rel, converged, reason = None, 1.0, False, None
+    # a warm start is converged already: implicit from its first march (rk4 would jump off it)
+    out, rel, converged, reason = None, 1.0 if start is None else 0.0, False, None
     stages = friction_stages(law.mu)  # adhesion first, then μ (docs/model.md §9.6)
     if start is not None and law.slip is not None:  # a step in κ from a friction state: friction alone
         stages = stages[-1:]

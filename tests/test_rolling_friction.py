@@ -175,3 +175,33 @@ def test_hard_cases_converge_or_fail_clearly(overrides):
         assert not r["quality"]["trusted"]
     elif r["traction"]["coulomb_residual"] > 0.01:
         assert not r["quality"]["trusted"]
+
+
+@pytest.mark.slow
+def test_full_sliding_saturates_at_mu_times_load():
+    # driven at κ = 0.3 the patch slides almost whole: F2 → −μ F1 (the bound every point holds,
+    # integrated), reached in steps of κ from free rolling; catches a lost step, a wrong sign of s
+    r = solve_rolling(
+        coarse("contact.friction_coefficient=1.0", 'operation.drive="slip_ratio"', "operation.slip_ratio=0.3")
+    )
+    tr = r["traction"]
+    assert r["converged"] and r["quality"]["trusted"], r["quality"]["reasons"]
+    assert tr["sliding_fraction"] > 0.9
+    assert tr["longitudinal_force_N"] == pytest.approx(-1.0 * 11500, rel=0.02)
+    assert tr["coulomb_violation"] <= 0.01
+
+
+def test_moderate_slip_converges_trusted_and_balances_power():
+    # κ = ±0.05 with μ = 1: a quarter of the patch slides; the power balance P_drum = P_axle +
+    # P_viscous + P_friction (+ E_out) closes, and braking pushes F2 forward, driving backward
+    out = {
+        k: solve_rolling(
+            coarse("contact.friction_coefficient=1.0", 'operation.drive="slip_ratio"', f"operation.slip_ratio={k}")
+        )
+        for k in (-0.05, 0.05)
+    }
+    for r in out.values():
+        assert r["converged"] and r["quality"]["trusted"], r["quality"]["reasons"]
+        assert 0.1 < r["traction"]["sliding_fraction"] < 0.5
+        assert r["rolling"]["energy_balance_error"] < 0.02
+    assert out[0.05]["traction"]["longitudinal_force_N"] < 0 < out[-0.05]["traction"]["longitudinal_force_N"]
