@@ -1,12 +1,14 @@
 """Self-heating: the rolling solve's dissipation as the source of the section's heat problem, and the
 temperature back into the rubber (docs/model.md §10).
 
-- ``revolution_source``: q̄(r, x3) = (1/2π) ∮ q dφ on every 3D element row, from a rolling result:
+- ``FrozenSource``: q̄(r, x3) = (1/2π) ∮ q dφ on every 3D element row, from a rolling result:
   the power the row dissipates in the sector plus the stored energy it carries out through φ+
   (which the rest of the revolution dissipates), over the row's ring volume.  Its integral is the
-  whole tire's heat, P = (F_R + E_out) V (W), exactly.
+  whole tire's heat, P = (F_R + E_out) V (W), exactly.  At the result's displacement it is also a
+  cheap model of the heat at another temperature (one viscous march, no rolling solve).
 - ``steady_heating``: the fixed point T → 1/a_T(T) at the point rows → ``solve_rolling(start=
-  previous, flow_factor=...)`` → q̄ → T, until T changes by less than ``thermal.tolerance``.
+  previous, flow_factor=...)`` → q̄ → T, until T changes by less than ``thermal.tolerance``; each
+  step is the fixed point of the frozen-displacement model (``model_step``, Newton).
 - ``warm_up``: the implicit transient from ambient, the source refreshed by a rolling solve when
   the temperature has moved by more than ``thermal.refresh`` since the last one.
 
@@ -17,6 +19,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -33,29 +36,14 @@ log = logging.getLogger(__name__)
 
 
 # loosest rolling tolerance of an inner solve of the steady coupling, and of a transient refresh
-# (docs/numerics.md#self-heating-coupling)
+# (docs/model.md#104-coupling)
 INNER_TOLERANCE_MAX = 1e-3
 INNER_TOLERANCE_TRANSIENT = 1e-4
-
-
-class Aitken:
-    """Aitken's dynamic relaxation of a vector fixed point T = G(T) (Irons & Tuck 1969; as used for
-    partitioned fluid-structure coupling, Küttler & Wall 2008): T ← T + ω_n r_n, r_n = G(T_n) − T_n,
-    ω_n = −ω_{n−1} r_{n−1}·(r_n − r_{n−1}) / |r_n − r_{n−1}|², from ω_0 and clipped to [0.05, 1].
-    The coupling's map is strongly decreasing (hot rubber dissipates less), so the plain iteration
-    oscillates; the relaxation finds the damping from the observed residuals."""
-
-    def __init__(self, omega0):
-        self.omega, self.previous = omega0, None
-
-    def step(self, T, r):
-        if self.previous is not None:
-            dr = r - self.previous
-            denom = float(dr @ dr)
-            if denom > 0:
-                self.omega = float(np.clip(-self.omega * (self.previous @ dr) / denom, 0.05, 1.0))
-        self.previous = r
-        return T + self.omega * r
+# the model step's Newton: its iterations at most, and the temperature step of its difference quotient (K)
+MODEL_ITERATIONS = 30
+MODEL_DIFFERENCE_K = 0.05
+# contraction of the coupling assumed before one is observed (to choose the first solves' tolerance)
+CONTRACTION_GUESS = 0.5
 
 
 class HeatingNotConverged(RuntimeError):
@@ -109,7 +97,8 @@ def section_of(disc, refine=1):
 
 @dataclass
 class Coupling:
-    """What the coupling keeps per scene: discretization, section, conduction operator, probes."""
+    """What the coupling keeps per scene: discretization, section, conduction operator, probes, and
+    the section's linear response to the element rows' powers."""
 
     scene: dict
     disc: object
@@ -134,15 +123,43 @@ class Coupling:
     def ambient(self):
         return self.scene["thermal"]["ambient_temperature"]
 
-    def flow_factor(self, T):
-        """(n_points,) 1/a_T at the quadrature points from the nodal section temperature T (°C)."""
-        rows = self.disc.points.rows
-        f_rows = 1.0 / shift_of_scene(self.probe @ T, self.scene["thermal"])
+    @property
+    def n_rows(self):
+        return self.disc.sector.element_rows.shape[0]
+
+    @cached_property
+    def row_volume(self):
+        """(n_rows,) ring volume of every 3D element row's section cells (m³)."""
+        return np.bincount(self.section.cell, self.section.volume, self.n_rows)
+
+    @cached_property
+    def response(self):
+        """(T_0, Φ): the steady nodal temperature (°C) is T_0 + Φ W for element-row powers W (W),
+        each spread uniformly over its row's ring volume (Φ in K/W, one solve per row)."""
+        steady, cell = self.conduction.steady, self.section.cell
+        T0 = steady(np.zeros(cell.size))
+        return T0, np.column_stack([steady((cell == k) / self.row_volume[k]) - T0 for k in range(self.n_rows)])
+
+    def cells(self, row_power):
+        """q̄ (W/m³) per section cell of the element rows' powers (W)."""
+        return (row_power / self.row_volume)[self.section.cell]
+
+    def points(self, f_rows):
+        """A value per point row as one per quadrature point (constant along each row)."""
         f = np.empty(self.disc.points.phi.shape)
-        f[rows] = f_rows[:, None]
+        f[self.disc.points.rows] = f_rows[:, None]
+        return f
+
+    def flow_factor_rows(self, T_rows):
+        """(n_point_rows,) 1/a_T at the point rows' temperatures (°C)."""
+        f = 1.0 / shift_of_scene(T_rows, self.scene["thermal"])
         if not np.all(np.isfinite(f) & (f > 0)):
             raise ValueError("flow factor not finite")
         return f
+
+    def flow_factor(self, T):
+        """(n_points,) 1/a_T at the quadrature points from the nodal section temperature T (°C)."""
+        return self.points(self.flow_factor_rows(self.probe @ T))
 
     def cold_start(self, cold=None):
         """(T = ambient on the section, the rolling result there: ``cold`` if given)."""
@@ -168,50 +185,127 @@ class Coupling:
         return result
 
     def source(self, result):
-        """(q̄ per section cell (W/m³), energy figures (W)) of a rolling result: ``revolution_source``."""
-        return revolution_source(
-            result, self.disc, rubber_of(self.scene, self.disc, getattr(result, "flow_factor", None)), self.section
-        )
+        """(q̄ per section cell (W/m³), energy figures (W), the ``FrozenSource`` of the result)."""
+        model = FrozenSource.of(self, result)
+        return self.cells(model.power), model.figures, model
 
 
-def revolution_source(result, disc, rubber, section):
-    """The revolution-averaged heat source q̄ (W/m³) on the section's cells, and the energy figures.
+@dataclass
+class FrozenSource:
+    """The revolution-averaged heat of a rolling result, and of its displacement u at other flow
+    factors f of the rubber: the element rows' powers W_k(f) (W, whole tire).
 
     Per 3D element row k, D_k = ∫ f̃ S^v:S^v dV (N·mm/rad, the sector's dissipation) and E_k = the
-    stored energy leaving through φ+ per radian (on a closed ring 0): their shapes from a march of
-    the result's displacement, their totals scaled to the solve's F_R (R0 + s) and E_out (R0 + s),
-    so that ∫ q̄ dV = (F_R + E_out) V exactly.  q̄_k = mirror ω (D_k + E_k) / V_k, V_k the ring
-    volume 2π mirror ∫ r dA of the row's section cells.
+    stored energy leaving through φ+ per radian (on a closed ring 0) take their shapes from a march
+    of u with B/ω · f, and their totals at the result's own f from the solve's F_R (R0 + s) and
+    E_out (R0 + s), so that there ∫ q̄ dV = (F_R + E_out) V exactly; W_k = mirror ω (D_k + E_k), and
+    q̄ = W_k / V_k on the row's section cells (V_k = 2π mirror ∫ r dA).  At another f the same
+    scale factors hold (the model of ``model_step``); each point row's march depends on its own f
+    only, so ∂W/∂f is diagonal per point row.
     """
-    s, r = result.summary, result.summary["rolling"]
+
+    coupling: Coupling
+    u: np.ndarray
+    ev_last: object  # a closed ring's end state of the result (its march starts there), or None
+    scales: tuple  # (dissipation, stored energy out): W per (N·mm/rad) of the march's shares
+    power: np.ndarray  # (n_rows,) W_k at the result's own flow factor
+    figures: dict
+
+    @classmethod
+    def of(cls, c, result):
+        s, r = result.summary, result.summary["rolling"]
+        u = np.asarray(result.point_data["displacement"], float).ravel()
+        ev_last = getattr(getattr(result, "start", None), "ev_last", None)
+        f = getattr(result, "flow_factor", None)
+        D, E = _march_shares(c, u, ev_last, None if f is None else f[c.disc.points.rows[:, 0]])
+        travel = s["scene"]["tire"]["outer_radius"] + r["slip_mm_per_rad"]
+        watts = c.disc.mirror * r["omega_rad_s"] * 1e-3  # W per N·mm/rad of the sector
+        D_total = r["rolling_resistance_N"] * travel / c.disc.mirror
+        scale_D = watts * D_total / D.sum() if D.sum() > 0 else 0.0
+        if D.sum() <= 0:  # no dissipation shape: the total spread evenly
+            D = np.full(D.size, D_total / D.size)
+            scale_D = watts
+        scale_E = 0.0
+        if not c.disc.sector.periodic and r["energy_out_N"] > 0:
+            scale_E = watts * r["energy_out_N"] * travel / c.disc.mirror / E.sum()
+        power = _row_sum(c, scale_D * D) + scale_E * E
+        speed = s["scene"]["operation"]["speed_kmh"] * KMH
+        figures = {
+            "power_W": (r["rolling_resistance_N"] + r["energy_out_N"]) * speed * 1e-3,
+            "dissipated_power_sector_W": r["dissipated_power_W"],
+            "energy_out_W": r["energy_out_N"] * speed * 1e-3,
+            "source_integral_W": float(c.cells(power) @ c.section.volume),
+        }
+        return cls(c, u, ev_last, (scale_D, scale_E), power, figures)
+
+    def row_power(self, f_rows):
+        """(W_k (n_rows,), w_p (n_point_rows,)): the element rows' powers (W) at flow factors f per point
+        row, and the point rows' dissipated shares of them (W)."""
+        D, E = _march_shares(self.coupling, self.u, self.ev_last, f_rows)
+        w = self.scales[0] * D
+        return _row_sum(self.coupling, w) + self.scales[1] * E, w
+
+
+def _march_shares(c, u, ev_last, f_rows):
+    """(D_p (n_point_rows,), E_k (n_rows,)) of a march of u with B/ω · f (f per point row; None: 1):
+    every point row's dissipation ∫ f̃ S^v:S^v dV and every element row's stored energy in its last
+    element (N·mm/rad; 0 on a closed ring), the shares ``revolution_source`` distributes."""
+    disc, scene = c.disc, c.scene
     pts = disc.points
-    nq = disc.basis.dx.shape[1]
-    n_rows = disc.sector.element_rows.shape[0]
-    u = np.asarray(result.point_data["displacement"], float).ravel()
-    travel = s["scene"]["tire"]["outer_radius"] + r["slip_mm_per_rad"]
-    e, ev, info = ViscousMarch(disc, rubber, s["scene"]["rolling"]["integrator"])(u)
-    D = np.bincount(np.arange(pts.rows.shape[0]) // nq, (pts.dx[pts.rows] * info["dissipation"]).sum(axis=1), n_rows)
-    D_total = r["rolling_resistance_N"] * travel / disc.mirror
-    D = D * (D_total / D.sum()) if D.sum() > 0 else np.full(n_rows, D_total / n_rows)
-    E = np.zeros(n_rows)
-    if not disc.sector.periodic and r["energy_out_N"] > 0:
+    rubber = rubber_of(scene, disc, None if f_rows is None else c.points(f_rows))
+    march = ViscousMarch(disc, rubber, scene["rolling"]["integrator"])
+    march.next_integrator, march.ev_last = scene["rolling"]["integrator"], ev_last  # the solve's own march
+    e, ev, info = march(u)
+    D = (pts.dx[pts.rows] * info["dissipation"]).sum(axis=1)
+    E = np.zeros(c.n_rows)
+    if not disc.sector.periodic:
         out = pts.outlet
         W = material.strain_energy(trace(disc.strain(u))[out], e[:, out], ev[:, out], rubber) * pts.dx[out]
-        E = np.bincount(np.arange(out.size) // nq, W, n_rows)
-        E = E * (r["energy_out_N"] * travel / disc.mirror / E.sum())
-    omega = r["omega_rad_s"]
-    row_power = disc.mirror * omega * (D + E) * 1e-3  # W per element row (whole tire)
-    volume = section.volume  # m³ per cell
-    row_volume = np.bincount(section.cell, volume, n_rows)
-    q = row_power[section.cell] / row_volume[section.cell]
-    speed = s["scene"]["operation"]["speed_kmh"] * KMH
-    figures = {
-        "power_W": (r["rolling_resistance_N"] + r["energy_out_N"]) * speed * 1e-3,
-        "dissipated_power_sector_W": r["dissipated_power_W"],
-        "energy_out_W": r["energy_out_N"] * speed * 1e-3,
-        "source_integral_W": float(q @ volume),
-    }
-    return q, figures
+        E = np.bincount(np.arange(out.size) // disc.basis.dx.shape[1], W, c.n_rows)
+    return D, E
+
+
+def _row_sum(c, per_point_row):
+    """Sum over each element row's point rows (point row k·nq + j lies in element row k), along axis 0."""
+    x = np.asarray(per_point_row)
+    return x.reshape(c.n_rows, -1, *x.shape[1:]).sum(axis=1)
+
+
+def model_step(c, model, T, relaxation=1.0):
+    """The coupling's next temperature: the fixed point T* = T_0 + Φ W(f(T*)) of the frozen-displacement
+    model (``FrozenSource``), relaxed, T + ω (T* − T) (nodal, °C).
+
+    Newton on the element-row powers W (W): F(W) = W − W_model(τ(W)), τ = P (T_0 + Φ W) the point
+    rows' temperatures, J = I − Σ_p (∂w_p/∂τ_p) P_p Φ (a point row's heat depends on its own
+    temperature only): the derivatives first from one march at τ + ``MODEL_DIFFERENCE_K``, then each
+    point row's secant through its last two iterates (one march per iteration); the stored energy
+    out (≲ 1 % of P) is left out of J.  Stops when W moves T by less than a tenth of
+    ``thermal.tolerance``, or after ``MODEL_ITERATIONS`` (its last iterate: the coupling checks every
+    step against the rolling solve).  Returns (T_next, iterations).
+    """
+    T0, Phi = c.response
+    P = c.probe
+    tau0, Psi = P @ T0, P @ Phi
+    tol = 0.1 * c.scene["thermal"]["tolerance"]
+    W, iterations, dw, last = model.power.copy(), 0, None, None
+    while iterations < MODEL_ITERATIONS:
+        iterations += 1
+        tau = tau0 + Psi @ W
+        Wm, w = model.row_power(c.flow_factor_rows(tau))
+        F = W - Wm
+        if np.abs(Phi @ F).max() < tol:
+            break
+        if dw is None:  # a difference quotient first, then each point row's own secant
+            dw = (model.row_power(c.flow_factor_rows(tau + MODEL_DIFFERENCE_K))[1] - w) / MODEL_DIFFERENCE_K
+        else:
+            d = tau - last[0]
+            moved = np.abs(d) >= MODEL_DIFFERENCE_K
+            dw[moved] = (w - last[1])[moved] / d[moved]
+        last = tau, w
+        J = np.eye(c.n_rows) - _row_sum(c, dw[:, None] * Psi)
+        W = np.maximum(W - np.linalg.solve(J, F), 0.0)  # heat is never negative
+    T_star = T0 + Phi @ W
+    return T + relaxation * (T_star - T), iterations
 
 
 def _summary(c, T, q, figures, hot, cold, iterations, seconds):
@@ -266,46 +360,56 @@ def inner_tolerance(scene, change, rise):
 def steady_heating(scene, disc=None, force=False, cold=None):
     """The coupled steady state of a validated scene: ``Heating``.
 
-    Iteration n: q̄ from the rolling result at T_{n−1} (T_0 = ambient), G(T_{n−1}) the steady
-    temperature of q̄; stop when max |G(T_{n−1}) − T_{n−1}| < ``thermal.tolerance`` (T_n = G(T_{n−1})),
-    else T_n = T_{n−1} + ω_n (G(T_{n−1}) − T_{n−1}) with Aitken's ω_n (from ``thermal.relaxation``), and
-    the rolling solve at T_n, started from the previous one.  Raises ``HeatingNotConverged``.
+    Iteration n: q̄ from the rolling result at T_{n−1} (T_0 = ambient), G(T_{n−1}) its steady
+    temperature; stop when max |G(T_{n−1}) − T_{n−1}| < ``thermal.tolerance`` (reporting
+    T = G(T_{n−1})), else T_n = ``model_step`` (the fixed point of the source at the result's
+    displacement, relaxed by ``thermal.relaxation``) and the rolling solve at T_n, started from the
+    previous one, at a rolling tolerance worth the residual expected next (``inner_tolerance``; the
+    scene's once it is expected below ``thermal.tolerance``).  Raises ``HeatingNotConverged``.
     """
     t0 = time.perf_counter()
     c = Coupling.of(scene, disc, force)
     th = c.scene["thermal"]
     T, cold = c.cold_start(cold)
     result, history = cold, []
-    relax = Aitken(th["relaxation"])
+    contraction, step = CONTRACTION_GUESS, None
     for it in range(1, th["max_iterations"] + 1):
-        q, figures = c.source(result)
+        q, figures, model = c.source(result)
         T_new = c.conduction.steady(q)
         change = float(np.abs(T_new - T).max())
+        if step:
+            contraction = change / step  # the residual left by the last model step, per K of step
         done = change < th["tolerance"]
-        # without a shift the map does not depend on T: the full step
-        T = T_new if done or th["shift_law"] == "none" else relax.step(T, T_new - T)
         history.append(
             {
                 "iteration": it,
                 "temperature_change_K": change,
-                "peak_temperature_C": float(T.max()),
+                "peak_temperature_C": float(T_new.max()),
                 "rolling_resistance_N": result["rolling"]["rolling_resistance_N"],
                 "power_W": figures["power_W"],
             }
         )
         log.info(
-            "heat %2d: max |dT| %.3g K, peak %.2f degC, F_R %.5g N, P %.4g W",
+            "heat %2d: max |G(T) - T| %.3g K, peak %.2f degC, F_R %.5g N, P %.4g W",
             it,
             change,
-            T.max(),
+            T_new.max(),
             result["rolling"]["rolling_resistance_N"],
             figures["power_W"],
         )
         if done:
+            T = T_new
             break
-        if not np.all(np.isfinite(T)):
+        T_next, newton = model_step(c, model, T, th["relaxation"])
+        if not np.all(np.isfinite(T_next)):
             raise HeatingNotConverged("the thermal fixed point diverged (temperature not finite)", history)
-        result = c.solve(T, start=result, tolerance=inner_tolerance(c.scene, change, T.max() - c.ambient))
+        step = float(np.abs(T_next - T).max())
+        expected = contraction * step
+        last = expected < 0.5 * th["tolerance"] or th["shift_law"] == "none"  # without a shift: G(T) is T
+        tolerance = None if last else inner_tolerance(c.scene, expected, T_next.max() - c.ambient)
+        log.info("heat %2d: model step %.3g K (%d Newton its), residual ~%.2g K next", it, step, newton, expected)
+        T = T_next
+        result = c.solve(T, start=result, tolerance=tolerance)
     else:
         raise HeatingNotConverged(
             f"the thermal fixed point did not converge in thermal.max_iterations = {th['max_iterations']} "
@@ -315,8 +419,9 @@ def steady_heating(scene, disc=None, force=False, cold=None):
         )
     if result["scene"]["rolling"]["tolerance"] > c.scene["rolling"]["tolerance"]:
         # the reported hot state at the scene's own tolerance: its solve, its source, its temperature
+        log.info("heat: the hot state again at rolling.tolerance = %g", c.scene["rolling"]["tolerance"])
         result = c.solve(T, start=result)
-        q, figures = c.source(result)
+        q, figures, _ = c.source(result)
         T = c.conduction.steady(q)
     summary = _summary(c, T, q, figures, result, cold, it, time.perf_counter() - t0)
     summary["history"] = history
@@ -331,14 +436,14 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     th = c.scene["thermal"]
     T0, cold = c.cold_start(cold)
     state = {"result": cold, "T_solved": T0, "solves": 1}
-    state["q"], state["figures"] = c.source(cold)
+    state["q"], state["figures"], _ = c.source(cold)
     curve = [(0.0, c.ambient, c.ambient, cold["rolling"]["rolling_resistance_N"], state["figures"]["power_W"], 1)]
 
     def q_of(T, t):
         if th["shift_law"] != "none" and np.abs(T - state["T_solved"]).max() > th["refresh"]:
             tolerance = inner_tolerance(c.scene, th["refresh"], T.max() - c.ambient)
             state["result"] = c.solve(T, start=state["result"], tolerance=min(tolerance, INNER_TOLERANCE_TRANSIENT))
-            state["q"], state["figures"] = c.source(state["result"])
+            state["q"], state["figures"], _ = c.source(state["result"])
             state["T_solved"], state["solves"] = T.copy(), state["solves"] + 1
         return state["q"]
 

@@ -313,11 +313,11 @@ SCHEMA = {
         },
         "max_iterations": {"default": 20, "type": "int", "ge": 1, "doc": "coupling: fixed-point iterations"},
         "relaxation": {
-            "default": 0.5,
+            "default": 1.0,
             "type": "float",
             "gt": 0,
             "le": 1,
-            "doc": "coupling: first relaxation factor of T (Aitken adapts it from there), 1",
+            "doc": "coupling: relaxation factor of each model step of T, T + omega (T_model - T), 1",
         },
         "time_step": {"default": 30.0, "type": "float", "gt": 0, "doc": "transient: time step (BDF2), s"},
         "refresh": {
