@@ -1,14 +1,19 @@
 """Cost of the self-heating coupling against one rolling solve (the issue's targets: coupled steady
 state ≤ 4× one rolling solve on the default mesh, a 30-minute warm-up ≤ 60 s on 2 cores).
 
-    python benchmarks/heating_cost.py [--loads 6000,8500,11500] [--write]
+    python benchmarks/heating_cost.py [--loads 6000,8500,11500] [--before REV] [--write]
 
 Per load, in one process on one discretization: the fastest of two cold rolling solves, then
-``steady_heating`` and, at the last load, ``warm_up`` over 30 minutes; writes
-``benchmarks/results/heating_cost.md`` with ``--write``.
+``steady_heating``; with ``--before REV`` also the coupling of ``skroll/heating.py`` at git revision
+REV (its own default thermal.relaxation 0.5), the two alternating which goes first; and the
+reference fixed point (``thermal.tolerance`` = 0.001 K) to which both answers are compared.  At the
+last load ``warm_up`` over 30 minutes.  Writes ``benchmarks/results/heating_cost.md`` with ``--write``.
 """
 
 import argparse
+import importlib.util
+import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -16,50 +21,95 @@ from skroll import load_scene, solve_rolling
 from skroll.discretize import discretize
 from skroll.heating import steady_heating, warm_up
 
+REPO = Path(__file__).resolve().parent.parent
+REFERENCE_TOLERANCE = 1e-3  # K
+
+
+def heating_at(rev):
+    """The module skroll/heating.py of git revision ``rev``, importable next to today's package."""
+    text = subprocess.run(
+        ["git", "show", f"{rev}:skroll/heating.py"], cwd=REPO, check=True, capture_output=True, text=True
+    ).stdout
+    path = Path(tempfile.mkdtemp()) / "heating_before.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("skroll.heating_before", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def timed(f, *args, **kwargs):
+    t = time.perf_counter()
+    out = f(*args, **kwargs)
+    return out, time.perf_counter() - t
+
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--loads", default="6000,8500,11500")
+    parser.add_argument("--before", default=None, help="git revision of the coupling to compare with")
     parser.add_argument("--write", action="store_true")
     args = parser.parse_args()
+    before = heating_at(args.before) if args.before else None
+    command = "python benchmarks/heating_cost.py" + (f" --before {args.before}" if before else "") + " --write"
     lines = [
         "# Self-heating: cost against one rolling solve",
         "",
-        "`python benchmarks/heating_cost.py` (default mesh 48×8×6, 60 km/h, default [thermal]; 2 cores)",
+        f"`{command}` (default mesh 48×8×6, 60 km/h, default [thermal]; 2 cores shared with other jobs: "
+        "compare the ratios, measured in one process)",
         "",
-        "| load (N) | one rolling solve (s) | coupled steady state (s) | ratio | coupling iterations "
-        "| peak T (°C) | F_R cold → hot (N) |",
-        "|---:|---:|---:|---:|---:|---:|---|",
     ]
+    head = (
+        "| load (N) | one rolling solve (s) | coupled (s) | ratio | coupling iterations | peak T (°C) "
+        "| F_R cold → hot (N) |"
+    )
+    if before:
+        head += f" before {args.before}: coupled (s) | ratio | iterations | peak T (°C) | F_R hot (N) |"
+    head += " reference peak T (°C) | reference F_R hot (N) |"
+    lines += [head, "|" + "---:|" * (head.count("|") - 1)]
     loads = [float(v) for v in args.loads.split(",")]
-    for load in loads:
+    for i, load in enumerate(loads):
         scene = load_scene(overrides=[f"operation.load={load}"])
         disc = discretize(scene)
-        one = []
-        for _ in range(2):
-            t = time.perf_counter()
-            solve_rolling(scene, disc=disc)
-            one.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        h = steady_heating(scene, disc=disc)
-        coupled = time.perf_counter() - t
+        one = [timed(solve_rolling, scene, disc=disc)[1] for _ in range(2)]
+        runs = {}
+        order = ["new", "before"] if i % 2 == 0 else ["before", "new"]
+        for which in order if before else ["new"]:
+            if which == "new":
+                runs["new"] = timed(steady_heating, scene, disc=disc)
+            else:
+                old_scene = load_scene(overrides=[f"operation.load={load}", "thermal.relaxation=0.5"])
+                runs["before"] = timed(before.steady_heating, old_scene, disc=disc)
+        ref = steady_heating(
+            load_scene(overrides=[f"operation.load={load}", f"thermal.tolerance={REFERENCE_TOLERANCE}"]), disc=disc
+        ).thermal
+        h, coupled = runs["new"]
         th = h.thermal
-        lines.append(
+        row = (
             f"| {load:.0f} | {min(one):.2f} | {coupled:.2f} | {coupled / min(one):.2f} | {th['coupling_iterations']} "
-            f"| {th['peak_temperature_C']:.1f} | {th['rolling_resistance_cold_N']:.1f} → "
-            f"{th['rolling_resistance_hot_N']:.1f} |"
+            f"| {th['peak_temperature_C']:.2f} | {th['rolling_resistance_cold_N']:.1f} → "
+            f"{th['rolling_resistance_hot_N']:.2f} |"
         )
-    t = time.perf_counter()
-    w = warm_up(scene, 30, disc=disc)
+        if before:
+            hb, tb = runs["before"]
+            b = hb.thermal
+            row += (
+                f" {tb:.2f} | {tb / min(one):.2f} | {b['coupling_iterations']} | {b['peak_temperature_C']:.2f} "
+                f"| {b['rolling_resistance_hot_N']:.2f} |"
+            )
+        row += f" {ref['peak_temperature_C']:.2f} | {ref['rolling_resistance_hot_N']:.2f} |"
+        lines.append(row)
+        print(row, flush=True)
+    w, seconds = timed(warm_up, scene, 30, disc=disc)
     lines += [
         "",
-        f"30-minute warm-up at {loads[-1]:.0f} N: {time.perf_counter() - t:.1f} s, "
+        f"30-minute warm-up at {loads[-1]:.0f} N: {seconds:.1f} s, "
         f"{w.thermal['coupling_iterations']} rolling solves, peak {w.thermal['peak_temperature_C']:.1f} °C.",
     ]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write:
-        (Path(__file__).resolve().parent / "results" / "heating_cost.md").write_text(text)
+        (REPO / "benchmarks" / "results" / "heating_cost.md").write_text(text)
 
 
 if __name__ == "__main__":

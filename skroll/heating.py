@@ -271,7 +271,7 @@ def _row_sum(c, per_point_row):
     return x.reshape(c.n_rows, -1, *x.shape[1:]).sum(axis=1)
 
 
-def model_step(c, model, T, relaxation=1.0):
+def model_step(c, model, T, relaxation=1.0, accuracy=None):
     """The coupling's next temperature: the fixed point T* = T_0 + Φ W(f(T*)) of the frozen-displacement
     model (``FrozenSource``), relaxed, T + ω (T* − T) (nodal, °C).
 
@@ -279,14 +279,14 @@ def model_step(c, model, T, relaxation=1.0):
     rows' temperatures, J = I − Σ_p (∂w_p/∂τ_p) P_p Φ (a point row's heat depends on its own
     temperature only): the derivatives first from one march at τ + ``MODEL_DIFFERENCE_K``, then each
     point row's secant through its last two iterates (one march per iteration); the stored energy
-    out (≲ 1 % of P) is left out of J.  Stops when W moves T by less than a tenth of
-    ``thermal.tolerance``, or after ``MODEL_ITERATIONS`` (its last iterate: the coupling checks every
-    step against the rolling solve).  Returns (T_next, iterations).
+    out (≲ 1 % of P) is left out of J.  Stops when W moves T by less than ``accuracy`` (K; default
+    and at least a tenth of ``thermal.tolerance``), or after ``MODEL_ITERATIONS`` (its last iterate:
+    the coupling checks every step against the rolling solve).  Returns (T_next, iterations).
     """
     T0, Phi = c.response
     P = c.probe
     tau0, Psi = P @ T0, P @ Phi
-    tol = 0.1 * c.scene["thermal"]["tolerance"]
+    tol = max(0.1 * c.scene["thermal"]["tolerance"], accuracy or 0.0)
     W, iterations, dw, last = model.power.copy(), 0, None, None
     while iterations < MODEL_ITERATIONS:
         iterations += 1
@@ -400,7 +400,8 @@ def steady_heating(scene, disc=None, force=False, cold=None):
         if done:
             T = T_new
             break
-        T_next, newton = model_step(c, model, T, th["relaxation"])
+        # the model's fixed point to a hundredth of the residual: the rolling solve corrects the rest
+        T_next, newton = model_step(c, model, T, th["relaxation"], 0.01 * change)
         if not np.all(np.isfinite(T_next)):
             raise HeatingNotConverged("the thermal fixed point diverged (temperature not finite)", history)
         step = float(np.abs(T_next - T).max())

@@ -8,7 +8,7 @@ import pytest
 
 from skroll import load_scene
 from skroll.cli import main
-from skroll.heating import HeatingNotConverged, mcadams_h, steady_heating, warm_up
+from skroll.heating import FrozenSource, HeatingNotConverged, mcadams_h, model_step, steady_heating, warm_up
 from skroll.scene import SceneError
 from skroll.thermal import Boundary, Conduction, annulus_section, log_shift, shift_factor
 
@@ -186,13 +186,54 @@ def coupled():
 
 def test_the_coupled_fixed_point_converges_and_hot_rubber_dissipates_less(coupled):
     t = coupled.thermal
-    assert t["coupling_iterations"] <= 12
+    assert t["coupling_iterations"] <= 5
+    # the inner solves may be inexact, the reported hot state is solved at the scene's rolling tolerance
+    assert coupled.result["scene"]["rolling"]["tolerance"] == coupled.coupling.scene["rolling"]["tolerance"]
     assert t["history"][-1]["temperature_change_K"] < 0.1
     assert t["rolling_resistance_hot_N"] < t["rolling_resistance_cold_N"]
     assert t["heat_balance_error"] < 1e-6 and t["source_error"] < 1e-6
     # consistent: the hot result's flow factor is 1/a_T of the final temperature (to the tolerance)
     f = coupled.coupling.flow_factor(coupled.T)
     assert np.allclose(coupled.result.flow_factor, f, rtol=0.1)
+
+
+def test_the_reported_temperature_is_a_fixed_point_of_a_fresh_rolling_solve(coupled):
+    """Independently of the coupling's warm starts and inexact inner solves: a rolling solve from rest
+    at the reported temperature, its source and its steady temperature give back T and F_R hot."""
+    c = coupled.coupling
+    fresh = c.solve(coupled.T)  # from rest, at the scene's rolling tolerance
+    q, figures, _ = c.source(fresh)
+    tolerance = c.scene["thermal"]["tolerance"]
+    assert np.abs(c.conduction.steady(q) - coupled.T).max() < tolerance
+    hot = coupled.thermal["rolling_resistance_hot_N"]
+    assert fresh["rolling"]["rolling_resistance_N"] == pytest.approx(hot, rel=1e-3)
+
+
+def test_the_frozen_source_model(coupled):
+    """At the result's own flow factor the model is the result's heat; a point row's heat depends on
+    its own flow factor only (what the model step's diagonal Jacobian assumes); hotter rubber, less heat."""
+    c, result = coupled.coupling, coupled.result
+    model = FrozenSource.of(c, result)
+    f = result.flow_factor[c.disc.points.rows[:, 0]]
+    W, w = model.row_power(f)
+    assert W == pytest.approx(model.power, rel=1e-10)
+    assert W.sum() == pytest.approx(coupled.thermal["power_W"], rel=1e-10)
+    k = int(np.argmax(w))
+    bumped = f.copy()
+    bumped[k] *= 1.5
+    _, w2 = model.row_power(bumped)
+    others = np.arange(w.size) != k
+    assert np.abs(w2[others] - w[others]).max() < 1e-12 * w.max() and w2[k] < w[k]
+
+
+def test_without_a_shift_the_model_step_is_the_steady_temperature_of_the_source():
+    scene = load_scene(overrides=COARSE + CALIBRATED + ["thermal.shift_law=none"])
+    h = steady_heating(scene)
+    c = h.coupling
+    model = FrozenSource.of(c, h.cold)
+    T_ambient = np.full(c.section.basis.N, c.ambient)
+    T_next, iterations = model_step(c, model, T_ambient)
+    assert np.abs(T_next - c.conduction.steady(c.cells(model.power))).max() < 1e-9 and iterations <= 2
 
 
 def test_a_coupling_that_does_not_settle_stops_with_a_clear_error():
