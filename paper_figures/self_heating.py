@@ -9,7 +9,7 @@ and self_heating_speed.csv.
 
     python paper_figures/self_heating.py [--fast] [--out DIR] [--scene FILE] [--minutes M]
 
-``--fast``: the coarse mesh, two loads, two speeds, 10 minutes (what the test runs).
+``--fast``: the coarse mesh, two loads, two speeds, 5 minutes (what the test runs).
 """
 
 import argparse
@@ -35,7 +35,7 @@ CALIBRATED = {"rubber.epsilon0": 0.0032, "rubber.viscous_shear_modulus": 4.85}
 LOADS = [6000.0, 8500.0, 11500.0]
 SPEEDS = [30.0, 40.0, 50.0, 60.0, 70.0]
 MAP_SPEED = 60.0  # km/h: the temperature map and the warm-up curves
-FAST_LOADS, FAST_SPEEDS, FAST_MINUTES = [6000.0, 11500.0], [30.0, 60.0], 10.0
+FAST_LOADS, FAST_SPEEDS, FAST_MINUTES = [6000.0, 11500.0], [30.0, 60.0], 5.0
 #: the columns of each CSV the plot draws (the test checks them)
 COLUMNS = {
     "section": ["r_mm", "x3_mm", "temperature_C"],
@@ -208,7 +208,7 @@ def plot(out_dir, map_case, text):
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--fast", action="store_true", help="coarse mesh, two loads, two speeds, 10 minutes")
+    p.add_argument("--fast", action="store_true", help="coarse mesh, two loads, two speeds, 5 minutes")
     p.add_argument("--out", default=str(common.DEFAULT_OUT))
     p.add_argument("--scene", default=None)
     p.add_argument("--minutes", type=float, default=30.0)
