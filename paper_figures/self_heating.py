@@ -164,25 +164,30 @@ def plot(out_dir, map_case, text):
         aspect="equal",
     )
 
-    # (b) warm-up: a colour per load, peak solid and mean dashed
-    w = data["warmup"]
+    # (b) warm-up: a colour per load, peak solid and mean dashed, the steady peak at the right edge
+    w, v = data["warmup"], data["speed"]
     loads = sorted(set(w["load_N"]))
     for i, load in enumerate(loads):
-        sel = [j for j, v in enumerate(w["load_N"]) if v == load]
+        sel = [j for j, x in enumerate(w["load_N"]) if x == load]
         minutes = [w["time_s"][j] / 60 for j in sel]
         ax[1].plot(minutes, [w["peak_temperature_C"][j] for j in sel], "-", color=f"C{i}", label=f"{load / 1e3:g} kN")
         ax[1].plot(minutes, [w["mean_temperature_C"][j] for j in sel], "--", color=f"C{i}")
+        steady = [
+            v["peak_temperature_C"][j]
+            for j, x in enumerate(v["load_N"])
+            if x == load and v["speed_kmh"][j] == map_case[1]
+        ]
+        ax[1].plot([1.03 * minutes[-1]] * len(steady), steady, "<", color=f"C{i}", ms=7)
     first = ax[1].legend(title="load $F_1$", loc="upper left")
     ax[1].add_artist(first)
-    styles = [ax[1].plot([], [], "-", color="k")[0], ax[1].plot([], [], "--", color="k")[0]]
-    ax[1].legend(styles, ["peak", "volume mean"], loc="lower right")
+    styles = [ax[1].plot([], [], m, color="k")[0] for m in ("-", "--", "<")]
+    ax[1].legend(styles, ["peak", "volume mean", "steady-state peak"], loc="lower right")
     ax[1].set(
         xlabel="time t (min)", ylabel="temperature T (°C)", title=f"(b) warm-up from ambient at {map_case[1]:g} km/h"
     )
     ax[1].grid(alpha=0.3)
 
     # (c) F_R cold (a_T = 1) against hot (steady state) over speed, a colour per load
-    v = data["speed"]
     for i, load in enumerate(sorted(set(v["load_N"]))):
         sel = [j for j, x in enumerate(v["load_N"]) if x == load]
         speed = [v["speed_kmh"][j] for j in sel]
@@ -191,7 +196,12 @@ def plot(out_dir, map_case, text):
     first = ax[2].legend(title="load $F_1$", loc="upper left", ncol=len(loads))
     ax[2].add_artist(first)
     styles = [ax[2].plot([], [], "o--", color="k", mfc="none")[0], ax[2].plot([], [], "s-", color="k")[0]]
-    ax[2].legend(styles, ["cold ($a_T$ = 1)", "hot (steady state)"], loc="center right")
+    ax[2].legend(
+        styles,
+        ["cold ($a_T$ = 1; B ∝ ω: speed-independent)", "hot (steady state)"],
+        loc="center right",
+        bbox_to_anchor=(1, 0.3),
+    )
     ax[2].set(
         xlabel="drum surface speed V (km/h)",
         ylabel="rolling resistance $F_R$ (N)",
