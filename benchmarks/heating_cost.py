@@ -39,9 +39,10 @@ def heating_at(rev):
 
 
 def timed(f, *args, **kwargs):
-    t = time.perf_counter()
+    """(f(...), wall time (s), CPU time of this process (s): the steadier figure on a shared machine)."""
+    t, c = time.perf_counter(), time.process_time()
     out = f(*args, **kwargs)
-    return out, time.perf_counter() - t
+    return out, time.perf_counter() - t, time.process_time() - c
 
 
 def main():
@@ -56,7 +57,8 @@ def main():
         "# Self-heating: cost against one rolling solve",
         "",
         f"`{command}` (default mesh 48×8×6, 60 km/h, default [thermal]; 2 cores shared with other jobs: "
-        "compare the ratios, measured in one process)",
+        "compare the ratios, measured in one process; wall-clock ratio, and in brackets the ratio of the "
+        "process's CPU times, which the other jobs disturb less)",
         "",
     ]
     head = (
@@ -71,7 +73,8 @@ def main():
     for i, load in enumerate(loads):
         scene = load_scene(overrides=[f"operation.load={load}"])
         disc = discretize(scene)
-        one = [timed(solve_rolling, scene, disc=disc)[1] for _ in range(2)]
+        one = [timed(solve_rolling, scene, disc=disc)[1:] for _ in range(2)]
+        wall, cpu = min(t[0] for t in one), min(t[1] for t in one)
         runs = {}
         order = ["new", "before"] if i % 2 == 0 else ["before", "new"]
         for which in order if before else ["new"]:
@@ -83,24 +86,26 @@ def main():
         ref = steady_heating(
             load_scene(overrides=[f"operation.load={load}", f"thermal.tolerance={REFERENCE_TOLERANCE}"]), disc=disc
         ).thermal
-        h, coupled = runs["new"]
+        h, coupled, coupled_cpu = runs["new"]
         th = h.thermal
         row = (
-            f"| {load:.0f} | {min(one):.2f} | {coupled:.2f} | {coupled / min(one):.2f} | {th['coupling_iterations']} "
+            f"| {load:.0f} | {wall:.2f} | {coupled:.2f} | {coupled / wall:.2f} ({coupled_cpu / cpu:.2f}) "
+            f"| {th['coupling_iterations']} "
             f"| {th['peak_temperature_C']:.2f} | {th['rolling_resistance_cold_N']:.1f} → "
             f"{th['rolling_resistance_hot_N']:.2f} |"
         )
         if before:
-            hb, tb = runs["before"]
+            hb, tb, tb_cpu = runs["before"]
             b = hb.thermal
             row += (
-                f" {tb:.2f} | {tb / min(one):.2f} | {b['coupling_iterations']} | {b['peak_temperature_C']:.2f} "
+                f" {tb:.2f} | {tb / wall:.2f} ({tb_cpu / cpu:.2f}) | {b['coupling_iterations']} "
+                f"| {b['peak_temperature_C']:.2f} "
                 f"| {b['rolling_resistance_hot_N']:.2f} |"
             )
         row += f" {ref['peak_temperature_C']:.2f} | {ref['rolling_resistance_hot_N']:.2f} |"
         lines.append(row)
         print(row, flush=True)
-    w, seconds = timed(warm_up, scene, 30, disc=disc)
+    w, seconds, _ = timed(warm_up, scene, 30, disc=disc)
     lines += [
         "",
         f"30-minute warm-up at {loads[-1]:.0f} N: {seconds:.1f} s, "

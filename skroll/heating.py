@@ -18,7 +18,7 @@ Units: the rolling side mm, N, MPa, s; the heat side SI (W, W/m³, m) and °C (`
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -105,7 +105,6 @@ class Coupling:
     section: object
     conduction: Conduction
     probe: object  # nodal T -> T at the point rows
-    history: list = field(default_factory=list)
 
     @classmethod
     def of(cls, scene, disc=None, force=False):
@@ -303,7 +302,10 @@ def model_step(c, model, T, relaxation=1.0, accuracy=None):
             dw[moved] = (w - last[1])[moved] / d[moved]
         last = tau, w
         J = np.eye(c.n_rows) - _row_sum(c, dw[:, None] * Psi)
-        W = np.maximum(W - np.linalg.solve(J, F), 0.0)  # heat is never negative
+        try:
+            W = np.maximum(W - np.linalg.solve(J, F), 0.0)  # heat is never negative
+        except np.linalg.LinAlgError:  # heat rising with T as fast as the cooling: left to the coupling's check
+            break
     T_star = T0 + Phi @ W
     return T + relaxation * (T_star - T), iterations
 
