@@ -270,23 +270,24 @@ def _row_sum(c, per_point_row):
     return x.reshape(c.n_rows, -1, *x.shape[1:]).sum(axis=1)
 
 
-def model_step(c, model, T, relaxation=1.0, accuracy=None):
+def model_step(c, model, T, relaxation=1.0, accuracy=None, start=None):
     """The coupling's next temperature: the fixed point T* = T_0 + Φ W(f(T*)) of the frozen-displacement
     model (``FrozenSource``), relaxed, T + ω (T* − T) (nodal, °C).
 
-    Newton on the element-row powers W (W): F(W) = W − W_model(τ(W)), τ = P (T_0 + Φ W) the point
-    rows' temperatures, J = I − Σ_p (∂w_p/∂τ_p) P_p Φ (a point row's heat depends on its own
-    temperature only): the derivatives first from one march at τ + ``MODEL_DIFFERENCE_K``, then each
-    point row's secant through its last two iterates (one march per iteration); the stored energy
-    out (≲ 1 % of P) is left out of J.  Stops when W moves T by less than ``accuracy`` (K; default
+    Newton on the element-row powers W (W), from ``start`` (the previous step's W*; default the
+    result's own heat): F(W) = W − W_model(τ(W)), τ = P (T_0 + Φ W) the point rows' temperatures,
+    J = I − Σ_p (∂w_p/∂τ_p) P_p Φ (a point row's heat depends on its own temperature only): the
+    derivatives first from one march at τ + ``MODEL_DIFFERENCE_K``, then each point row's secant
+    through its last two iterates (one march per iteration); the stored energy out (≲ 1 % of P) is
+    left out of J.  Stops when W moves T by less than ``accuracy`` (K; default
     and at least a tenth of ``thermal.tolerance``), or after ``MODEL_ITERATIONS`` (its last iterate:
-    the coupling checks every step against the rolling solve).  Returns (T_next, iterations).
+    the coupling checks every step against the rolling solve).  Returns (T_next, iterations, W*).
     """
     T0, Phi = c.response
     P = c.probe
     tau0, Psi = P @ T0, P @ Phi
     tol = max(0.1 * c.scene["thermal"]["tolerance"], accuracy or 0.0)
-    W, iterations, dw, last = model.power.copy(), 0, None, None
+    W, iterations, dw, last = (model.power if start is None else start).copy(), 0, None, None
     while iterations < MODEL_ITERATIONS:
         iterations += 1
         tau = tau0 + Psi @ W
@@ -307,7 +308,7 @@ def model_step(c, model, T, relaxation=1.0, accuracy=None):
         except np.linalg.LinAlgError:  # heat rising with T as fast as the cooling: left to the coupling's check
             break
     T_star = T0 + Phi @ W
-    return T + relaxation * (T_star - T), iterations
+    return T + relaxation * (T_star - T), iterations, W
 
 
 def _summary(c, T, q, figures, hot, cold, iterations, seconds):
@@ -374,7 +375,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     th = c.scene["thermal"]
     T, cold = c.cold_start(cold)
     result, history = cold, []
-    contraction, step = CONTRACTION_GUESS, None
+    contraction, step, W_star = CONTRACTION_GUESS, None, None
     for it in range(1, th["max_iterations"] + 1):
         q, figures, model = c.source(result)
         T_new = c.conduction.steady(q)
@@ -403,7 +404,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
             T = T_new
             break
         # the model's fixed point to a hundredth of the residual: the rolling solve corrects the rest
-        T_next, newton = model_step(c, model, T, th["relaxation"], 0.01 * change)
+        T_next, newton, W_star = model_step(c, model, T, th["relaxation"], 0.01 * change, W_star)
         if not np.all(np.isfinite(T_next)):
             raise HeatingNotConverged("the thermal fixed point diverged (temperature not finite)", history)
         step = float(np.abs(T_next - T).max())

@@ -232,7 +232,7 @@ def test_without_a_shift_the_model_step_is_the_steady_temperature_of_the_source(
     c = h.coupling
     model = FrozenSource.of(c, h.cold)
     T_ambient = np.full(c.section.basis.N, c.ambient)
-    T_next, iterations = model_step(c, model, T_ambient)
+    T_next, iterations, _ = model_step(c, model, T_ambient)
     assert np.abs(T_next - c.conduction.steady(c.cells(model.power))).max() < 1e-9 and iterations <= 2
 
 
