@@ -105,11 +105,18 @@ def main():
         row += f" {ref['peak_temperature_C']:.2f} | {ref['rolling_resistance_hot_N']:.2f} |"
         lines.append(row)
         print(row, flush=True)
-    w, seconds, _ = timed(warm_up, scene, 30, disc=disc)
+    w, seconds, cpu_seconds = timed(warm_up, scene, 30, disc=disc)
     lines += [
         "",
-        f"30-minute warm-up at {loads[-1]:.0f} N: {seconds:.1f} s, "
+        f"30-minute warm-up at {loads[-1]:.0f} N: {seconds:.1f} s ({cpu_seconds:.1f} s CPU), "
         f"{w.thermal['coupling_iterations']} rolling solves, peak {w.thermal['peak_temperature_C']:.1f} °C.",
+    ]
+    lines += [
+        "",
+        "The coupling: each step the fixed point of the source at the last solve's displacement (docs/model.md "
+        "§10.4); before: the Aitken-relaxed fixed point. Reference: today's coupling at thermal.tolerance = "
+        f"{REFERENCE_TOLERANCE:g} K. One rolling solve: the faster of two cold solves; the coupled time "
+        "includes its own cold solve.",
     ]
     text = "\n".join(lines) + "\n"
     print(text)

@@ -248,7 +248,7 @@ class FrozenSource:
 def _march_shares(c, u, ev_last, f_rows):
     """(D_p (n_point_rows,), E_k (n_rows,)) of a march of u with B/ω · f (f per point row; None: 1):
     every point row's dissipation ∫ f̃ S^v:S^v dV and every element row's stored energy in its last
-    element (N·mm/rad; 0 on a closed ring), the shares ``revolution_source`` distributes."""
+    element (N·mm/rad; 0 on a closed ring): the shapes ``FrozenSource`` scales."""
     disc, scene = c.disc, c.scene
     pts = disc.points
     rubber = rubber_of(scene, disc, None if f_rows is None else c.points(f_rows))
