@@ -219,10 +219,7 @@ def test_cli_jobs_must_be_positive(capsys):
     assert exit_.value.code == 2 and "--jobs" in capsys.readouterr().err
 
 
-SATURATION = "the friction solve does not converge yet with the whole patch sliding (docs/model.md §9.6)"
-
-
-@pytest.mark.xfail(strict=False, reason=SATURATION)
+@pytest.mark.slow
 def test_longitudinal_force_saturates_at_mu_load():
     # brush model: the patch slides whole once the linear force would pass 3 μ F1 (κ ≈ 0.08 at
     # μ = 0.3 on this mesh); driving at κ = 0.12
