@@ -24,7 +24,7 @@ from skroll.scene import as_scene
 
 MUS = [1.0, 0.8]
 #: (max, points) of the full run and of --fast (coarse mesh)
-LONGITUDINAL = {False: (0.3, 13), True: (0.3, 5)}
+LONGITUDINAL = {False: (0.1, 11), True: (0.3, 5)}
 LATERAL = {False: (6.0, 7), True: (2.0, 3)}
 
 CAPTION = (
