@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# a partition met this many times before is a cycle: the consistent tangent's first steps revisit
-# partitions on their way, so one recurrence does not yet mean a cycle
+# a partition met again this many times (after others in between) is a cycle: the consistent
+# tangent's first steps revisit partitions on their way, so one recurrence is not yet a cycle
 CYCLE_REPEATS = 2
 
 
@@ -71,15 +71,19 @@ class SlipMarch:
 class SlipState:
     """What the march carries from one outer iteration to the next.
 
-    seen: the stick/slip partitions met so far (as bytes, in order); frozen: a prescribed
-    partition (n_lines, n_along) bool, or None while the return mapping decides;
-    cycled: the last march met a partition again and froze it.  The policy is the
-    rolling solve's for its active set (docs/model.md §8.4): a partition that recurs
-    is kept from there on, and the march reports the pointwise ``excess`` it costs.
+    seen: the stick/slip partitions met so far ((n_lines, n_along) bool arrays, in order);
+    frozen: the prescribed decisions (slide or stick) of the pinned points, or None while the
+    return mapping decides everywhere; pinned: (n_lines, n_along) the points whose decision is
+    prescribed; cycled: the last march met a partition for the ``CYCLE_REPEATS``-th time.  The
+    policy is the rolling solve's for its active set (docs/model.md §8.4, §9.6), narrowed to
+    the points that cycle: the points that differ among the partitions of the cycle are pinned
+    at their last decision, the others go on deciding, and the march reports the pointwise
+    ``excess`` the pinning costs.
     """
 
     seen: tuple = ()
     frozen: np.ndarray | None = None
+    pinned: np.ndarray | None = None
     cycled: bool = False
 
 
@@ -126,7 +130,9 @@ def march_slip(stick_gap, p_n, mu, kt, active=None, state=None):
         pstar = kt * (g[:, :, k] - q_prev) * on
         norm = np.hypot(*pstar)
         b = bound[:, k]
-        slide = norm > b if state.frozen is None else state.frozen[:, k] & on & np.isfinite(b)
+        slide = norm > b
+        if state.frozen is not None:
+            slide = np.where(state.pinned[:, k], state.frozen[:, k] & on & np.isfinite(b), slide)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(slide, b / norm, 1.0)  # μ p_n/|p*| on the sliding points
         ratio = np.where(slide & (norm == 0), 0.0, ratio)  # a prescribed slide without a direction
@@ -145,12 +151,19 @@ def march_slip(stick_gap, p_n, mu, kt, active=None, state=None):
 
 
 def _record(state, sliding):
-    key = np.packbits(sliding).tobytes() + bytes(str(sliding.shape), "ascii")
-    if state.frozen is not None:
-        return SlipState(state.seen, state.frozen, False)
-    if state.seen.count(key) >= CYCLE_REPEATS:
-        return SlipState(state.seen, sliding.copy(), True)
-    return SlipState(state.seen + (key,), None, False)
+    """The state after a march with this partition: a partition met ``CYCLE_REPEATS`` times before
+    pins the points that differ among the partitions since its first visit (the cycle's members)."""
+    if state.seen and np.array_equal(state.seen[-1], sliding):  # settled, not cycling
+        return SlipState(state.seen, state.frozen, state.pinned, False)
+    seen = state.seen + (sliding.copy(),)
+    visits = [i for i, p in enumerate(state.seen) if p.shape == sliding.shape and np.array_equal(p, sliding)]
+    if len(visits) < CYCLE_REPEATS:
+        return SlipState(seen, state.frozen, state.pinned, False)
+    cycle = np.stack(seen[visits[0] :])
+    members = cycle.any(axis=0) & ~cycle.all(axis=0)
+    pinned = members if state.pinned is None else state.pinned | members
+    frozen = sliding.copy() if state.frozen is None else np.where(members, sliding, state.frozen)
+    return SlipState(seen, frozen, pinned, True)
 
 
 @dataclass(frozen=True)

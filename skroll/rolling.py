@@ -180,21 +180,27 @@ def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
     R_e = R0 + s_free, then s = R_e/(1 + κ) − R0 is prescribed, reached from free rolling in steps
     in κ (``SLIP_RATIO_STEP`` first, grown by half after a step that converges, halved after one
     that does not), each warm-started from the last, friction on."""
-    free_scene = {k: dict(v) for k, v in scene.items()}
-    free_scene["operation"].update(drive="free", slip_ratio=0.0)
-    free = solve_rolling(free_scene, disc, start, flow_factor=flow_factor)
     R0, kappa = scene["tire"]["outer_radius"], scene["operation"]["slip_ratio"]
-    effective = R0 + free["rolling"]["slip_mm_per_rad"]
-    reached, result, step = 0.0, free, SLIP_RATIO_STEP
+    along = _same_but_slip_ratio(start, scene, flow_factor)
+    if along is not None:  # a point of the same slip curve: go on from its κ and R_e
+        reached, result = along["traction"]["slip_ratio"], along
+        effective, free_F_R = (along["traction"][k] for k in ("effective_radius_mm", "free_rolling_resistance_N"))
+    else:
+        free_scene = {k: dict(v) for k, v in scene.items()}
+        free_scene["operation"].update(drive="free", slip_ratio=0.0)
+        result = solve_rolling(free_scene, disc, start, flow_factor=flow_factor)
+        reached, effective = 0.0, R0 + result["rolling"]["slip_mm_per_rad"]
+        free_F_R = result["rolling"]["rolling_resistance_N"]
+    step = SLIP_RATIO_STEP
     while reached != kappa:
         k = kappa if abs(kappa - reached) <= step else reached + math.copysign(step, kappa)
         step_scene = {key: dict(v) for key, v in scene.items()}
         step_scene["operation"]["slip_ratio"] = k
         law = TangentialLaw.from_scene(step_scene, slip=effective / (1.0 + k) - R0)
         try:
-            small = free.start.disc.n_dofs < SINGLE_THREAD_MAX_DOFS
+            small = result.start.disc.n_dofs < SINGLE_THREAD_MAX_DOFS
             with pardiso_threads(1) if small else contextlib.nullcontext():
-                trial = _solve(step_scene, free.start.disc, result.start, t_start, law, flow_factor)
+                trial = _solve(step_scene, result.start.disc, result.start, t_start, law, flow_factor)
             if not trial["converged"] and k != kappa:
                 raise RollingNotConverged(trial["reason"])
         except (NotConverged, ScopeError) as err:
@@ -209,8 +215,22 @@ def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
         log.info("rolling: slip ratio %.4g of %.4g reached", k, kappa)
         reached, result, step = k, trial, min(1.5 * step, SLIP_RATIO_MAX_STEP)
     result.summary["traction"]["effective_radius_mm"] = effective
-    result.summary["traction"]["free_rolling_resistance_N"] = free["rolling"]["rolling_resistance_N"]
+    result.summary["traction"]["free_rolling_resistance_N"] = free_F_R
     return result
+
+
+def _same_but_slip_ratio(start, scene, flow_factor):
+    """``start`` if it is a converged slip-ratio result of this scene but for operation.slip_ratio, else None."""
+    summary = getattr(start, "summary", None)
+    if flow_factor is not None or not summary or not summary.get("converged") or "scene" not in summary:
+        return None
+    if "effective_radius_mm" not in summary.get("traction", {}):
+        return None
+
+    def masked(sc):
+        return {k: ({**v, "slip_ratio": None} if k == "operation" else v) for k, v in sc.items()}
+
+    return start if masked(summary["scene"]) == masked(scene) else None
 
 
 def _solve_warm_or_cold(scene, disc, start, t_start, law, flow_factor):

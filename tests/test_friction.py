@@ -177,21 +177,25 @@ def test_tangent_is_the_derivative_of_the_local_return_map():
     np.testing.assert_allclose(tangent_weights(out, g, KT, w).diagonal, tw.diagonal * w)
 
 
-def test_a_partition_that_recurs_is_frozen_and_its_excess_reported():
+def test_a_partition_that_cycles_pins_its_flipping_points_and_reports_the_excess():
     g, p_n, active = random_case(4)
-    out, state = march_slip(g, p_n, 0.6, KT, active)
+    a, state = march_slip(g, p_n, 0.6, KT, active)
+    b, _ = march_slip(1.5 * g, p_n, 0.6, KT, active)
+    flips = a.sliding != b.sliding
+    assert flips.any() and (~flips & active).any()
+    settled, state = march_slip(g, p_n, 0.6, KT, active, state)  # the same partition again: settled
     assert state.frozen is None and not state.cycled
-    for _ in range(CYCLE_REPEATS - 1):  # met again, but not yet often enough to be a cycle
-        again, state = march_slip(g, p_n, 0.6, KT, active, state)
-        assert state.frozen is None and not state.cycled
-    again, state = march_slip(g, p_n, 0.6, KT, active, state)
-    assert state.cycled and np.array_equal(state.frozen, out.sliding)
+    for _ in range(CYCLE_REPEATS):  # A, B, A, B, …: a cycle once A has come back often enough
+        assert state.frozen is None
+        _, state = march_slip(1.5 * g, p_n, 0.6, KT, active, state)
+        _, state = march_slip(g, p_n, 0.6, KT, active, state)
+    assert state.cycled and np.array_equal(state.pinned, flips)
     pushed, state2 = march_slip(1.5 * g, p_n, 0.6, KT, active, state)
-    assert np.array_equal(pushed.sliding, out.sliding) and state2.frozen is state.frozen
-    free, _ = march_slip(1.5 * g, p_n, 0.6, KT, active)
-    assert not np.array_equal(free.sliding, out.sliding)
-    stick = active & ~pushed.sliding
-    assert np.any(pushed.excess[stick] > 0) and np.all(free.excess[active & ~free.sliding] <= 0)
+    # the flipping points keep A's decision, the others decide as B would
+    np.testing.assert_array_equal(pushed.sliding, np.where(flips, a.sliding, b.sliding))
+    stuck = flips & ~a.sliding & active & b.sliding  # pinned to stick where the march would slide
+    assert stuck.any() and np.any(pushed.excess[stuck] > 0)  # the cost is reported
+    assert np.all(b.excess[active & ~b.sliding] <= 0)
 
 
 def test_slip_zones_by_weight_and_friction_power():
@@ -233,7 +237,7 @@ def test_upstream_coupling_completes_the_tangent_along_a_line():
     d = np.zeros_like(g)
     d[0] = rng.standard_normal(p_n.shape) * active
     eps = 1e-7
-    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, SlipState(frozen=out.sliding))[0].p_t - out.p_t) / eps
+    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, SlipState(frozen=out.sliding, pinned=np.ones_like(out.sliding)))[0].p_t - out.p_t) / eps
     lin = np.einsum("ij...,j...->i...", tw.D, d) + (Q @ d.reshape(-1)).reshape(d.shape)
     np.testing.assert_allclose(lin[0], fd[0], atol=1e-5 * np.abs(fd[0]).max())
     local = np.einsum("ij...,j...->i...", tw.D, d)
