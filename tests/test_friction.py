@@ -237,7 +237,8 @@ def test_upstream_coupling_completes_the_tangent_along_a_line():
     d = np.zeros_like(g)
     d[0] = rng.standard_normal(p_n.shape) * active
     eps = 1e-7
-    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, SlipState(frozen=out.sliding, pinned=np.ones_like(out.sliding)))[0].p_t - out.p_t) / eps
+    fixed = SlipState(frozen=out.sliding, pinned=np.ones_like(out.sliding))  # the partition held
+    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, fixed)[0].p_t - out.p_t) / eps
     lin = np.einsum("ij...,j...->i...", tw.D, d) + (Q @ d.reshape(-1)).reshape(d.shape)
     np.testing.assert_allclose(lin[0], fd[0], atol=1e-5 * np.abs(fd[0]).max())
     local = np.einsum("ij...,j...->i...", tw.D, d)
