@@ -7,11 +7,9 @@ Three ways to solve the same curve (the paper's scene, default mesh, κ from −
 machine's speed drifts by 1.5× within minutes:
 
 * ``cold``: every point a cold ``solve_rolling`` (one process, one after the other);
-* ``warm from the neighbour, jobs 1``: the chains 0 → +max and 0 → −max in one process, each
-  point started from the one before (``sweep.solve_chain``; the point 0 solved twice, once per chain);
-* ``warm from the root, jobs 1``: ``skroll.curves.run_curve`` in one process: the same chains,
-  each point started from the chain's free-rolling root (what the curve does for κ);
-* ``warm from the root, jobs 2``: the same in two worker processes (the target: ≤ 30 s on 2 cores).
+* ``warm chains, jobs 1``: ``skroll.curves.run_curve`` in one process: the chains 0 → +max and
+  0 → −max, each point started from the one before (the point 0 solved twice, once per chain);
+* ``warm chains, jobs 2``: the same chains in two worker processes (the target: ≤ 30 s on 2 cores).
 
 Also the largest difference of F2 between the warm and the cold points (relative to max |F2|).
 Writes the table to stdout and, with ``--write``, to ``benchmarks/results/curve_cost.md``.
@@ -34,7 +32,7 @@ import json, sys, time
 from skroll.curves import plan, run_curve
 how, kmax, points, mus = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4])
 t0 = time.perf_counter()
-tasks, chains, var = plan(None, "longitudinal", kmax, points, mus)
+tasks = plan(None, "longitudinal", kmax, points, mus)[0]
 if how == "cold":
     from skroll.rolling import solve_rolling
     rows = []
@@ -42,13 +40,6 @@ if how == "cold":
         r = solve_rolling(scene)
         rows.append({"mu": mu, "kappa": kappa, "F2_N": r["traction"]["longitudinal_force_N"],
                      "converged": int(r["converged"]), "iterations": r["solver"]["iterations"]})
-elif how == "neighbour":
-    from skroll.curves import _row
-    from skroll.sweep import solve_chain
-    rows = [None] * len(tasks)
-    for c in chains:
-        for i, raw in zip(c, solve_chain([(tasks[i][2], "roll", None, False) for i in c])):
-            rows[i] = rows[i] or _row(var, tasks[i][0], tasks[i][1], raw)
 else:
     rows = run_curve(None, "longitudinal", kmax, points, mus, jobs=int(how), progress=False)
 s = time.perf_counter() - t0
@@ -56,12 +47,7 @@ keys = ("mu", "kappa", "F2_N", "converged", "iterations")
 print(json.dumps({"s": s, "rows": [{k: r[k] for k in keys} for r in rows]}))
 """
 
-MODES = {
-    "cold": "cold",
-    "neighbour": "warm from the neighbour, jobs 1",
-    "1": "warm from the root, jobs 1",
-    "2": "warm from the root, jobs 2",
-}
+MODES = {"cold": "cold", "1": "warm chains, jobs 1", "2": "warm chains, jobs 2"}
 
 
 def _run(how, kmax, points, mus):

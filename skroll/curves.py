@@ -14,10 +14,9 @@ The values run from −max to +max (``symmetric``, the default: an odd number of
 middle, so that the curve's oddness about free rolling is visible) or from 0 to +max. The adhesion
 curve μ = inf is always solved (the reference of every finite μ), then the μ given, in order.
 
-Every μ is two warm chains from free rolling outward, 0 → +max and 0 → −max
-(:func:`skroll.sweep.solve_chain`), each point started from its neighbour (α) or from the chain's
-free-rolling root (κ: a slip-ratio solve first solves free rolling from its start, so the root is
-the cheaper start, benchmarks/results/curve_cost.md); the chains run in parallel processes
+Every μ is two warm chains from free rolling outward, 0 → +max and 0 → −max, each point started
+from its neighbour (:func:`skroll.sweep.solve_chain`; a slip-ratio solve started from a point of
+the same curve goes on from its κ and R_e, docs/model.md §9.7); the chains run in parallel processes
 (``jobs``) and depend on the values only, never on ``jobs``, so the results are the same whatever
 ``jobs``. The − chain solves the point 0 again as its own start (the same cold solve); the row of
 the + chain is kept. Points are solved with ``rolling.keep_unconverged = true``: an unconverged
@@ -28,7 +27,6 @@ fails without a result (an error) is kept with empty numbers and its reason.
 ``<kind>.csv`` and ``<kind>.png``.
 """
 
-import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -37,7 +35,7 @@ import numpy as np
 
 from .output import atomic_write, open_atomic, prepare_out_dir
 from .scene import as_scene
-from .sweep import _check_sizes, _run_locally, solve_chain
+from .sweep import _check_sizes, _run_locally
 
 #: most values of one curve per μ
 MAX_CURVE_POINTS = 101
@@ -59,9 +57,6 @@ class Variable:
     name: str  # of |value| in messages
     bound: float  # |value| < bound (the scene field's range)
     overrides: tuple = ()  # fixed scene fields of every point
-    # every point from the chain's free-rolling root, not from its neighbour: a slip-ratio solve
-    # first solves free rolling from its start (measured: benchmarks/results/curve_cost.md)
-    star: bool = False
 
 
 KINDS = {
@@ -72,7 +67,6 @@ KINDS = {
         "|kappa|",
         1.0,
         (("operation.drive", "slip_ratio"),),
-        star=True,
     ),
     "lateral": Variable("operation.slip_angle", "alpha_deg", "slip angle α (deg)", "|alpha| (degrees)", 45.0),
 }
@@ -199,7 +193,7 @@ def run_curve(base_scene, kind, max_value, points=11, mus=(), symmetric=True, jo
                 )
 
     args = [[(tasks[i][2], "roll", None, False) for i in c] for c in chains]
-    _run_locally(chains, args, finish, jobs, None, functools.partial(solve_chain, star=var.star))
+    _run_locally(chains, args, finish, jobs, None)
     return rows
 
 

@@ -117,20 +117,17 @@ def solve_point(scene, mode, point_dir=None, keep_fields=False):
     return _solve_point(scene, mode, point_dir, keep_fields)[0]
 
 
-def solve_chain(args, star=False):
+def solve_chain(args):
     """Solve a chain of neighbouring points in order, each started from the one before (its rows).
 
     args: a list of :func:`solve_point` argument tuples.  A point whose predecessor failed, or of
     another geometry, starts from rest; every warm solve converges to the cold answer (to the
-    rolling tolerance) or is redone cold by the solver itself.  star: every point after the first
-    starts from the first one's result instead (a curve's slip ratios, :mod:`skroll.curves`).
+    rolling tolerance) or is redone cold by the solver itself.
     """
     rows, start = [], None
-    for k, a in enumerate(args):
-        row, result_start = _solve_point(*a, start=start)
+    for a in args:
+        row, start = _solve_point(*a, start=start)
         rows.append(row)
-        if not star or k == 0:
-            start = result_start
     return rows
 
 
@@ -497,24 +494,23 @@ def _chain_rows(future, n):
         return [_lost(exc)] * n
 
 
-def _run_locally(todo, args, finish, jobs, executor, solve=solve_chain):
-    """Solve the chains todo (each with ``solve``, picklable) on the executor, in this process (one
-    job) or on a new pool of jobs processes."""
+def _run_locally(todo, args, finish, jobs, executor):
+    """Solve the chains todo on the executor, in this process (one job) or on a new pool of jobs processes."""
     jobs = jobs or os.cpu_count() or 1
     jobs = max(1, min(jobs, len(todo)))
     if executor is not None:
-        _run_on(executor, todo, args, finish, solve)
+        _run_on(executor, todo, args, finish)
     elif jobs == 1:
         for chain, a in zip(todo, args):
-            for i, row in zip(chain, solve(a)):
+            for i, row in zip(chain, solve_chain(a)):
                 finish(i, row)
     else:
         with process_pool(jobs) as pool:
-            _run_on(pool, todo, args, finish, solve)
+            _run_on(pool, todo, args, finish)
 
 
-def _run_on(pool, todo, args, finish, solve=solve_chain):
-    futures = {pool.submit(solve, a): c for c, a in zip(todo, args)}
+def _run_on(pool, todo, args, finish):
+    futures = {pool.submit(solve_chain, a): c for c, a in zip(todo, args)}
     for future in cf.as_completed(futures):
         chain = futures[future]
         for i, row in zip(chain, _chain_rows(future, len(chain))):
