@@ -159,12 +159,19 @@ def test_scene_refuses_conflicting_operation():
         ["contact.friction_coefficient=0.1"],
         ["contact.friction_coefficient=0.5", "rubber.epsilon0=1e-4"],
         ["contact.friction_coefficient=1.0", 'operation.drive="slip_ratio"', "operation.slip_ratio=0.3"],
+        # braking at 95 % of μ F1 R_e, cornering at 10°, braking at κ = −0.3 (the patch nearly all sliding)
+        ["contact.friction_coefficient=1.0", 'operation.drive="axle_torque"', "operation.axle_torque=3.41e6"],
+        ["contact.friction_coefficient=1.0", "operation.slip_angle=10", *FULL],
+        pytest.param(
+            ["contact.friction_coefficient=1.0", 'operation.drive="slip_ratio"', "operation.slip_ratio=-0.3"],
+            marks=pytest.mark.slow,
+        ),
     ],
 )
 def test_hard_cases_converge_or_fail_clearly(overrides):
     # never a NaN or an unflagged wrong number: converged and finite, else a named error
     try:
-        r = solve_rolling(coarse(*overrides, "rolling.keep_unconverged=true"))
+        r = solve_rolling(coarse(*overrides, "rolling.keep_unconverged=true", "rolling.max_iterations=40"))
     except (RollingNotConverged, ScopeError) as err:
         assert str(err)
         return
