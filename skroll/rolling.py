@@ -110,6 +110,9 @@ class RollingState:
     solve: object = None  # A⁻¹ of the current matrix with its coupling
     weights: tuple = None  # (W2, W3) the current matrix was factorized with (friction)
     tangent: str = "consistent"  # the friction stage's linearization (traction.FRICTION_TANGENTS)
+    linearization: tuple = None  # (partition, W2, W3, Q) of the friction stage, kept while it holds
+    slide_direction: np.ndarray = None  # the last march's sliding directions (2, n_lines, n_along)
+    reversed: np.ndarray = None  # the points whose sliding direction reversed at the last march
     mu: float = math.inf  # the friction coefficient of the current continuation stage
     march: ViscousMarch = None  # e^v(u), with its integrator choice and the ring's end state
     timing: dict = field(default_factory=dict)
@@ -545,6 +548,8 @@ def _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel):
 
 
 def _same_coupling(a, b):
+    if a is b:
+        return True
     if a is None or b is None:
         return a is b
     return (a != b).nnz == 0

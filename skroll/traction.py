@@ -117,30 +117,37 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
     sticking points to the last sliding point upstream of them (``upstream_coupling``), with
     their own offset, so that W g + Q g + P is the march's traction w p_t at x: the fixed point
     is the Coulomb state whatever the tangent, the tangent sets the rate (docs/model.md §9.3).
+    W and Q are kept while the partition holds (the matrix, its closure columns and the
+    coupling's Woodbury factors with them); the offsets follow every march.
     """
     tread = ops.disc.tread
     kt = ops.scene["contact"]["tangential_penalty"]
+    w = tread.w
     march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip)
     if state.slip.cycled:
-        log.warning("rolling: the stick/slip partition cycles; frozen from here")
-    D = _slip_tangent(march, g, kt, state.tangent, ops.tread_stiffness)
-    w = tread.w
-    W2, W3 = w * D[0].ravel(), w * D[1].ravel()
-    Q = None
-    if state.tangent != "initial":
-        Q = upstream_coupling(march, friction.tangent_weights(march, g, kt).D, kt, tread.w.reshape(tread.phi.shape))
+        log.warning("rolling: the stick/slip partition cycles; its flipping points are pinned from here")
+    reversed_ = _reversed_slides(state, march) if state.tangent == "consistent" else np.zeros(march.sliding.shape, bool)
+    r = reversed_.ravel()
+    partition = (march.sliding.tobytes(), r.tobytes())
+    if state.linearization is not None and state.linearization[0] == partition:
+        W2, W3, Q = state.linearization[1:]
+    else:
+        D = _slip_tangent(march, g, kt, state.tangent, ops.tread_stiffness)
+        W2, W3 = w * D[0].ravel(), w * D[1].ravel()
+        Q = None
+        if state.tangent != "initial":
+            Q = upstream_coupling(march, friction.tangent_weights(march, g, kt).D, kt, tread.w.reshape(tread.phi.shape))
+        # reversing points take the stick branch, w p_t = w kt (g − q_(k−1)), for one step
+        W2, W3 = np.where(r, kt * w, W2), np.where(r, kt * w, W3)
+        state.linearization = (partition, W2, W3, Q)
     g2, g3 = g[0].ravel(), g[1].ravel()
     Qg2, Qg3 = coupled(Q, g2, g3)
     P2 = w * march.p_t[0].ravel() - W2 * g2 - Qg2
     P3 = w * march.p_t[1].ravel() - W3 * g3 - Qg3
-    if state.tangent == "consistent":
-        reversed_ = _reversed_slides(state, march)
-        if reversed_.any():  # these points take the stick branch, w p_t = w kt (g − q_(k−1)), for one step
-            q_before = np.concatenate([np.zeros((2, march.q.shape[1], 1)), march.q[:, :, :-1]], axis=2)
-            r = reversed_.ravel()
-            W2, W3 = np.where(r, kt * w, W2), np.where(r, kt * w, W3)
-            P2 = np.where(r, -kt * w * q_before[0].ravel() - Qg2, P2)
-            P3 = np.where(r, -kt * w * q_before[1].ravel() - Qg3, P3)
+    if r.any():
+        q_before = np.concatenate([np.zeros((2, march.q.shape[1], 1)), march.q[:, :, :-1]], axis=2)
+        P2 = np.where(r, -kt * w * q_before[0].ravel() - Qg2, P2)
+        P3 = np.where(r, -kt * w * q_before[1].ravel() - Qg3, P3)
     sliding = march.sliding.ravel()
     changes = int((sliding != state.sliding).sum()) if state.sliding is not None else int(sliding.sum())
     state.sliding = sliding
@@ -157,7 +164,7 @@ def _reversed_slides(state, march):
     norm = np.hypot(*march.trial)
     with np.errstate(invalid="ignore", divide="ignore"):
         n = np.where(norm > 0, march.trial / norm, 0.0)
-    previous, flagged = getattr(state, "slide_direction", None), getattr(state, "reversed", None)
+    previous, flagged = state.slide_direction, state.reversed
     state.slide_direction = np.where(march.sliding, n, 0.0)
     if previous is None or previous.shape != n.shape:
         state.reversed = np.zeros(march.sliding.shape, bool)
