@@ -64,14 +64,16 @@ paper's classical RK4 or the default L-stable ESDIRK4 ("implicit").  The flow
 is stiff when :math:`\varepsilon_0` is small: at :math:`\varepsilon_0 = 10^{-4}`
 the step stiffness :math:`h\lambda` (λ the relaxation eigenvalue of the flow,
 ``skroll.material.flow_stiffness``) exceeds RK4's real stability limit 2.785
-at 100 steps per cycle.  There RK4 blows up and the march flags it
-(``rk4_stability_exceeded``).  At 200 steps per cycle the exact path would
-reach :math:`h\lambda \approx 3.2`, but the explicit overshoot lowers
-:math:`\sigma_v`, hence λ, so the RK4 path settles just *under* the limit
-(max :math:`h\lambda \approx 2.77`): it is not flagged, yet its loop area is
-15 % low, and its dissipation, 27 % low, no longer equals its loop area.  The
-implicit integrator is right at every step size, and the loop-area identity
-is a cheap consistency check that catches the silent failure.
+at 100 steps per cycle.  There RK4 blows up.  At 200 steps per cycle the
+exact path would reach :math:`h\lambda \approx 3.2`, but the explicit
+overshoot lowers :math:`\sigma_v`, hence λ, so the RK4 path settles just
+*under* the limit (max :math:`h\lambda \approx 2.77`) and does not blow up;
+its loop area is 15 % low, and its dissipation, 27 % low, no longer equals its
+loop area.  The march flags both cases (``rk4_stability_exceeded``: max
+:math:`h\lambda` above 0.8 × 2.785, a margin set for exactly this reason), so
+the 15 % error does not pass silently; the loop-area identity is a second,
+independent check that catches it.  The implicit integrator is right at every
+step size (the flag concerns RK4 only and is printed "n/a" for it).
 """
 
 from dataclasses import replace
@@ -196,14 +198,20 @@ def main(fast=False):
         print(
             f"  {s['steps_per_cycle']:4d} steps/cycle {s['integrator']:8s}: loss {s['loop']:.4e} "
             f"(error {100 * s['loss_error']:+8.2f} %), dissipation {s['dissipation']:.4e}, "
-            f"max h*lambda {s['max_step_stiffness']:6.2f}, beyond the rk4 limit: {s['rk4_stability_exceeded']}"
+            f"max h*lambda {s['max_step_stiffness']:6.2f}, rk4 flag: "
+            + (str(s["rk4_stability_exceeded"]) if s["integrator"] == "rk4" else "n/a")
         )
     return out
 
 
 if __name__ == "__main__":
+    import argparse
     import logging
     from pathlib import Path
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fast", action="store_true", help="the fast mode of the tests (coarser, fewer points)")
+    args = parser.parse_args()
 
     import matplotlib
 
@@ -211,7 +219,7 @@ if __name__ == "__main__":
     import matplotlib.pyplot as plt
 
     logging.getLogger("skroll").setLevel(logging.ERROR)  # the rk4 march warns, as it should
-    out = main()
+    out = main(fast=args.fast)
     fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
 
     for e0 in (1e-3, 1e-2, 1e-1):
@@ -261,7 +269,7 @@ if __name__ == "__main__":
     ax[1, 1].set(
         xlabel=r"shear strain $\gamma$ (%)",
         ylabel=r"viscous-branch stress $S^v_{12}$ (MPa)",
-        title=r"stiff flow, $\varepsilon_0 = 10^{-4}$: rk4 below its limit, yet wrong",
+        title=r"stiff flow, $\varepsilon_0 = 10^{-4}$: rk4 stays bounded (flagged), yet wrong",
     )
     ax[1, 1].legend(fontsize=8)
     fig.tight_layout()

@@ -51,6 +51,10 @@ stiff penalty behaves like a Dirichlet condition, not like an ill-conditioned
 coupling.  On this problem the price of a large :math:`k_n` is paid by
 neither solver; the caveats are the Gauss rule's over-constraint, and that an
 unpreconditioned iterative solver would feel κ directly.
+
+The errors are plotted with their sign (FE − Hertz)/Hertz on a symmetric-log
+axis: on a plot of |error| every sign change looks like a dip toward zero, an
+accuracy that no neighbouring k_n has.
 """
 
 import numpy as np
@@ -195,14 +199,19 @@ def main(fast=False):
 
 
 if __name__ == "__main__":
+    import argparse
     from pathlib import Path
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fast", action="store_true", help="the fast mode of the tests (coarser, fewer points)")
+    args = parser.parse_args()
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = main()
+    out = main(fast=args.fast)
     a, p0 = out["hertz_half_width_mm"], out["hertz_peak_MPa"]
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.6))
     x = np.linspace(-a, a, 201)
@@ -220,20 +229,24 @@ if __name__ == "__main__":
     for quadrature, style in (("nodal", "-"), ("gauss", "--")):
         rows = out["sweep"][quadrature]
         kn = [s["kn"] for s in rows]
-        ax[1].loglog(
-            kn, [abs(s["peak_error"]) for s in rows], "o" + style, color="C0", label=f"|p0 error|, {quadrature}"
-        )
-        ax[1].loglog(
-            kn, [abs(s["half_width_error"]) for s in rows], "s" + style, color="C1", label=f"|a error|, {quadrature}"
-        )
+        # signed: a soft penalty errs low on p0 and high on a, a stiff one meets the mesh error of either sign
+        ax[1].plot(kn, [s["peak_error"] for s in rows], "o" + style, color="C0", label=f"p0 error, {quadrature}")
+        ax[1].plot(kn, [s["half_width_error"] for s in rows], "s" + style, color="C1", label=f"a error, {quadrature}")
     rows = out["sweep"]["nodal"]
-    ax[1].loglog(
+    ax[1].plot(
         [s["kn"] for s in rows],
         [s["penetration_mm"] / (a * a / (2 * R)) for s in rows],
         "k:",
         label="penetration $p_0/k_n$ over $a^2/2R$",
     )
-    ax[1].set(xlabel="$k_n$ (MPa/mm)", ylabel="relative error", title="accuracy against the penalty")
+    ax[1].axhline(0.0, color="k", lw=0.5)
+    ax[1].set_xscale("log")
+    ax[1].set_yscale("symlog", linthresh=1e-3)  # linear within ±0.1 %, logarithmic beyond: signs stay visible
+    ax[1].set(
+        xlabel="$k_n$ (MPa/mm)",
+        ylabel="signed relative error (1), symlog",
+        title="accuracy against the penalty (FE − Hertz)/Hertz",
+    )
     ax[1].legend(fontsize=8)
 
     kn = [c["kn"] for c in out["cost"]]

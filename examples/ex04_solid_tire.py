@@ -42,8 +42,12 @@ What the example shows.
   the dissipated power F_R · V.
 
 On this mesh: F_R = 194 N (F_R/F1 = 0.017, the paper computed 0.015–0.018),
-the energy balance closes to 1.3 %, the rolling peak pressure sits 8 mm
-ahead of the axle, and the tire dissipates 3.2 kW at 60 km/h.
+the energy balance closes to 1.3 %, the centroid of the rolling pressure
+along x3 = 0 sits 3.7 mm ahead of the axle (the static one on the axle), and
+the tire dissipates 3.2 kW at 60 km/h.  The centroid is quoted, not the
+peak: the peak's position is fixed only to a node spacing (3.9 mm here) and
+moves with the mesh, while the centroid, an integral of the profile,
+converges.
 """
 
 import numpy as np
@@ -128,6 +132,14 @@ def solve():
     }
 
 
+def pressure_centroid(result):
+    """x2 of the centroid of the pressure along x3 = 0, ∫ p x2 dx2 / ∫ p dx2 (mm): an integral of the
+    profile, it converges under refinement, while the peak's position is fixed only to a node spacing."""
+    p = result["profile"]
+    x, pn = np.asarray(p["x2_mm"], float), np.asarray(p["pressure_MPa"], float)
+    return float(np.trapezoid(pn * x, x) / np.trapezoid(pn, x))
+
+
 def main(fast=False, results=None):
     """Footprints, rolling contact, central-row strain and heat of the paper's tire; returns a dict.
 
@@ -142,11 +154,13 @@ def main(fast=False, results=None):
     heat_W = 2.0 * float(rolling.cell_data["heat_source_W_m3"] @ disc_dx) * 1e-9
     ro = rolling["rolling"]
     out = {
-        "static_flat": {k: static_flat["contact"][k] for k in FOOTPRINT} | {"approach_mm": static_flat["approach_mm"]},
+        "static_flat": {k: static_flat["contact"][k] for k in FOOTPRINT}
+        | {"approach_mm": static_flat["approach_mm"], "pressure_centroid_x2_mm": pressure_centroid(static_flat)},
         "static_drum": {k: static_drum["contact"][k] for k in FOOTPRINT} | {"approach_mm": static_drum["approach_mm"]},
         "rolling": {k: rolling["contact"][k] for k in FOOTPRINT + ("peak_pressure_x2_mm", "entry_x2_mm", "exit_x2_mm")}
         | {
             "approach_mm": rolling["approach_mm"],
+            "pressure_centroid_x2_mm": pressure_centroid(rolling),
             "iterations": rolling["solver"]["iterations"],
             "wall_time_s": rolling["solver"]["wall_time_s"],
         }
@@ -183,7 +197,9 @@ def main(fast=False, results=None):
         )
     r = out["rolling"]
     print(
-        f"  rolling: peak at x2 = {r['peak_pressure_x2_mm']:+.1f} mm, contact from {r['entry_x2_mm']:.1f} to "
+        f"  rolling: pressure centroid at x2 = {r['pressure_centroid_x2_mm']:+.2f} mm (static, flat plate "
+        f"{out['static_flat']['pressure_centroid_x2_mm']:+.2f} mm), peak at x2 = {r['peak_pressure_x2_mm']:+.1f} mm "
+        f"(to a node spacing), contact from {r['entry_x2_mm']:.1f} to "
         f"{r['exit_x2_mm']:.1f} mm, {r['iterations']} iterations, {r['wall_time_s']:.2f} s"
     )
     print(
@@ -204,7 +220,12 @@ def main(fast=False, results=None):
 
 
 if __name__ == "__main__":
+    import argparse
     from pathlib import Path
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fast", action="store_true", help="the fast mode of the tests (coarser, fewer points)")
+    args = parser.parse_args()
 
     import matplotlib
 
@@ -212,7 +233,7 @@ if __name__ == "__main__":
     import matplotlib.pyplot as plt
 
     res = solve()
-    out = main(results=res)
+    out = main(fast=args.fast, results=res)
     fig = plt.figure(figsize=(14, 9))
     grid = fig.add_gridspec(2, 3)
     vmax = max(res[k]["contact"]["peak_pressure_MPa"] for k in ("static_flat", "rolling"))

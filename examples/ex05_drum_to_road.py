@@ -137,14 +137,19 @@ def main(fast=False):
 
 
 if __name__ == "__main__":
+    import argparse
     from pathlib import Path
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fast", action="store_true", help="the fast mode of the tests (coarser, fewer points)")
+    args = parser.parse_args()
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = main()
+    out = main(fast=args.fast)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.6))
     loads = np.array(out["loads_N"]) / 1e3
     for key, label, style in (("drum_1000", "drum, $R_d$ = 1000 mm", "o-"), ("road", "flat road", "s-")):

@@ -1,8 +1,14 @@
 """Figure 3: contact stresses along the central circumferential section (x3 = 0).
 
-Rolling at 60 km/h under 11.5 kN on the 1000 mm drum: normal pressure p_n(x2) and
-circumferential adhesion stress p_t2(x2); and the static footprint pressure of the immovable
-tire pressed on a flat plate by the same force.  Writes fig3.png and fig3.csv.
+Rolling at 60 km/h under 11.5 kN on the 1000 mm drum: normal pressure p_n(x2) (curve 1) and
+circumferential adhesion stress p_t2(x2) (curve 2); the immovable tire pressed by the same force on
+the drum (curve 3) and on a flat plate (curve 4).  Beside full adhesion the same rolling case with
+Coulomb friction μ = 1 (docs/model.md §9), and a second panel with the local |p_t2|/p_n against the
+friction coefficients 0.8 and 1.0.  The rolling case is also solved on the next finer mesh (1.5× in
+every direction) to show which patch measures converge: the central-section peak and the pressure
+centroid do, the patch maximum at the tread corner (a corner singularity of the trapezoid section)
+does not.  With ``reference`` (a second scene, the uncalibrated one) its rolling case is solved too.
+Writes fig3.png and fig3.csv.
 
     python paper_figures/fig3.py [--smoke] [--out DIR] [--scene FILE]
 """
@@ -17,8 +23,18 @@ try:
 except ImportError:  # run as a script
     import common
 
+from skroll.scene import as_scene  # noqa: E402  (common put the repo on sys.path)
+
 LOAD = 11500.0
 SPEED = 60.0
+MU = 1.0
+#: friction coefficients drawn against |p_t2|/p_n (rubber on steel, dry)
+MU_LINES = (0.8, 1.0)
+#: contact points of the central line quoted at each edge of the patch
+EDGE_POINTS = 3
+CSV_COLUMNS = ["case", "x2_mm", "pressure_MPa", "shear_MPa", "shear_over_pressure", "friction_bound_MPa", "sliding"]
+#: the CSV columns the plot draws (tests/test_paper_figures.py checks them)
+PLOTTED = ["x2_mm", "pressure_MPa", "shear_MPa", "shear_over_pressure", "sliding"]
 
 
 def _profile(summary):
@@ -26,96 +42,185 @@ def _profile(summary):
     x = np.asarray(p["x2_mm"], float)
     pn = np.asarray(p["pressure_MPa"], float)
     pt = np.asarray(p["shear_MPa"], float) if "shear_MPa" in p else np.zeros_like(x)
-    return x, pn, pt
+    bound = np.asarray(p["friction_bound_MPa"], float) if "friction_bound_MPa" in p else np.full_like(x, math.inf)
+    sliding = np.asarray(p["sliding"], bool) if "sliding" in p else np.zeros_like(x, bool)
+    return x, pn, pt, bound, sliding
+
+
+def _ratio(pn, pt):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(pn > 0, np.abs(pt) / pn, math.nan)
 
 
 def _measures(summary):
-    """Patch measures of one profile: peak, centroid, ∫p dx2 × width against the load."""
-    x, pn, pt = _profile(summary)
+    """Patch measures of one profile: central peak and centroid, patch maximum, edge ratios, load check."""
+    x, pn, pt, _, sliding = _profile(summary)
     c = summary["contact"]
     line_force = float(np.trapezoid(pn, x))  # N/mm
-    centroid = float(np.trapezoid(pn * x, x) / line_force) if line_force > 0 else math.nan
-    inside = pn > 0
-    xs = x[inside]
+    inside = np.flatnonzero(pn > 0)
+    ratio = _ratio(pn, pt)
     out = {
         "load_N": summary["load_N"],
         "approach_mm": summary["approach_mm"],
-        "peak_pressure_MPa": c["peak_pressure_MPa"],
-        "peak_pressure_x2_mm": c["peak_pressure_x2_mm"],
-        "profile_peak_x2_mm": float(x[np.argmax(pn)]),
-        "pressure_centroid_x2_mm": centroid,
+        "central_peak_pressure_MPa": float(pn.max()),
+        "central_peak_x2_mm": float(x[np.argmax(pn)]),
+        "pressure_centroid_x2_mm": float(np.trapezoid(pn * x, x) / line_force) if line_force > 0 else math.nan,
+        "patch_peak_pressure_MPa": c["peak_pressure_MPa"],
+        "patch_peak_x2_mm": c["peak_pressure_x2_mm"],
+        "patch_peak_x3_mm": c.get("peak_pressure_x3_mm", math.nan),
         "contact_length_mm": c["length_mm"],
         "contact_width_mm": c["width_mm"],
         "x2_start_mm": c["x2_start_mm"],
         "x2_end_mm": c["x2_end_mm"],
         "profile_load_estimate_N": line_force * c["width_mm"],
+        "sliding_points": int(sliding.sum()),
     }
-    if xs.size:
-        # adhesion against pressure in the inlet and outlet quarters of the patch
-        lo, hi = c["x2_start_mm"], c["x2_end_mm"]
-        quarter = 0.25 * (hi - lo)
-        for zone, mask in (("inlet", inside & (x <= lo + quarter)), ("outlet", inside & (x >= hi - quarter))):
-            if mask.any():
-                out[f"{zone}_max_shear_MPa"] = float(np.abs(pt[mask]).max())
-                out[f"{zone}_max_pressure_MPa"] = float(pn[mask].max())
+    if inside.size:
+        k = min(EDGE_POINTS, inside.size)
+        out["inlet_edge"] = [(float(x[i]), float(ratio[i])) for i in inside[:k]]
+        out["outlet_edge"] = [(float(x[i]), float(ratio[i])) for i in inside[-k:]]
+        out["max_shear_over_pressure"] = float(np.nanmax(ratio))
     return out
 
 
-def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False):
-    """Run fig3; returns a dict with the profiles, the patch measures and the file paths."""
+def _finer(scene):
+    m = scene["mesh"]
+    return {
+        "mesh.n_fine": int(round(1.5 * m["n_fine"])),
+        "mesh.n_radial": int(round(1.5 * m["n_radial"])),
+        "mesh.n_axial": int(round(1.5 * m["n_axial"])),
+    }
+
+
+def _solve(base, point, out_dir, name, quiet, mode="roll"):
+    ok, failed = common.sweep(base, [point], out_dir, name, jobs=1, mode=mode, quiet=quiet)
+    if failed:
+        raise RuntimeError(f"fig3 ({name}): " + "; ".join(r["error"] for r in failed))
+    return ok[0]["summary"]
+
+
+def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, reference=None):
+    """Run fig3; returns a dict with the profiles, the patch measures and the file paths.
+
+    reference : a second scene (dict, TOML path) whose rolling case is solved too (the uncalibrated one).
+    """
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
-    point = {"operation.load": LOAD, "operation.speed_kmh": SPEED}
-    rolling, failed_r = common.sweep(
-        base, [{**point, "drum.radius": base["drum"]["radius"]}], out_dir, "fig3_rolling", jobs=1, quiet=quiet
-    )
-    static, failed_s = common.sweep(
-        base, [{**point, "drum.radius": math.inf}], out_dir, "fig3_static", jobs=1, mode="static", quiet=quiet
-    )
-    if failed_r or failed_s:
-        raise RuntimeError("fig3: " + "; ".join(r["error"] for r in failed_r + failed_s))
-    roll, stat = rolling[0]["summary"], static[0]["summary"]
-    xr, pr, tr = _profile(roll)
-    xs, ps, _ = _profile(stat)
-    rows = [("rolling", a, b, c) for a, b, c in zip(xr, pr, tr)] + [("static_flat", a, b, 0.0) for a, b in zip(xs, ps)]
-    csv_path = common.write_table(out_dir / "fig3.csv", ["case", "x2_mm", "pressure_MPa", "shear_MPa"], rows)
+    rd = base["drum"]["radius"]
+    point = {"operation.load": LOAD, "operation.speed_kmh": SPEED, "drum.radius": rd}
+    # adhesion, then μ = 1 warm-started from it (one chain)
+    mu = [math.inf, MU]
+    ok, failed = common.sweep(
+        base, {**{k: [v] for k, v in point.items()}, "contact.friction_coefficient": mu}, out_dir, "fig3_rolling",
+        jobs=1, quiet=quiet,
+    )  # fmt: skip
+    if failed:
+        raise RuntimeError("fig3: " + "; ".join(r["error"] for r in failed))
+    by_mu = {r["contact.friction_coefficient"]: r["summary"] for r in ok}
+    roll, roll_mu = by_mu[math.inf], by_mu[MU]
+    finer = _solve(base, {**point, **_finer(base)}, out_dir, "fig3_rolling_finer", quiet)
+    ok, failed = common.sweep(
+        base, {**{k: [v] for k, v in point.items() if k != "drum.radius"}, "drum.radius": [rd, math.inf]}, out_dir,
+        "fig3_static", jobs=1, mode="static", quiet=quiet,
+    )  # fmt: skip
+    if failed:
+        raise RuntimeError("fig3: " + "; ".join(r["error"] for r in failed))
+    by_rd = {r["drum.radius"]: r["summary"] for r in ok}
+    stat_drum, stat = by_rd[rd], by_rd[math.inf]
+    ref = None
+    if reference is not None:
+        ref = _solve(common.base_scene(reference, smoke), point, out_dir, "fig3_rolling_reference", quiet)
+
+    curves = {"rolling": roll, f"rolling_mu{MU:g}": roll_mu, "static_drum": stat_drum, "static_flat": stat}
+    rows = []
+    for case, summary in curves.items():
+        x, pn, pt, bound, sliding = _profile(summary)
+        ratio = _ratio(pn, pt)
+        rows += [(case, *v) for v in zip(x, pn, pt, ratio, bound, sliding.astype(int))]
+    csv_path = common.write_table(out_dir / "fig3.csv", CSV_COLUMNS, rows)
 
     import matplotlib.pyplot as plt
 
-    rd = base["drum"]["radius"]
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
-    ax.plot(xr, pr, "o-", color="C0", label=f"rolling, pressure $p_n$ (drum $R_d$ = {common.fmt_radius(rd)})")
-    ax.plot(xr, tr, "s-", color="C3", label="rolling, circumferential adhesion stress $p_{t2}$")
-    ax.plot(xs, ps, "^--", color="C2", label="immovable tire on a flat plate, pressure $p_n$")
-    mr, ms = _measures(roll), _measures(stat)
-    ax.axvline(mr["peak_pressure_x2_mm"], color="C0", lw=0.8, ls=":")
-    ax.axvline(ms["peak_pressure_x2_mm"], color="C2", lw=0.8, ls=":")
+    mr, mm, ms, md = _measures(roll), _measures(roll_mu), _measures(stat), _measures(stat_drum)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.4), gridspec_kw={"width_ratios": [1.35, 1]})
+    xr, pr, tr, _, _ = _profile(roll)
+    xm, pm, tm, _, sm = _profile(roll_mu)
+    xd, pd, _, _, _ = _profile(stat_drum)
+    xs, ps, _, _, _ = _profile(stat)
+    drum = common.fmt_radius(rd)
+    ax.plot(xr, pr, "o-", color="C0", ms=4, label=f"1  rolling, pressure $p_n$, adhesion (drum {drum})")
+    ax.plot(xr, tr, "s-", color="C3", ms=4, label="2  rolling, circumferential stress $p_{t2}$, adhesion")
+    ax.plot(xd, pd, "v-.", color="C1", ms=4, label=f"3  immovable tire on the drum ({drum}), $p_n$")
+    ax.plot(xs, ps, "^--", color="C2", ms=4, label="4  immovable tire on a flat plate, $p_n$")
+    ax.plot(xm, pm, "-", color="C0", lw=1.0, alpha=0.6, label=f"1′ rolling, $p_n$, Coulomb μ = {MU:g}")
+    ax.plot(xm, tm, "-", color="C3", lw=1.0, alpha=0.6, label=f"2′ rolling, $p_{{t2}}$, Coulomb μ = {MU:g}")
+    if sm.any():
+        ax.plot(xm[sm], tm[sm], "x", color="k", ms=7, label=f"sliding points, μ = {MU:g}")
+    for xx, yy, n in ((xr, pr, "1"), (xr, tr, "2"), (xd, pd, "3"), (xs, ps, "4")):
+        k = int(np.argmax(np.abs(yy)))
+        ax.annotate(
+            n, (xx[k], yy[k]), textcoords="offset points", xytext=(6, 4), fontsize=10, fontweight="bold",
+            bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8},
+        )  # fmt: skip
     ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_ylim(min(0.0, tr.min(), tm.min()) - 0.1, 1.65 * max(pr.max(), ps.max(), pd.max()))  # room for the legend
     lo = min(mr["x2_start_mm"], ms["x2_start_mm"])
     hi = max(mr["x2_end_mm"], ms["x2_end_mm"])
     if math.isfinite(lo) and math.isfinite(hi):
-        pad = 0.35 * (hi - lo)
+        pad = 0.3 * (hi - lo)
         ax.set_xlim(lo - pad, hi + pad)
-    ax.annotate("inlet", xy=(0.02, 0.04), xycoords="axes fraction")
-    ax.annotate("outlet", xy=(0.98, 0.04), xycoords="axes fraction", ha="right")
+        bx.set_xlim(lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo))
+    ax.annotate("inlet", xy=(0.02, 0.04), xycoords="axes fraction", fontsize=9)
+    ax.annotate("outlet", xy=(0.98, 0.04), xycoords="axes fraction", ha="right", fontsize=9)
     ax.set_xlabel("circumferential coordinate $x_2$ (mm)   (material enters at $x_2 < 0$)")
     ax.set_ylabel("contact stress (MPa)")
     ax.set_title(
-        f"Fig. 3: central section, {LOAD / 1000:g} kN, {SPEED:g} km/h "
-        f"(peak: rolling x2 = {mr['peak_pressure_x2_mm']:.1f} mm, static {ms['peak_pressure_x2_mm']:.1f} mm)",
+        f"Fig. 3: central section $x_3$ = 0, {LOAD / 1000:g} kN, {SPEED:g} km/h; pressure centroid "
+        f"rolling {mr['pressure_centroid_x2_mm']:.1f} mm, static {ms['pressure_centroid_x2_mm']:.1f} mm",
         fontsize=9,
     )
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3)
-    fig.text(0.01, 0.005, f"mesh {common.mesh_label(base)}; paper: the rolling peak moves toward the inlet", fontsize=7)
-    fig.tight_layout(rect=(0, 0.02, 1, 1))
+
+    for x_, pn_, pt_, kw, label in (
+        (xr, pr, tr, {"marker": "o", "ms": 7, "color": "C0"}, "adhesion"),
+        (xm, pm, tm, {"marker": "s", "ms": 4, "color": "C1", "mfc": "none", "lw": 0.8}, f"Coulomb μ = {MU:g}"),
+    ):
+        bx.plot(x_, _ratio(pn_, pt_), **kw, label=f"|$p_{{t2}}$|/$p_n$, {label}")
+    for k, m_ in enumerate(MU_LINES):
+        bx.axhline(m_, color="k", ls=[":", "--"][k % 2], lw=1.0, label=f"μ = {m_:g}")
+    top = max(1.6, 1.1 * max(MU_LINES))
+    bx.set_ylim(0, top)
+    clipped = [x for x, r in mr.get("outlet_edge", []) if r > top]
+    if clipped:
+        bx.annotate(
+            "adhesion exit value off scale: " + ", ".join(f"{r:.2g}" for _, r in mr["outlet_edge"] if r > top),
+            xy=(0.98, 0.96), xycoords="axes fraction", ha="right", va="top", fontsize=8,
+        )  # fmt: skip
+    bx.set_xlabel("$x_2$ (mm), contact points of the central line")
+    bx.set_ylabel("|$p_{t2}$| / $p_n$ (1)")
+    bx.set_title("circumferential stress over pressure, against μ", fontsize=9)
+    bx.legend(fontsize=8, loc="upper center")
+    bx.grid(alpha=0.3)
+    fig.text(
+        0.01,
+        0.005,
+        f"mesh {common.mesh_label(base)}; paper: the rolling peak moves toward the inlet; curve numbers 1–4 as "
+        "listed in the legend (1′, 2′ the same with Coulomb friction)",
+        fontsize=8,
+    )
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
     png = out_dir / "fig3.png"
     fig.savefig(png, dpi=130)
     plt.close(fig)
+    mf = _measures(finer)
+    tr_mu = roll_mu.get("traction", {})
     return {
         "png": str(png),
         "csv": str(csv_path),
+        "plotted": PLOTTED,
         "mesh": common.mesh_label(base),
+        "finer_mesh": common.mesh_label(as_scene(base, _finer(base))),
         "scene": base,
         "load_N": LOAD,
         "speed_kmh": SPEED,
@@ -128,7 +233,21 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
             "energy_balance_error": roll["rolling"]["energy_balance_error"],
             "wall_time_s": roll["solver"]["wall_time_s"],
         },
+        "rolling_finer": {**mf, "F_R": finer["rolling"]["rolling_resistance_N"]},
+        "rolling_mu": {
+            "mu": MU,
+            **mm,
+            "F_R": roll_mu["rolling"]["rolling_resistance_N"],
+            "sliding_fraction": tr_mu.get("sliding_fraction"),
+            "slip_zones": tr_mu.get("slip_zones"),
+            "friction_power_W": tr_mu.get("friction_power_W"),
+            "energy_balance_error": roll_mu["rolling"]["energy_balance_error"],
+        },
+        "rolling_reference": None
+        if ref is None
+        else {**_measures(ref), "F_R": ref["rolling"]["rolling_resistance_N"], "scene_rubber": ref["scene"]["rubber"]},
         "static": {"x2_mm": xs, "pressure_MPa": ps, **ms, "wall_time_s": stat["solver"]["wall_time_s"]},
+        "static_drum": {**md},
     }
 
 

@@ -1,6 +1,9 @@
 """Figure 4: rolling resistance F_R against speed, 30–70 km/h, for several loads (1000 mm drum).
 
-B/ω is held constant over speed, as in the paper (B ∝ ω).  Writes fig4.png and fig4.csv.
+B/ω is held constant over speed, as in the paper (B ∝ ω): cold, F_R is speed-independent by
+assumption.  With self-heating (``skroll.heating.steady_heating``, docs/model.md §10) the steady
+temperature of the section rises with the speed and lowers the flow coefficient: the hot F_R at
+the largest load over the same speeds.  Writes fig4.png and fig4.csv.
 
     python paper_figures/fig4.py [--smoke] [--out DIR] [--scene FILE]
 """
@@ -12,21 +15,68 @@ try:
 except ImportError:  # run as a script
     import common
 
+from skroll.heating import steady_heating  # noqa: E402  (common put the repo on sys.path)
+from skroll.scene import as_scene  # noqa: E402
+
 LOADS = [6000.0, 8000.0, 10000.0, 11500.0]
 SPEEDS = [30.0, 40.0, 50.0, 60.0, 70.0]
 SMOKE_LOADS = [6000.0, 11500.0]
 SMOKE_SPEEDS = [30.0, 70.0]
 
 CAPTION = (
-    "B/ω is held constant (B ∝ ω), as in the paper: the flow law is then rate-independent in steady "
+    "Cold: B/ω is held constant (B ∝ ω), as in the paper: the flow law is then rate-independent in steady "
     "rolling, speed only scales ω and the dissipated power P = F_R·V, and the computed F_R is "
-    "speed-independent by construction. The measured rise (< 10 % from 30 to 70 km/h) is outside "
-    "what this assumption can show."
+    "speed-independent by assumption, not by prediction. The measured rise (< 10 % from 30 to 70 km/h) is "
+    "outside what this assumption can show. Hot: the steady self-heated state (default [thermal] section, "
+    "WLF shift of B/ω), whose temperature grows with P."
 )
+CSV_COLUMNS = [
+    "state",
+    "load_N",
+    "speed_kmh",
+    "F_R_N",
+    "coefficient",
+    "dissipated_power_W",
+    "omega_rad_s",
+    "energy_balance_error",
+    "peak_temperature_C",
+    "mean_temperature_C",
+]
+#: the CSV columns the plot draws (tests/test_paper_figures.py checks them)
+PLOTTED = ["state", "load_N", "speed_kmh", "F_R_N", "peak_temperature_C"]
 
 
-def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False):
-    """Run fig4; returns {"rows": [...], "speed_rise": {load: (max−min)/min}, ...} and the file paths."""
+def hot_curve(base, load, speeds, quiet=True):
+    """Steady self-heated F_R at one load over speeds: rows (speed, F_R hot, F_R cold, peak T, mean T, P, ...)."""
+    rows, disc = [], None
+    for speed in speeds:
+        h = steady_heating(as_scene(base, {"operation.load": load, "operation.speed_kmh": speed}), disc=disc)
+        disc = h.coupling.disc  # the same mesh at every speed
+        t, r = h.thermal, h.result["rolling"]
+        rows.append(
+            {
+                "speed_kmh": speed,
+                "F_R_hot_N": t["rolling_resistance_hot_N"],
+                "F_R_cold_N": t["rolling_resistance_cold_N"],
+                "coefficient_hot": t["coefficient_hot"],
+                "peak_temperature_C": t["peak_temperature_C"],
+                "mean_temperature_C": t["mean_temperature_C"],
+                "dissipated_power_W": float(r["dissipated_power_W"]),
+                "omega_rad_s": float(r["omega_rad_s"]),
+                "energy_balance_error": float(r["energy_balance_error"]),
+                "coupling_iterations": t["coupling_iterations"],
+            }
+        )
+        if not quiet:
+            print(f"fig4 hot {load:g} N, {speed:g} km/h: F_R {t['rolling_resistance_hot_N']:.1f} N")
+    return rows
+
+
+def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, hot=True):
+    """Run fig4; returns {"rows": [...], "speed_rise": {load: (max−min)/min}, "hot": [...], ...} and the paths.
+
+    hot : also the self-heated F_R at the largest load over the speeds.
+    """
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     loads, speeds = (SMOKE_LOADS, SMOKE_SPEEDS) if smoke else (LOADS, SPEEDS)
@@ -45,10 +95,27 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
         )
         for r in ok
     ]
+    hot_rows = hot_curve(base, max(loads), speeds, quiet) if hot else []
+    nan = float("nan")
     csv_path = common.write_table(
         out_dir / "fig4.csv",
-        ["load_N", "speed_kmh", "F_R_N", "coefficient", "dissipated_power_W", "omega_rad_s", "energy_balance_error"],
-        rows,
+        CSV_COLUMNS,
+        [("cold", *r, nan, nan) for r in rows]
+        + [
+            (
+                "hot",
+                max(loads),
+                h["speed_kmh"],
+                h["F_R_hot_N"],
+                h["coefficient_hot"],
+                h["dissipated_power_W"],
+                h["omega_rad_s"],
+                h["energy_balance_error"],
+                h["peak_temperature_C"],
+                h["mean_temperature_C"],
+            )
+            for h in hot_rows
+        ],
     )
     series = {}
     for load, speed, fr, *_ in rows:
@@ -59,29 +126,40 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
 
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5.2))
+    fig, ax = plt.subplots(figsize=(10, 5.6))
     for k, (load, pts) in enumerate(sorted(series.items())):
         pts.sort()
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{k}", label=f"F1 = {load / 1000:g} kN")
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{k}", label=f"cold, F1 = {load / 1000:g} kN")
         # the paper's measured band of speed dependence: within +10 % of the 30 km/h value
         f30 = pts[0][1]
-        ax.fill_between([pts[0][0], pts[-1][0]], [f30, f30], [f30, f30 * 1.10], color=f"C{k}", alpha=0.08, lw=0)
+        ax.fill_between([pts[0][0], pts[-1][0]], [f30, f30], [f30, f30 * 1.10], color="0.5", alpha=0.2, lw=0)
+    if hot_rows:
+        k = sorted(series).index(max(loads))
+        v = [h["speed_kmh"] for h in hot_rows]
+        ax.plot(v, [h["F_R_hot_N"] for h in hot_rows], "D--", color=f"C{k}", mfc="white",
+                label=f"hot (self-heated, steady), F1 = {max(loads) / 1000:g} kN")  # fmt: skip
+        for h in hot_rows:
+            ax.annotate(f"{h['peak_temperature_C']:.0f} °C", (h["speed_kmh"], h["F_R_hot_N"]),
+                        textcoords="offset points", xytext=(0, -13), ha="center", fontsize=8)  # fmt: skip
     ax.set_xlabel("drum surface speed V (km/h)")
     ax.set_ylabel("rolling resistance $F_R$ (N)")
     ax.set_xlim(min(speeds) - 3, max(speeds) + 3)
     ax.set_ylim(bottom=0)
     ax.set_title(
         f"Fig. 4: $F_R$ against speed, drum $R_d$ = {common.fmt_radius(base['drum']['radius'])}; "
-        f"largest computed rise {100 * max(rise.values()):.2g} %",
+        f"largest cold rise {100 * max(rise.values()):.2f} %",
         fontsize=9,
     )
-    ax.plot([], [], color="gray", alpha=0.3, lw=8, label="paper: measured rise < 10 % (band above 30 km/h value)")
-    ax.legend(fontsize=8, loc="lower right")
+    band = "paper: measured rise < 10 % above the 30 km/h value"
+    ax.fill_between([], [], [], color="0.5", alpha=0.2, lw=0, label=band)
+    if hot_rows:
+        ax.plot([], [], " ", label="numbers: peak temperature of the section (°C)")
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(alpha=0.3)
     import textwrap
 
-    fig.text(0.01, 0.01, "\n".join(textwrap.wrap(CAPTION + f" Mesh {common.mesh_label(base)}.", 130)), fontsize=6.5)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.text(0.01, 0.01, "\n".join(textwrap.wrap(CAPTION + f" Mesh {common.mesh_label(base)}.", 150)), fontsize=8)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     png = out_dir / "fig4.png"
     fig.savefig(png, dpi=130)
     plt.close(fig)
@@ -92,6 +170,9 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
         "scene": base,
         "rows": [dict(zip(["load_N", "speed_kmh", "F_R", "coefficient", "power_W", "omega", "ebe"], r)) for r in rows],
         "failed": [r["point"] for r in failed],
+        "plotted": PLOTTED,
+        "hot": hot_rows,
+        "hot_load_N": max(loads),
         "speed_rise": rise,
         "caption": CAPTION,
         "wall_time_s": common.wall_time(ok),

@@ -1,8 +1,10 @@
 """Figure 5: rolling resistance F_R against the load F1, on the 1000 mm drum and on a flat road.
 
 The paper's measured coefficient band F_R/F1 = 0.017–0.019 and its computed band 0.015–0.018 are
-drawn in; the flat-road ratio F_R∞/F_R is printed (paper ≈ 0.75, Clark's √(Rd/(Rd+R0)) ≈ 0.87).
-Writes fig5.png and fig5.csv.
+drawn in, and the flat-road band the paper's ratio implies, 0.75 × the computed band; the flat-road
+ratio F_R∞/F_R is printed (paper ≈ 0.75, Clark's √(Rd/(Rd+R0)) ≈ 0.87).  With ``reference`` (the
+uncalibrated scene: the paper's G*) its curves are drawn beside those of the scene.  Writes fig5.png
+and fig5.csv.
 
     python paper_figures/fig5.py [--smoke] [--out DIR] [--scene FILE]
 """
@@ -22,13 +24,14 @@ SMOKE_LOADS = [6000.0, 8500.0, 11500.0]
 DRUM = 1000.0
 
 
-def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False):
-    """Run fig5; returns the table rows (per load: F_R on the drum, on the road, the ratio), fits and paths."""
-    out_dir = Path(out_dir)
-    base = common.base_scene(scene, smoke)
-    loads = SMOKE_LOADS if smoke else LOADS
+#: the CSV columns the plot draws (tests/test_paper_figures.py checks them)
+PLOTTED = ["parameters", "load_N", "F_R_drum_N", "F_R_flat_N", "flat_over_drum"]
+
+
+def _series(base, loads, out_dir, name, jobs, quiet):
+    """Per load: F_R on the drum, on the road, the ratio, the coefficients; and the failed points."""
     ok, failed = common.sweep(
-        base, {"operation.load": loads, "drum.radius": [DRUM, math.inf]}, out_dir, "fig5", jobs=jobs, quiet=quiet
+        base, {"operation.load": loads, "drum.radius": [DRUM, math.inf]}, out_dir, name, jobs=jobs, quiet=quiet
     )
     by = {(r["operation.load"], r["drum.radius"]): r for r in ok}
     rows = []
@@ -50,8 +53,10 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
                 "energy_balance_error_flat": f["energy_balance_error"],
             }
         )
-    header = list(rows[0]) if rows else ["load_N"]
-    csv_path = common.write_table(out_dir / "fig5.csv", header, [[r[k] for k in header] for r in rows])
+    return rows, failed, common.wall_time(ok)
+
+
+def _fits(rows):
     F1 = np.array([r["load_N"] for r in rows])
     fits = {}
     for key in ("F_R_drum_N", "F_R_flat_N"):
@@ -62,32 +67,65 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
             ss = float(((y - y.mean()) ** 2).sum())
             r2 = 1.0 - float(((y - pred) ** 2).sum()) / ss if ss > 0 else 1.0
             fits[key] = {"slope": float(slope), "intercept_N": float(intercept), "r2": r2}
+    return fits
+
+
+def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, reference=None):
+    """Run fig5; returns the table rows (per load: F_R on the drum, on the road, the ratio), fits and paths.
+
+    reference : a second scene (dict, TOML path), the uncalibrated one, solved at the same loads (``reference``
+        in the returned dict: its rows and fits).
+    """
+    out_dir = Path(out_dir)
+    base = common.base_scene(scene, smoke)
+    loads = SMOKE_LOADS if smoke else LOADS
+    rows, failed, wall = _series(base, loads, out_dir, "fig5", jobs, quiet)
+    ref_rows, ref_failed, ref_wall = [], [], 0.0
+    if reference is not None:
+        ref = common.base_scene(reference, smoke)
+        ref_rows, ref_failed, ref_wall = _series(ref, loads, out_dir, "fig5_reference", jobs, quiet)
+    header = list(rows[0]) if rows else ["load_N"]
+    csv_path = common.write_table(
+        out_dir / "fig5.csv",
+        ["parameters", *header],
+        [["calibrated" if reference is not None else "scene", *[r[k] for k in header]] for r in rows]
+        + [["uncalibrated", *[r[k] for k in header]] for r in ref_rows],
+    )
+    fits = _fits(rows)
     R0 = base["tire"]["outer_radius"]
     clark = common.clark_ratio(DRUM, R0)
     ratio_at_max = rows[-1]["flat_over_drum"] if rows else math.nan
 
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5.2))
+    fig, ax = plt.subplots(figsize=(9, 6))
     xs = np.linspace(0.0, max(loads) * 1.05, 50)
+    kn = xs / 1000.0  # the axis in kN, as the paper's
     lo, hi = common.PAPER["measured_band"]
-    ax.fill_between(xs, lo * xs, hi * xs, color="C1", alpha=0.18, lw=0, label=f"paper, measured $F_R/F_1$ = {lo}–{hi}")
+    ax.fill_between(kn, lo * xs, hi * xs, color="C1", alpha=0.18, lw=0, label=f"paper, measured $F_R/F_1$ = {lo}–{hi}")
     lo, hi = common.PAPER["computed_band"]
     ax.fill_between(
-        xs,
-        lo * xs,
-        hi * xs,
-        facecolor="none",
-        edgecolor="C7",
-        hatch="///",
-        lw=0.0,
-        label=f"paper, computed $F_R/F_1$ = {lo}–{hi}",
-    )
-    ax.plot(F1, [r["F_R_drum_N"] for r in rows], "o-", color="C0", label=f"skroll, drum $R_d$ = {DRUM:g} mm")
-    ax.plot(F1, [r["F_R_flat_N"] for r in rows], "s--", color="C2", label="skroll, flat road $R_d$ = ∞")
-    ax.set_xlabel("load $F_1$ (N)")
+        kn, lo * xs, hi * xs, facecolor="none", edgecolor="C7", hatch="///", lw=0.0,
+        label=f"paper, computed on the drum $F_R/F_1$ = {lo}–{hi}",
+    )  # fmt: skip
+    q = common.PAPER["flat_over_drum"]
+    ax.fill_between(
+        kn, q * lo * xs, q * hi * xs, facecolor="none", edgecolor="C2", hatch="\\\\", lw=0.0,
+        label=f"paper, flat road implied: {q} × computed = {q * lo:.4f}–{q * hi:.4f}",
+    )  # fmt: skip
+    F1k = np.array([r["load_N"] for r in rows]) / 1000.0
+    name = "calibrated" if reference is not None else "skroll"
+    ax.plot(F1k, [r["F_R_drum_N"] for r in rows], "o-", color="C0", label=f"{name}, drum $R_d$ = {DRUM:g} mm")
+    ax.plot(F1k, [r["F_R_flat_N"] for r in rows], "s-", color="C2", label=f"{name}, flat road $R_d$ = ∞")
+    if ref_rows:
+        F1u = np.array([r["load_N"] for r in ref_rows]) / 1000.0
+        ax.plot(F1u, [r["F_R_drum_N"] for r in ref_rows], "o:", color="C0", mfc="white",
+                label="uncalibrated (paper's G*), drum")  # fmt: skip
+        ax.plot(F1u, [r["F_R_flat_N"] for r in ref_rows], "s:", color="C2", mfc="white",
+                label="uncalibrated (paper's G*), flat road")  # fmt: skip
+    ax.set_xlabel("load $F_1$ (kN)")
     ax.set_ylabel("rolling resistance $F_R$ (N)")
-    ax.set_xlim(0.9 * min(loads) - 500, max(loads) * 1.05)
+    ax.set_xlim(0.9 * min(loads) / 1000 - 0.5, max(loads) * 1.05 / 1000)
     ax.set_ylim(0, max(0.0195 * max(loads), max((r["F_R_drum_N"] for r in rows), default=0)) * 1.05)
     ax.set_title(
         f"Fig. 5: $F_R$ against $F_1$; $F_R∞/F_R$ at {rows[-1]['load_N'] / 1000:g} kN = {ratio_at_max:.3f} "
@@ -99,7 +137,7 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     for r in rows:
         ax.annotate(
             f"{r['flat_over_drum']:.2f}",
-            (r["load_N"], r["F_R_flat_N"]),
+            (r["load_N"] / 1000.0, r["F_R_flat_N"]),
             textcoords="offset points",
             xytext=(0, -12),
             ha="center",
@@ -111,8 +149,8 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     fig.text(
         0.01,
         0.01,
-        f"numbers under the flat-road points: F_R∞/F_R at that load; mesh {common.mesh_label(base)}",
-        fontsize=7,
+        f"numbers under the flat-road points: calibrated F_R∞/F_R at that load; mesh {common.mesh_label(base)}",
+        fontsize=8,
     )
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     png = out_dir / "fig5.png"
@@ -123,12 +161,23 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
         "csv": str(csv_path),
         "mesh": common.mesh_label(base),
         "scene": base,
+        "plotted": PLOTTED,
         "rows": rows,
         "fits": fits,
+        "reference": None
+        if reference is None
+        else {
+            "rows": ref_rows,
+            "fits": _fits(ref_rows),
+            "rubber": ref["rubber"],
+            "failed": [r["point"] for r in ref_failed],
+            "max_compression_fraction": max((r["approach_drum_mm"] for r in ref_rows), default=math.nan)
+            / (R0 - base["tire"]["inner_radius"]),
+        },
         "clark_ratio": clark,
         "flat_over_drum_at_max_load": ratio_at_max,
         "failed": [r["point"] for r in failed],
-        "wall_time_s": common.wall_time(ok),
+        "wall_time_s": wall + ref_wall,
         "max_compression_fraction": max((r["approach_drum_mm"] for r in rows), default=math.nan)
         / (R0 - base["tire"]["inner_radius"]),
     }
