@@ -29,6 +29,8 @@ PAPER = {
     "speed_rise_measured_max": 0.10,
     "max_compression_fraction": 0.08,
 }
+#: friction coefficients of rubber on a steel drum, drawn against |p_t2|/p_n (dry, 0.8–1.0)
+MU_LINES = (0.8, 1.0)
 
 
 def base_scene(scene=None, smoke=False):

@@ -18,6 +18,8 @@ except ImportError:  # run as a script
     import common
 
 LOAD = 11500.0
+#: the CSV columns the plot draws (tests/test_paper_figures.py checks them)
+PLOTTED = ["drum_radius_mm", "F_R_N", "flat_over_drum", "clark_ratio"]
 RADII = [400.0, 600.0, 1000.0, 1500.0, 2500.0, 5000.0, math.inf]
 SMOKE_RADII = [400.0, 1000.0, 2500.0, math.inf]
 
@@ -116,6 +118,7 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
         "csv": str(csv_path),
         "mesh": common.mesh_label(base),
         "scene": base,
+        "plotted": PLOTTED,
         "rows": rows,
         "flat_over_drum_1000": ratio_1000,
         "clark_1000": common.clark_ratio(1000.0, R0),

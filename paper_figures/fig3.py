@@ -28,8 +28,7 @@ from skroll.scene import as_scene  # noqa: E402  (common put the repo on sys.pat
 LOAD = 11500.0
 SPEED = 60.0
 MU = 1.0
-#: friction coefficients drawn against |p_t2|/p_n (rubber on steel, dry)
-MU_LINES = (0.8, 1.0)
+MU_LINES = common.MU_LINES
 #: contact points of the central line quoted at each edge of the patch
 EDGE_POINTS = 3
 CSV_COLUMNS = ["case", "x2_mm", "pressure_MPa", "shear_MPa", "shear_over_pressure", "friction_bound_MPa", "sliding"]

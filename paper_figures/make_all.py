@@ -3,21 +3,25 @@
     python paper_figures/make_all.py            # full: default mesh, about 4 min on 2 cores
     python paper_figures/make_all.py --smoke    # coarse mesh, few points (what the tests run)
 
-Steps: (1) ``skroll calibrate --fit epsilon0,viscous_shear_modulus`` of ε0 and G* against the
-paper's measured coefficient band F_R/F1 = 0.017–0.019 at 6, 8.5 and 11.5 kN (ε0 alone cannot reach
-it at the light loads, and the paper calls its material values approximate, to be refined when
-tuning: benchmarks/results/calibration_parameters.md); (2) fig3, fig4, fig5 and drum_radius on the
-calibrated scene (``--uncalibrated``: on the paper's scene as given, ε0 = 0.01, G* = 3.2 MPa);
-(3) paper_figures/REPRODUCTION.md,
-a table with one row per result of docs/model.md §7 whose numbers all come from this run, and
-summary.json.  Outputs go to paper_figures/output/ (``--out DIR``); the per-point sweep
-directories under OUT/runs/ make a rerun solve only what changed.
+Steps: (1) ``skroll calibrate --fit epsilon0,viscous_shear_modulus``: ε0 and G* fitted so that the
+drum's F_R/F1 at 6, 8.5 and 11.5 kN lies in the paper's measured band 0.017–0.019 (ε0 alone cannot
+reach it at the light loads, and the paper calls its material values approximate, to be refined
+when tuning: benchmarks/results/calibration_parameters.md); (2) fig3, fig4, fig5 and drum_radius on
+the calibrated scene, and figs. 3 and 5 also on the uncalibrated one, the paper's G* = 3.2 MPa with
+the ε0 that fits best with it (``UNCALIBRATED``); ``--uncalibrated`` skips the calibration and runs
+the figures on the scene as given; (3) paper_figures/REPRODUCTION.md, a table with one row per
+result of docs/model.md §7 whose numbers come from this run, except the F_R∞/F_R study, read from
+the committed benchmarks/results/ratio_study.json (``python benchmarks/ratio_study.py``), and
+summary.json.  Outputs go to paper_figures/output/ (``--out DIR``); the per-point sweep directories
+under OUT/runs/ make a rerun solve only what changed.
 """
 
 import argparse
+import json
 import math
 import os
 import platform
+import re
 import sys
 import time
 from pathlib import Path
@@ -35,11 +39,19 @@ except ImportError:  # run as a script
 
 from skroll.calibrate import calibrate, write_outputs  # noqa: E402  (common put the repo on sys.path)
 from skroll.output import write_json, write_text_atomic  # noqa: E402
+from skroll.scene import as_scene  # noqa: E402
 
 COMMAND = "python paper_figures/make_all.py"
 CAL_LOADS = [6000.0, 8500.0, 11500.0]
 SMOKE_CAL_LOADS = [11500.0]  # one load: the smoke run checks the plumbing, not the fit
 CAL_FIT = ("epsilon0", "viscous_shear_modulus")
+#: the uncalibrated rubber: the paper's G* with the ε0 of the widest margin inside the paper's computed band
+UNCALIBRATED = {"rubber.epsilon0": 0.003578, "rubber.viscous_shear_modulus": 3.2}
+UNCALIBRATED_SOURCE = (
+    "benchmarks/results/calibration_parameters.md, default mesh: with G* = 3.2 MPa the ε0 of the widest margin "
+    "inside 0.015–0.018 at 5–11.5 kN"
+)
+RATIO_STUDY = common.REPO / "benchmarks" / "results" / "ratio_study.json"
 
 
 def main(
@@ -55,7 +67,10 @@ def main(
     out_dir.mkdir(parents=True, exist_ok=True)
     base = common.base_scene(scene, smoke)
     data = {"command": COMMAND + (" --smoke" if smoke else ""), "smoke": smoke}
+    reference = None
     if calibrated:
+        reference = as_scene(base, UNCALIBRATED)
+        data["uncalibrated"] = {"overrides": UNCALIBRATED, "source": UNCALIBRATED_SOURCE}
         loads = SMOKE_CAL_LOADS if smoke else CAL_LOADS
         cal_dir = out_dir / "calibration"
         report = calibrate(
@@ -86,8 +101,11 @@ def main(
     common.STATS.update(points=0, solved=0, rolling_solve_times_s=[])
     for name, module in (("fig3", fig3), ("fig4", fig4), ("fig5", fig5), ("drum_radius", drum_radius)):
         t = time.perf_counter()
-        data[name] = module.main(smoke=smoke, out_dir=out_dir, scene=base, jobs=jobs, quiet=quiet)
+        extra = {"reference": reference} if name in ("fig3", "fig5") else {}
+        data[name] = module.main(smoke=smoke, out_dir=out_dir, scene=base, jobs=jobs, quiet=quiet, **extra)
         timings[name] = time.perf_counter() - t
+    if RATIO_STUDY.is_file():
+        data["ratio_study"] = json.loads(RATIO_STUDY.read_text())
     data["timings_s"] = timings
     data["points"] = {k: (list(v) if isinstance(v, list) else v) for k, v in common.STATS.items()}
     data["wall_time_s"] = time.perf_counter() - t0
@@ -120,6 +138,61 @@ def _pct(x):
     return f"{100 * x:.1f} %"
 
 
+def _pct_signed(x):
+    return f"{100 * x:+.2f} %"
+
+
+def _both(cal, uncal, fmt):
+    """'calibrated X; uncalibrated Y' (or the one value without a reference run)."""
+    if uncal is None:
+        return fmt(cal)
+    return f"calibrated {fmt(cal)}; uncalibrated {fmt(uncal)}"
+
+
+def _edge(points):
+    return ", ".join(f"{r:.2f} at {x:+.1f} mm" for x, r in points)
+
+
+def _zones(zones):
+    """Where a Coulomb solve slides: the lines with a transition and the x2 range, from the slip zones."""
+    sliding = [z for z in zones or [] if z.get("transition_x2_mm") is not None]
+    if not sliding:
+        return "no point slides"
+    lo = min(z["transition_x2_mm"] for z in sliding)
+    hi = max(z["exit_x2_mm"] for z in sliding)
+    return (
+        f"{len(sliding)} of {len(zones)} tread lines slide, each only at its outlet end, from x2 = {lo:.1f} mm "
+        f"to the exit at {hi:.1f} mm"
+    )
+
+
+def _ratio_study_text(study):
+    """The F_R∞/F_R row's measured candidates, from benchmarks/results/ratio_study.json."""
+    by = {v["key"]: v for v in study["variants"]}
+    ok = [v for v in study["variants"] if "ratio" in v]
+    parts = []
+    d = by["default"]
+    parts.append(f"{d['label']}: {d['ratio']:.3f}")
+    for v in ok:
+        if v["key"] == "default":
+            continue
+        ref = by[v["compared_with"]]
+        against = "" if ref["key"] == "default" else f" against {ref['label']}"
+        parts.append(f"{v['label']}: {v['ratio']:.3f} ({v['ratio'] - ref['ratio']:+.3f}{against})")
+    parts.append(
+        f"F_R from the stress power ∫σ:ε̇ (the paper's formula) instead of ∫S:ė^v: {d['ratio_stress_power']:.3f} "
+        f"({d['ratio_stress_power'] - d['ratio']:+.3f})"
+    )
+    failed = [v for v in study["variants"] if "error" in v]
+    for v in failed:
+        stiff = re.search(r"max h·λ = ([0-9.]+)", v["error"])
+        why = f"RK4 beyond its stability limit, max h·λ = {stiff.group(1)}" if stiff else v["diagnosis"].split(":")[0]
+        parts.append(f"{v['label']}: no result ({why})")
+    ratios = [v["ratio"] for v in ok] + [d["ratio_stress_power"]]
+    toward = min(ratios)
+    return "; ".join(parts), min(ratios), max(ratios), toward
+
+
 def reproduction_markdown(data, where):
     """The REPRODUCTION.md text: one row per docs/model.md §7 result, every number taken from data."""
     smoke = data["smoke"]
@@ -127,94 +200,167 @@ def reproduction_markdown(data, where):
     f3, f4, f5, fd = data["fig3"], data["fig4"], data["fig5"], data["drum_radius"]
     mesh = f3["mesh"]
     scene = f3["scene"]
+    u5 = f5.get("reference")
+    u3 = f3.get("rolling_reference")
     rows = []
 
     def row(result, paper, skroll, command, mesh_text, sentence):
         rows.append(f"| {result} | {paper} | {skroll} | `{command}` | {mesh_text} | {sentence} |")
 
-    # 1. peak pressure toward the inlet
-    r, s = f3["rolling"], f3["static"]
-    moved = r["peak_pressure_x2_mm"] < s["peak_pressure_x2_mm"]
+    # 1. peak pressure toward the inlet: the converged central-section measures
+    r, s, rf = f3["rolling"], f3["static"], f3["rolling_finer"]
+    change_peak = rf["central_peak_pressure_MPa"] / r["central_peak_pressure_MPa"] - 1
+    change_centroid = rf["pressure_centroid_x2_mm"] / r["pressure_centroid_x2_mm"] - 1
+    change_patch = rf["patch_peak_pressure_MPa"] / r["patch_peak_pressure_MPa"] - 1
+    moved = r["pressure_centroid_x2_mm"] < s["pressure_centroid_x2_mm"]
+    if u3:
+        moved = moved and u3["pressure_centroid_x2_mm"] < s["pressure_centroid_x2_mm"]
+    converged = [
+        name
+        for name, change in (("the central peak", change_peak), ("the pressure centroid", change_centroid))
+        if abs(change) < 0.01
+    ]
+    half_width = 0.5 * scene["tire"]["tread_width"]
+    corner = abs(r["patch_peak_x3_mm"]) > 0.9 * half_width
+    where_patch = "at the tread corner" if corner else "at"
     row(
         "Rolling (60 km/h, 11.5 kN) moves the peak pressure toward the inlet, compared with the immovable tire "
         "on a flat plate (fig. 3)",
         "toward the inlet",
-        f"peak {r['peak_pressure_MPa']:.3f} MPa at x2 = {r['peak_pressure_x2_mm']:.1f} mm rolling, "
-        f"{s['peak_pressure_MPa']:.3f} MPa at x2 = {s['peak_pressure_x2_mm']:.1f} mm static; pressure centroid "
-        f"{r['pressure_centroid_x2_mm']:.1f} mm vs {s['pressure_centroid_x2_mm']:.1f} mm",
+        "central section x3 = 0: "
+        + _both(
+            r,
+            u3,
+            lambda m: (
+                f"peak {m['central_peak_pressure_MPa']:.3f} MPa at x2 = {m['central_peak_x2_mm']:.1f} mm, "
+                f"pressure centroid {m['pressure_centroid_x2_mm']:.2f} mm"
+            ),
+        )
+        + f" rolling; static on the flat plate peak {s['central_peak_pressure_MPa']:.3f} MPa, centroid "
+        f"{s['pressure_centroid_x2_mm']:.2f} mm. On the next finer mesh ({f3['finer_mesh']}) the central peak "
+        f"changes by {_pct_signed(change_peak)}, the centroid by {_pct_signed(change_centroid)}; the patch maximum "
+        f"({r['patch_peak_pressure_MPa']:.3f} MPa {where_patch} x3 = {r['patch_peak_x3_mm']:.1f} mm) by "
+        f"{_pct_signed(change_patch)}",
         f"python paper_figures/fig3.py{flag}",
         mesh,
         (
-            "Agrees: the viscous stress of the rubber entering the contact raises the inlet pressure (peak located "
-            "to one node spacing)."
+            "Agrees: the rolling centroid lies on the inlet side of the static one"
+            + (" with either parameter set." if u3 else ".")
             if moved
-            else "Disagrees: the rolling peak is not on the inlet side; on this mesh the peak is located only to one node "
-            "spacing."
+            else "Disagrees: the rolling pressure centroid is not on the inlet side."
+        )
+        + (
+            f" Quoted: {' and '.join(converged)}, which change by less than 1 % under refinement."
+            if converged
+            else " Neither central measure is converged to 1 % on this mesh."
+        )
+        + (
+            " The patch maximum sits at the corner of the trapezoid section, a corner singularity of the contact "
+            "pressure, and grows under refinement: no converged number."
+            if corner and change_patch > 0.01
+            else ""
         ),
     )
-    # 2. adhesion at inlet and outlet
-    ri = r.get("inlet_max_shear_MPa", math.nan) / max(r.get("inlet_max_pressure_MPa", math.nan), 1e-300)
-    ro = r.get("outlet_max_shear_MPa", math.nan) / max(r.get("outlet_max_pressure_MPa", math.nan), 1e-300)
-    if min(ri, ro) >= 0.1:
-        sentence = (
-            "Agrees in order of magnitude at both ends; the exit value is a stick singularity of full "
-            "adhesion that grows under mesh refinement, so it is no converged number."
+    # 2. adhesion at inlet and outlet, point by point, against μ
+    mu = f3["rolling_mu"]
+    study = data.get("ratio_study")
+    mu08 = None
+    if study:
+        mu08 = next((v for v in study["variants"] if v["key"] == "coulomb_0.8" and "drum" in v), None)
+    slides = f"μ = {mu['mu']:g}: {_zones(mu['slip_zones'])} ({_pct(mu['sliding_fraction'] or 0.0)} of the patch)"
+    if mu08:
+        slides += (
+            f"; μ = 0.8 ({_rel(RATIO_STUDY, where)}): {_zones(mu08['drum']['slip_zones'])} "
+            f"({_pct(mu08['drum']['friction_sliding_fraction'] or 0.0)})"
         )
-    elif ro >= 0.1:
-        sentence = (
-            f"Same order at the outlet ({ro:.2f}), an order smaller at the inlet ({ri:.2f}); the edge "
-            "values of full adhesion depend on the mesh (the exit one is a stick singularity that grows "
-            "under refinement), so neither is a converged number."
-        )
-    else:
-        sentence = (
-            "An order smaller than the pressure at both ends; the edge values of full adhesion depend on "
-            "the mesh (stick singularity)."
-        )
+    exit_ratio = max(x for _, x in r["outlet_edge"])
+    inlet_ratio = max(x for _, x in r["inlet_edge"])
+    slid = (mu["sliding_fraction"] or 0.0) > 0 or (
+        mu08 is not None and (mu08["drum"]["friction_sliding_fraction"] or 0) > 0
+    )
     row(
         "Circumferential adhesion stress at the inlet and outlet is of the same order as the pressure there (fig. 3)",
-        "same order",
-        f"max abs(p_t2)/max p_n in the inlet quarter of the patch {ri:.2f}, outlet quarter {ro:.2f} "
-        f"(max abs(p_t2) {r.get('inlet_max_shear_MPa', math.nan):.3f} / {r.get('outlet_max_shear_MPa', math.nan):.3f} MPa)",
+        "same order; sliding likely at inlet and outlet",
+        f"local abs(p_t2)/p_n at the first {len(r['inlet_edge'])} contact points of the central line "
+        f"{_edge(r['inlet_edge'])}; at the last {len(r['outlet_edge'])} {_edge(r['outlet_edge'])}"
+        + (f" (uncalibrated: outlet {_edge(u3['outlet_edge'])})" if u3 else "")
+        + f". With Coulomb friction, {slides}; F_R {mu['F_R']:.2f} N against {r['F_R']:.2f} N in adhesion",
         f"python paper_figures/fig3.py{flag}",
         mesh,
-        sentence,
+        f"At the outlet the ratio reaches {exit_ratio:.2f}"
+        + (" (above 1: more than rubber on steel can carry)" if exit_ratio > 1 else "")
+        + (
+            ", and a Coulomb solve with μ = 0.8–1.0 slides there: same order, as the paper says"
+            if slid
+            else f", below μ = {min(common.MU_LINES):g}: nothing slides on this mesh"
+        )
+        + f"; at the inlet it stays at most {inlet_ratio:.2f}, "
+        + ("below μ, and nothing slides there" if inlet_ratio < min(common.MU_LINES) else "reaching μ")
+        + ", so the paper's inlet sliding is not found. The adhesion edge values are point values at a stick "
+        "singularity and depend on the mesh; the sliding zone of the Coulomb solve is the physical statement.",
     )
     # 3. static footprint vs pressure mat
     row(
         "The computed static footprint (immovable tire, flat plate, 11.5 kN) matched a pressure-mat measurement",
         "matched the measurement (no numbers given)",
-        f"peak {s['peak_pressure_MPa']:.3f} MPa, contact length {s['contact_length_mm']:.1f} mm, width "
-        f"{s['contact_width_mm']:.1f} mm, u0 = {s['approach_mm']:.3f} mm; central profile × width carries "
-        f"{s['profile_load_estimate_N'] / s['load_N']:.3f} of the load",
+        f"central peak {s['central_peak_pressure_MPa']:.3f} MPa, contact length {s['contact_length_mm']:.1f} mm, "
+        f"width {s['contact_width_mm']:.1f} mm, u0 = {s['approach_mm']:.3f} mm; central profile × width carries "
+        f"{s['profile_load_estimate_N'] / s['load_N']:.3f} of the load; on the drum the central peak is "
+        f"{f3['static_drum']['central_peak_pressure_MPa']:.3f} MPa (curve 3)",
         f"python paper_figures/fig3.py{flag}",
         mesh,
         "Not comparable: the paper gives no measured numbers and skroll has no mat data; the profile is smooth, "
         "symmetric and carries the load exactly (load control).",
     )
-    # 4. speed
+    # 4. speed: an assumption, and what heating adds
     rise = max(f4["speed_rise"].values())
     speeds = sorted({x["speed_kmh"] for x in f4["rows"]})
     loads4 = sorted({x["load_N"] for x in f4["rows"]})
+    hot = f4.get("hot") or []
+    hot_text, hot_sentence = "", ""
+    if hot:
+        a, b = hot[0], hot[-1]
+        hot_text = (
+            f"; self-heated (steady, default [thermal]) at {f4['hot_load_N'] / 1000:g} kN: F_R "
+            + ", ".join(f"{h['F_R_hot_N']:.1f}" for h in hot)
+            + " N at "
+            + ", ".join(f"{h['speed_kmh']:g}" for h in hot)
+            + f" km/h (cold {a['F_R_cold_N']:.1f} N), peak temperature {a['peak_temperature_C']:.0f} → "
+            f"{b['peak_temperature_C']:.0f} °C"
+        )
+        trend = "falls" if b["F_R_hot_N"] < a["F_R_hot_N"] else "rises"
+        hot_sentence = (
+            f" With self-heating the temperature rises with the power P = F_R·V and F_R {trend} with speed, by "
+            f"{_pct(abs(b['F_R_hot_N'] / a['F_R_hot_N'] - 1))} from {a['speed_kmh']:g} to {b['speed_kmh']:g} km/h: "
+            "heating makes F_R speed-dependent, in the direction opposite to the measured rise (with the generic WLF "
+            "constants, not the compound's)."
+        )
     row(
         f"F_R almost independent of speed from {speeds[0]:g} to {speeds[-1]:g} km/h (fig. 4)",
         "measured rise < 10 %",
-        f"rise {_pct(rise)} at every load ({', '.join(f'{v / 1000:g}' for v in loads4)} kN)",
+        f"cold: rise {_pct(rise)} at every load ({', '.join(f'{v / 1000:g}' for v in loads4)} kN){hot_text}",
         f"python paper_figures/fig4.py{flag}",
         mesh,
-        "Consistent by construction: with B/ω held constant (B ∝ ω) the flow law is rate-independent and only "
-        "ω and the power P = F_R·V scale with speed; the measured small rise cannot be reproduced without a "
-        "rate-dependent B.",
+        "Not a prediction: speed independence is an assumption of the model, as of the paper's (B ∝ ω, so B/ω and "
+        "with it the steady flow law do not depend on the speed); only ω and P scale with it." + hot_sentence,
     )
     # 5. straight line
     fit = f5["fits"].get("F_R_drum_N", {})
     loads5 = [x["load_N"] for x in f5["rows"]]
     straight = fit.get("r2", 0) > 0.99
+
+    def line(fits):
+        g = fits.get("F_R_drum_N", {})
+        return (
+            f"F_R = {g.get('slope', math.nan):.5f}·F1 {g.get('intercept_N', math.nan):+.1f} N, "
+            f"R² = {g.get('r2', math.nan):.4f}"
+        )
+
     row(
         "F_R against F1 is close to a straight line (fig. 5)",
         "close to a straight line",
-        f"linear fit on the drum: F_R = {fit.get('slope', math.nan):.5f}·F1 {fit.get('intercept_N', math.nan):+.1f} N, "
-        f"R² = {fit.get('r2', math.nan):.4f} ({loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN)",
+        f"linear fit on the drum, {loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN: "
+        + _both(f5["fits"], u5["fits"] if u5 else None, line),
         f"python paper_figures/fig5.py{flag}",
         mesh,
         (
@@ -228,41 +374,81 @@ def reproduction_markdown(data, where):
     )
     # 6. coefficient band
     coeffs = [x["coefficient_drum"] for x in f5["rows"]]
-    lo, hi = common.PAPER["computed_band"]
-    inside = sum(lo <= c <= hi for c in coeffs)
+    mlo, mhi = common.PAPER["measured_band"]
+    clo, chi = common.PAPER["computed_band"]
+    cal = data.get("calibration")
+    cal_loads = set(cal["loads_N"]) if cal else set()
+
+    def band(rows_):
+        c = [x["coefficient_drum"] for x in rows_]
+        n_in = sum(mlo - 5e-5 <= v <= mhi + 5e-5 for v in c)
+        return f"{min(c):.4f}–{max(c):.4f} ({n_in} of {len(c)} loads in the measured band at 4 digits)"
+
+    uc = [x["coefficient_drum"] for x in u5["rows"]] if u5 else []
+    outside = [x["load_N"] for x in f5["rows"] if not mlo <= round(x["coefficient_drum"], 4) <= mhi]
+    below = max((mlo - c for c in coeffs), default=0.0)
     row(
         "F_R/F1 on the 1000 mm drum (fig. 5)",
-        "measured 0.017–0.019, computed 0.015–0.018",
-        f"{min(coeffs):.4f}–{max(coeffs):.4f} over {loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN; "
-        f"{inside} of {len(coeffs)} loads inside 0.015–0.018",
+        f"measured {mlo}–{mhi}, computed {clo}–{chi}: the paper's computed values lie below its measurements",
+        f"over {loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN: "
+        + _both(f5["rows"], u5["rows"] if u5 else None, band)
+        + (
+            ". The calibrated parameters were fitted to the measured band at "
+            + ", ".join(f"{v / 1000:g}" for v in sorted(cal_loads))
+            + " kN; loads outside the measured band (calibrated, 4 digits): "
+            + (", ".join(f"{v / 1000:g}" for v in outside) + " kN" if outside else "none")
+            if cal
+            else ""
+        ),
         f"python paper_figures/fig5.py{flag}",
         mesh,
         (
-            "Inside the paper's computed band at every load."
-            if inside == len(coeffs)
-            else "Outside the band at some loads: the coefficient changes with the load more than the band allows "
-            "(with the paper's G* it grows with the load and ε0 alone cannot lift the light loads, see the "
-            "calibration row)."
+            "Calibrated: fitted to the measured band, so in it at the fitted loads by construction, not a prediction"
+            + (f"; below it at the other loads by at most {below:.4f}" if below > 0 else "")
+            + ". The paper's computed values lie below its measurements; "
+            + ("the calibrated ones do not" if below <= 0.0005 else f"the calibrated ones too, by up to {below:.4f}")
+            + f". Uncalibrated (paper's G*): {min(uc):.4f}–{max(uc):.4f}"
+            + (", below the measured band like the paper's computation." if max(uc) < mlo else ".")
+            if cal and uc
+            else "Uncalibrated: compare with the paper's computed band."
         ),
     )
-    # 7. flat road ratio
+    # 7. flat-road ratio, and the study of the gap
     ratios = [x["flat_over_drum"] for x in f5["rows"]]
     q = f5["flat_over_drum_at_max_load"]
+    uq = u5["rows"][-1]["flat_over_drum"] if u5 and u5["rows"] else None
+    study_text, study_sentence = "", ""
+    if study:
+        text, lo_r, hi_r, toward = _ratio_study_text(study)
+        study_text = (
+            f". Candidate explanations, each measured at {study['load_N'] / 1000:g} kN on the calibrated scene unless "
+            f"named (`{study['command']}`, commit {study['commit']}, `{_rel(RATIO_STUDY.with_suffix('.md'), where)}`; "
+            "in brackets the change against the default unless named): " + text
+        )
+        study_sentence = (
+            f" None of the candidates closes the gap: over all of them the ratio stays within {lo_r:.3f}–{hi_r:.3f}; "
+            f"the closest to the paper, {toward:.3f}, is still {toward - 0.75:.3f} above 0.75. The gap is not "
+            "explained by the element, the integrator, the formula for F_R, the sector, friction or the rubber "
+            "parameters along the calibration's valley; its cause is not identified."
+        )
     row(
         "Flat-road correction F_R∞/F_R at Rd = 1000 mm (fig. 5, drum_radius)",
         f"≈ {common.PAPER['flat_over_drum']} (Clark √(Rd/(Rd+R0)) = {f5['clark_ratio']:.3f})",
-        f"{q:.3f} at {loads5[-1] / 1000:g} kN ({min(ratios):.3f}–{max(ratios):.3f} over the loads)",
-        f"python paper_figures/fig5.py{flag}",
+        f"at {loads5[-1] / 1000:g} kN: "
+        + _both(q, uq, lambda v: f"{v:.3f}")
+        + f" (calibrated {min(ratios):.3f}–{max(ratios):.3f} over the loads)"
+        + study_text,
+        f"python paper_figures/fig5.py{flag}; " + (study["command"] if study else ""),
         mesh,
         (
-            "Agrees with the paper within 0.03."
+            f"Disagrees: between the paper's 0.75 and Clark's {f5['clark_ratio']:.2f}; the drum's curvature raises "
+            "F_R more than Clark's geometric correction predicts but less than the paper reports."
+            if 0.78 < q < f5["clark_ratio"]
+            else "Agrees with the paper within 0.03."
             if abs(q - 0.75) <= 0.03
-            else f"Between the paper's 0.75 and Clark's {f5['clark_ratio']:.2f}: the drum's curvature (shorter patch, "
-            "higher pressure) raises F_R more than Clark's geometric correction predicts but less than the paper "
-            "reports; the cause of the gap is not identified (the paper's ε0 and mesh are not known)."
-            if 0.75 < q < f5["clark_ratio"]
             else "Differs from both the paper and Clark's correction."
-        ),
+        )
+        + study_sentence,
     )
     # 8. drum radius
     frs = [x["F_R_N"] for x in fd["rows"]]
@@ -271,7 +457,7 @@ def reproduction_markdown(data, where):
     row(
         "F_R decreases as the drum radius grows (drum_radius)",
         "decreases",
-        "F_R = "
+        "calibrated: F_R = "
         + ", ".join(f"{f:.1f}" for f in frs)
         + " N at Rd = "
         + ", ".join("∞" if math.isinf(v) else f"{v:g}" for v in radii)
@@ -291,13 +477,13 @@ def reproduction_markdown(data, where):
     row(
         "Compression u0 at the largest load within 8 % of the rubber thickness",
         "≤ 8 %",
-        f"{_pct(comp)} at {loads5[-1] / 1000:g} kN on the drum",
+        f"at {loads5[-1] / 1000:g} kN on the drum: "
+        + _both(comp, u5["max_compression_fraction"] if u5 else None, _pct),
         f"python paper_figures/fig5.py{flag}",
         mesh,
         "Agrees: small strains, as the model assumes." if comp <= 0.08 else "Exceeds the paper's working range.",
     )
-    # 10. calibration
-    cal = data.get("calibration")
+    # 10. calibration: what was fitted to what
     if cal:
         symbol = {
             "rubber.epsilon0": "ε0",
@@ -308,27 +494,32 @@ def reproduction_markdown(data, where):
             "rubber.flow_exponent_n": "n",
         }
         fitted = ", ".join(f"{symbol[k]} = {v:.4g} (start {cal['initial'][k]:.3g})" for k, v in cal["fitted"].items())
-        band = cal["target"].get("band")
-        goal = f"the measured band {band[0]:g}–{band[1]:g}" if band else "the measured coefficient"
+        bnd = cal["target"].get("band")
+        goal = f"the measured band {bnd[0]:g}–{bnd[1]:g}" if bnd else "the measured coefficient"
+        un = data["uncalibrated"]
         row(
-            f"Calibration of {' and '.join(symbol[k] for k in cal['fitted'])} to {goal} (ε0 is not given by the "
-            "paper; its material values are approximate, to be refined when tuning)",
+            f"Calibration: {' and '.join(symbol[k] for k in cal['fitted'])} fitted to {goal} of F_R/F1 on the drum "
+            "at " + ", ".join(f"{v / 1000:g}" for v in cal["loads_N"]) + " kN (ε0 is not given by the paper; its "
+            "material values are approximate, to be refined when tuning)",
             "ε0 not given; G* = 3.2 MPa approximate; measured F_R/F1 0.017–0.019",
             f"{fitted}; F_R/F1 = "
             + ", ".join(f"{x['coefficient']:.4f}" for x in cal["rows"])
             + " at "
             + ", ".join(f"{x['load_N'] / 1000:g}" for x in cal["rows"])
-            + " kN; rms ln residual "
+            + " kN; rms ln distance outside the band "
             f"{cal['residual_rms']:.3f}; "
             + ", ".join(f"d ln F_R/d ln {symbol[k]} = {v:+.3f}" for k, v in cal["sensitivity"].items())
-            + (f"; Jacobian condition {cal['jacobian_condition']:.3g}" if len(cal["fitted"]) > 1 else ""),
+            + (f"; Jacobian condition {cal['jacobian_condition']:.3g}" if len(cal["fitted"]) > 1 else "")
+            + f". Uncalibrated = the paper's G* = {un['overrides']['rubber.viscous_shear_modulus']:g} MPa with "
+            f"ε0 = {un['overrides']['rubber.epsilon0']:g}, the ε0 that fits best with it ({un['source']})",
             cal["command"],
             cal_mesh(cal),
             (
-                "Met at every calibration load. With the paper's G* = 3.2 MPa ε0 alone cannot reach the light loads: "
-                "F_R has a maximum over ε0 (the study `python benchmarks/calibration_parameters.py`); a larger G* "
-                "lifts the level and, with ε0 on the fast-flow side of the peak, flattens the rise with the load. "
-                "ε0 and B/ω enter nearly only as their ratio (sensitivities of opposite sign)."
+                "Met at every calibration load; any point inside the band has zero residual, so the fit stops at the "
+                "first such pair it reaches: one point of a valley of equally good (ε0, G*) pairs, not a measured "
+                "value. With the paper's G* = 3.2 MPa no ε0 reaches the band at the light loads (F_R has a maximum "
+                "over ε0: `python benchmarks/calibration_parameters.py`). ε0 and B/ω enter nearly only as their "
+                "ratio (sensitivities of opposite sign)."
                 if cal["residual_max"] < 0.01
                 else "Not met: the largest F_R/F1 met during the fit was "
                 + ", ".join(f"{c:.4f}" for c in _best_coefficients(cal))
@@ -352,8 +543,7 @@ def reproduction_markdown(data, where):
             ", so this coarse smoke mesh only checks the tooling."
             if smoke
             else f"; here it is at most {_pct(max(ebe))}, against a {_pct(abs(q / 0.75 - 1))} gap between skroll's and "
-            "the paper's F_R∞/F_R"
-            + ("." if inside == len(coeffs) else " and a coefficient outside the band at some loads.")
+            "the paper's F_R∞/F_R."
         ),
     )
 
@@ -362,7 +552,15 @@ def reproduction_markdown(data, where):
     if cal:
         cal_line = (
             f"\nCalibrated scene: `{_rel(cal['scene_file'], where)}` (`skroll roll "
-            f"{_rel(cal['scene_file'], where)}`); the figures use it.\n"
+            f"{_rel(cal['scene_file'], where)}`); the figures use it. Uncalibrated: the paper's scene with "
+            f"G* = {data['uncalibrated']['overrides']['rubber.viscous_shear_modulus']:g} MPa and "
+            f"ε0 = {data['uncalibrated']['overrides']['rubber.epsilon0']:g} (figs. 3 and 5 show both).\n"
+        )
+    study_line = ""
+    if study:
+        study_line = (
+            f"\nThe F_R∞/F_R study is read from `{_rel(RATIO_STUDY, where)}`, written by `{study['command']}` at "
+            f"commit {study['commit']} (not rerun here).\n"
         )
     return f"""# Reproduction of Belkin & Semenov (2016) with skroll
 
@@ -373,7 +571,7 @@ solved {data["points"]["solved"]} of the figures' {data["points"]["points"]} swe
 earlier runs in `{_rel(Path(f3["csv"]).parent / "runs", where)}`).
 Scene: the paper's (docs/model.md §1) with ε0 = {scene["rubber"]["epsilon0"]:.4g}, G* = {scene["rubber"]["viscous_shear_modulus"]:.4g} MPa, B/ω = {scene["rubber"]["b_over_omega"]:.4g},
 {scene["operation"]["speed_kmh"]:g} km/h, drum {scene["drum"]["radius"]:g} mm unless stated; mesh {mesh}.
-{cal_line}
+{cal_line}{study_line}
 Figures:
 
 {figs}

@@ -55,7 +55,7 @@ def _files(data, n_rows=None):
 
 def test_fig3_profiles(f3):
     rows = _files(f3)
-    assert {r[0] for r in rows[1:]} == {"rolling", "static_flat"}
+    assert {r[0] for r in rows[1:]} == {"rolling", "rolling_mu1", "static_drum", "static_flat"}
     for case in ("rolling", "static"):
         d = f3[case]
         # the pressures over the whole patch carry the load exactly (load control) ...
@@ -64,22 +64,35 @@ def test_fig3_profiles(f3):
         # (the pressure falls off toward the tread edges, so the central line over-estimates a little)
         assert d["profile_load_estimate_N"] == pytest.approx(11500.0, rel=0.15)
         p = np.asarray(d["pressure_MPa"])
-        assert p.min() >= 0 and p.max() == pytest.approx(d["peak_pressure_MPa"], rel=0.05)
+        assert p.min() >= 0 and p.max() == pytest.approx(d["central_peak_pressure_MPa"], rel=1e-12)
+        # the patch maximum is over the whole tread, the central line is part of it
+        assert d["patch_peak_pressure_MPa"] >= d["central_peak_pressure_MPa"] * (1 - 1e-12)
     # static footprint on a flat plate: symmetric about x2 = 0
-    assert abs(f3["static"]["peak_pressure_x2_mm"]) < 1e-6
+    assert abs(f3["static"]["central_peak_x2_mm"]) < 1e-6
     assert abs(f3["static"]["pressure_centroid_x2_mm"]) < 1e-6
-    # docs/model.md §7: rolling moves the peak pressure toward the inlet (x2 < 0)
-    assert f3["rolling"]["peak_pressure_x2_mm"] < f3["static"]["peak_pressure_x2_mm"]
+    # on the convex drum the same load is carried on a shorter patch at a higher pressure
+    assert f3["static_drum"]["central_peak_pressure_MPa"] > f3["static"]["central_peak_pressure_MPa"]
+    assert f3["static_drum"]["contact_length_mm"] < f3["static"]["contact_length_mm"]
+    # docs/model.md §7: rolling moves the pressure toward the inlet (x2 < 0)
     assert f3["rolling"]["pressure_centroid_x2_mm"] < f3["static"]["pressure_centroid_x2_mm"]
-    # adhesion stresses exist at inlet and outlet, below the pressure peak
-    assert 0 < f3["rolling"]["outlet_max_shear_MPa"] < f3["rolling"]["peak_pressure_MPa"]
-    assert 0 < f3["rolling"]["inlet_max_shear_MPa"] < f3["rolling"]["peak_pressure_MPa"]
+    assert f3["rolling_reference"]["pressure_centroid_x2_mm"] < f3["static"]["pressure_centroid_x2_mm"]
+    # the edge ratios are those of the profile: |p_t2|/p_n at the first and last contact points
+    x, pn, pt = (np.asarray(f3["rolling"][k]) for k in ("x2_mm", "pressure_MPa", "shear_MPa"))
+    inside = np.flatnonzero(pn > 0)
+    for (xe, ratio), i in zip(f3["rolling"]["inlet_edge"] + f3["rolling"]["outlet_edge"], [*inside[:3], *inside[-3:]]):
+        assert xe == x[i] and ratio == pytest.approx(abs(pt[i]) / pn[i], rel=1e-12)
+    # Coulomb friction with mu = 1 changes F_R little (few points slide) and never exceeds the disc
+    mu = f3["rolling_mu"]
+    assert mu["F_R"] == pytest.approx(f3["rolling"]["F_R"], rel=0.02)
+    with open(f3["csv"], newline="") as f:
+        coulomb = [r for r in csv.DictReader(f) if r["case"] == "rolling_mu1" and float(r["pressure_MPa"]) > 0]
+    assert all(float(r["shear_over_pressure"]) <= 1.0 + 1e-6 for r in coulomb)
     assert f3["rolling"]["F_R"] > 0
 
 
 def test_fig4_speed(f4):
-    _files(f4, n_rows=4)
-    assert not f4["failed"]
+    _files(f4, n_rows=4 + len(f4["hot"]))
+    assert not f4["failed"] and len(f4["hot"]) == 2
     # B/omega constant: the flow law is rate-independent, F_R does not depend on speed
     for rise in f4["speed_rise"].values():
         assert rise < 1e-6
@@ -91,12 +104,20 @@ def test_fig4_speed(f4):
     loads = sorted(by_load)
     assert by_load[loads[0]][0]["F_R"] < by_load[loads[-1]][0]["F_R"]
     assert "speed-independent" in f4["caption"]
+    # self-heating: its own cold solve equals the sweep's cold point (two independent runs of one scene)
+    cold = {r["speed_kmh"]: r["F_R"] for r in by_load[f4["hot_load_N"]]}
+    hot = f4["hot"]
+    for h in hot:
+        assert h["F_R_cold_N"] == pytest.approx(cold[h["speed_kmh"]], rel=1e-5)
+        assert h["peak_temperature_C"] > 20.0 and h["F_R_hot_N"] != pytest.approx(h["F_R_cold_N"], rel=1e-3)
+    # more power at the higher speed: the tire runs hotter
+    assert hot[-1]["peak_temperature_C"] > hot[0]["peak_temperature_C"]
 
 
 def test_fig5_load(f5):
     rows = f5["rows"]
-    _files(f5, n_rows=len(rows))
-    assert not f5["failed"] and len(rows) == 3
+    _files(f5, n_rows=len(rows) + len(f5["reference"]["rows"]))
+    assert not f5["failed"] and len(rows) == 3 and not f5["reference"]["failed"]
     for key in ("F_R_drum_N", "F_R_flat_N"):
         values = [r[key] for r in rows]
         assert all(a < b for a, b in zip(values, values[1:])), f"{key} grows with F1: {values}"
@@ -130,17 +151,39 @@ def test_fig5_and_drum_radius_agree(f5, fd):
     assert a == pytest.approx(b, rel=1e-6)
 
 
+def test_each_csv_holds_the_columns_its_plot_draws(everything):
+    for name in ("fig3", "fig4", "fig5", "drum_radius"):
+        data = everything[name]
+        with open(data["csv"], newline="") as f:
+            table = list(csv.DictReader(f))
+        assert table, name
+        for column in data["plotted"]:
+            assert column in table[0], f"{name}.csv lacks {column}"
+            values = [r[column] for r in table]
+            assert all(v != "" for v in values), f"{name}.csv: {column} has empty cells"
+            if column not in ("case", "state", "parameters"):
+                assert np.isfinite([float(v) for v in values if v not in ("nan", "inf")]).all()
+
+
+def _rows(text):
+    return [line for line in text.splitlines() if line.startswith("| ") and not line.startswith("| result")]
+
+
+def _row(text, words):
+    (line,) = [line for line in _rows(text) if words in line]
+    return line
+
+
 def test_make_all_reproduction(everything):
     """REPRODUCTION.md: one row per docs/model.md §7 result, its numbers those of the run; calibrated scene usable."""
     path = Path(everything["reproduction"])
     assert path.parent != ROOT / "paper_figures"  # a smoke run never overwrites the committed table
     text = path.read_text()
-    table = [line for line in text.splitlines() if line.startswith("| ") and not line.startswith("| result")]
+    table = _rows(text)
     assert len(table) == 11 and all(line.count(" | ") == 5 for line in table)
     assert "SMOKE" in text and "make_all.py --smoke" in text
     f5 = everything["fig5"]
-    assert f"{f5['flat_over_drum_at_max_load']:.3f} at 11.5 kN" in text
-    assert f"{everything['fig3']['rolling']['peak_pressure_x2_mm']:.1f} mm rolling" in text
+    assert f"calibrated {f5['flat_over_drum_at_max_load']:.3f}" in text
     cal = everything["calibration"]
     assert f"ε0 = {cal['fitted']['rubber.epsilon0']:.4g}" in text
     fitted = load_scene(cal["scene_file"])
@@ -150,3 +193,53 @@ def test_make_all_reproduction(everything):
     assert (path.parent / "summary.json").is_file()
     for name in ("fig3", "fig4", "fig5", "drum_radius"):
         assert Path(everything[name]["png"]).name in text
+
+
+def test_reproduction_carries_both_parameter_sets(everything):
+    """Where calibration matters, each row gives the calibrated and the uncalibrated value, from their own runs."""
+    text = Path(everything["reproduction"]).read_text()
+    f3, f5 = everything["fig3"], everything["fig5"]
+    u5 = f5["reference"]
+    # the uncalibrated run really is the paper's G* with the stated eps0, not the calibrated rubber
+    assert u5["rubber"]["viscous_shear_modulus"] == 3.2
+    assert u5["rubber"]["epsilon0"] == everything["uncalibrated"]["overrides"]["rubber.epsilon0"]
+    assert u5["rubber"] != f5["scene"]["rubber"]
+    r, u = f3["rolling"], f3["rolling_reference"]
+    peak = _row(text, "moves the peak pressure toward the inlet")
+    assert f"calibrated peak {r['central_peak_pressure_MPa']:.3f} MPa" in peak
+    assert f"uncalibrated peak {u['central_peak_pressure_MPa']:.3f} MPa" in peak
+    line = _row(text, "close to a straight line (fig. 5)")
+    for label, fits in (("calibrated", f5["fits"]), ("uncalibrated", u5["fits"])):
+        assert f"{label} F_R = {fits['F_R_drum_N']['slope']:.5f}·F1" in line
+    band = _row(text, "F_R/F1 on the 1000 mm drum")
+    for label, rows in (("calibrated", f5["rows"]), ("uncalibrated", u5["rows"])):
+        c = [x["coefficient_drum"] for x in rows]
+        assert f"{label} {min(c):.4f}–{max(c):.4f}" in band
+    assert "fitted to the measured band" in band
+    ratio = _row(text, "Flat-road correction")
+    assert f"calibrated {f5['flat_over_drum_at_max_load']:.3f}" in ratio
+    assert f"uncalibrated {u5['rows'][-1]['flat_over_drum']:.3f}" in ratio
+    # the study's numbers are those of the committed JSON, with its command and commit
+    study = everything["ratio_study"]
+    assert study["command"] in ratio and str(study["commit"]) in ratio
+    for v in study["variants"]:
+        assert v["label"] in ratio
+        if "ratio" in v:
+            assert f"{v['ratio']:.3f}" in ratio
+
+
+def test_peak_row_quotes_measures_converged_under_refinement(everything):
+    """The quantities the peak row names as quoted change by less than 1 % on the next finer mesh (same run)."""
+    text = Path(everything["reproduction"]).read_text()
+    f3 = everything["fig3"]
+    r, rf = f3["rolling"], f3["rolling_finer"]
+    assert rf["patch_peak_pressure_MPa"] > 0 and f3["finer_mesh"] != f3["mesh"]
+    peak = _row(text, "moves the peak pressure toward the inlet")
+    quoted = peak.split("Quoted: ")[1].split(", which change")[0]
+    keys = {"the central peak": "central_peak_pressure_MPa", "the pressure centroid": "pressure_centroid_x2_mm"}
+    named = [k for k in keys if k in quoted]
+    assert named, quoted
+    for name in named:
+        change = rf[keys[name]] / r[keys[name]] - 1
+        assert abs(change) < 0.01, (name, change)
+        assert f"{100 * change:+.2f} %" in peak
