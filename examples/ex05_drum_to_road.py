@@ -15,8 +15,12 @@ where :math:`F_{R\infty}` is the resistance on the flat road (Rd = ∞) and
 :math:`F_R` the one on the drum, at the same load.  Belkin & Semenov computed
 this ratio for their solid tire and found about 0.75 for Rd = 1000 mm,
 against Clark's 0.87: the solid tire is more sensitive to the drum's
-curvature than the formula suggests.  (Their ratio, like this example's,
-rests on a provisional ε0 = 0.01.)
+curvature than the formula suggests.  The paper states no ε0; this example
+uses skroll's default ε0 = 0.01 with the paper's G* = 3.2 MPa.  The ratio
+hardly depends on that choice: along the calibration's valley (pairs of ε0
+and G* that fit the measured coefficient band) it stays within 0.813–0.816 on
+the default mesh (``python benchmarks/ratio_study.py``,
+benchmarks/results/ratio_study.md).
 
 What the example computes, with the paper's tire and rubber (example 4) on
 the coarse 3D mesh:

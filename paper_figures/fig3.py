@@ -91,44 +91,45 @@ def _finer(scene):
     }
 
 
-def _solve(base, point, out_dir, name, quiet, mode="roll"):
-    ok, failed = common.sweep(base, [point], out_dir, name, jobs=1, mode=mode, quiet=quiet)
+def _check(failed):
     if failed:
-        raise RuntimeError(f"fig3 ({name}): " + "; ".join(r["error"] for r in failed))
-    return ok[0]["summary"]
+        raise RuntimeError("fig3: " + "; ".join(r["error"] for r in failed))
 
 
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, reference=None):
     """Run fig3; returns a dict with the profiles, the patch measures and the file paths.
 
-    reference : a second scene (dict, TOML path) whose rolling case is solved too (the uncalibrated one).
+    reference : a second scene (dict, TOML path) differing from the scene in ε0 and G* only (the uncalibrated
+        one), whose rolling case is solved too.
     """
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     rd = base["drum"]["radius"]
     point = {"operation.load": LOAD, "operation.speed_kmh": SPEED, "drum.radius": rd}
-    # adhesion, then μ = 1 warm-started from it (one chain)
-    mu = [math.inf, MU]
-    ok, failed = common.sweep(
-        base, {**{k: [v] for k, v in point.items()}, "contact.friction_coefficient": mu}, out_dir, "fig3_rolling",
-        jobs=1, quiet=quiet,
-    )  # fmt: skip
-    if failed:
-        raise RuntimeError("fig3: " + "; ".join(r["error"] for r in failed))
-    by_mu = {r["contact.friction_coefficient"]: r["summary"] for r in ok}
-    roll, roll_mu = by_mu[math.inf], by_mu[MU]
-    finer = _solve(base, {**point, **_finer(base)}, out_dir, "fig3_rolling_finer", quiet)
+    # the rolling cases in one sweep, so that they run in parallel: adhesion, then μ = 1 warm-started from
+    # it (one chain), the next finer mesh, the reference rubber; every point names the same fields
+    m, rub = base["mesh"], base["rubber"]
+    own = {
+        "contact.friction_coefficient": math.inf,
+        **{f"mesh.{k}": m[k] for k in ("n_fine", "n_radial", "n_axial")},
+        **{f"rubber.{k}": rub[k] for k in ("epsilon0", "viscous_shear_modulus")},
+        **point,
+    }
+    cases = {"adhesion": own, "mu": {**own, "contact.friction_coefficient": MU}, "finer": {**own, **_finer(base)}}
+    if reference is not None:
+        ref_rubber = common.base_scene(reference, smoke)["rubber"]
+        cases["reference"] = {**own, **{f"rubber.{k}": ref_rubber[k] for k in ("epsilon0", "viscous_shear_modulus")}}
+    ok, failed = common.sweep(base, list(cases.values()), out_dir, "fig3_rolling", jobs=jobs, quiet=quiet)
+    _check(failed)
+    solved = dict(zip(cases, (r["summary"] for r in ok)))
+    roll, roll_mu, finer, ref = solved["adhesion"], solved["mu"], solved["finer"], solved.get("reference")
     ok, failed = common.sweep(
         base, {**{k: [v] for k, v in point.items() if k != "drum.radius"}, "drum.radius": [rd, math.inf]}, out_dir,
-        "fig3_static", jobs=1, mode="static", quiet=quiet,
+        "fig3_static", jobs=jobs, mode="static", quiet=quiet,
     )  # fmt: skip
-    if failed:
-        raise RuntimeError("fig3: " + "; ".join(r["error"] for r in failed))
+    _check(failed)
     by_rd = {r["drum.radius"]: r["summary"] for r in ok}
     stat_drum, stat = by_rd[rd], by_rd[math.inf]
-    ref = None
-    if reference is not None:
-        ref = _solve(common.base_scene(reference, smoke), point, out_dir, "fig3_rolling_reference", quiet)
 
     curves = {"rolling": roll, f"rolling_mu{MU:g}": roll_mu, "static_drum": stat_drum, "static_flat": stat}
     rows = []

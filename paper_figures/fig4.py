@@ -8,6 +8,7 @@ the largest load over the same speeds.  Writes fig4.png and fig4.csv.
     python paper_figures/fig4.py [--smoke] [--out DIR] [--scene FILE]
 """
 
+import os
 from pathlib import Path
 
 try:
@@ -16,6 +17,7 @@ except ImportError:  # run as a script
     import common
 
 from skroll.heating import steady_heating  # noqa: E402  (common put the repo on sys.path)
+from skroll.processes import process_pool  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
 
 LOADS = [6000.0, 8000.0, 10000.0, 11500.0]
@@ -72,6 +74,18 @@ def hot_curve(base, load, speeds, quiet=True):
     return rows
 
 
+def _hot_in_parallel(base, load, speeds, jobs, quiet):
+    """hot_curve over the speeds in ``jobs`` chains of neighbouring speeds, one worker process each."""
+    n = max(1, min(jobs or os.cpu_count() or 1, len(speeds)))
+    size = -(-len(speeds) // n)
+    chunks = [speeds[k : k + size] for k in range(0, len(speeds), size)]
+    if len(chunks) == 1:
+        return hot_curve(base, load, speeds, quiet)
+    with process_pool(len(chunks)) as pool:
+        parts = list(pool.map(hot_curve, [base] * len(chunks), [load] * len(chunks), chunks, [quiet] * len(chunks)))
+    return [row for part in parts for row in part]
+
+
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, hot=True):
     """Run fig4; returns {"rows": [...], "speed_rise": {load: (max−min)/min}, "hot": [...], ...} and the paths.
 
@@ -95,7 +109,7 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
         )
         for r in ok
     ]
-    hot_rows = hot_curve(base, max(loads), speeds, quiet) if hot else []
+    hot_rows = _hot_in_parallel(base, max(loads), speeds, jobs, quiet) if hot else []
     nan = float("nan")
     csv_path = common.write_table(
         out_dir / "fig4.csv",

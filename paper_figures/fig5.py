@@ -28,32 +28,49 @@ DRUM = 1000.0
 PLOTTED = ["parameters", "load_N", "F_R_drum_N", "F_R_flat_N", "flat_over_drum"]
 
 
-def _series(base, loads, out_dir, name, jobs, quiet):
-    """Per load: F_R on the drum, on the road, the ratio, the coefficients; and the failed points."""
-    ok, failed = common.sweep(
-        base, {"operation.load": loads, "drum.radius": [DRUM, math.inf]}, out_dir, name, jobs=jobs, quiet=quiet
-    )
-    by = {(r["operation.load"], r["drum.radius"]): r for r in ok}
-    rows = []
-    for load in loads:
-        d, f = by.get((load, DRUM)), by.get((load, math.inf))
-        if d is None or f is None:
-            continue
-        rows.append(
-            {
-                "load_N": load,
-                "F_R_drum_N": d["F_R"],
-                "F_R_flat_N": f["F_R"],
-                "coefficient_drum": d["coefficient"],
-                "coefficient_flat": f["coefficient"],
-                "flat_over_drum": f["F_R"] / d["F_R"],
-                "approach_drum_mm": d["approach_mm"],
-                "approach_flat_mm": f["approach_mm"],
-                "energy_balance_error_drum": d["energy_balance_error"],
-                "energy_balance_error_flat": f["energy_balance_error"],
-            }
-        )
-    return rows, failed, common.wall_time(ok)
+RUBBER = ("epsilon0", "viscous_shear_modulus")
+
+
+def _series(base, rubbers, loads, out_dir, jobs, quiet):
+    """Per rubber (name → scene dict) and load: F_R on the drum, on the road, the ratio, the coefficients.
+
+    One sweep over every rubber, load and radius (so that all run in parallel); returns
+    ({name: rows}, {name: failed points}, {name: summed solve time (s)}).
+    """
+    rub = {name: {f"rubber.{k}": sc["rubber"][k] for k in RUBBER} for name, sc in rubbers.items()}
+    points = [
+        {**r, "operation.load": load, "drum.radius": rd}
+        for r in rub.values()
+        for load in loads
+        for rd in (DRUM, math.inf)
+    ]
+    ok, failed = common.sweep(base, points, out_dir, "fig5", jobs=jobs, quiet=quiet)
+    rows, lost, wall = {}, {}, {}
+    for name, r_ in rub.items():
+        mine = [r for r in ok if all(r[k] == v for k, v in r_.items())]
+        lost[name] = [r for r in failed if all(r[k] == v for k, v in r_.items())]
+        wall[name] = common.wall_time(mine)
+        by = {(r["operation.load"], r["drum.radius"]): r for r in mine}
+        rows[name] = []
+        for load in loads:
+            d, f = by.get((load, DRUM)), by.get((load, math.inf))
+            if d is None or f is None:
+                continue
+            rows[name].append(
+                {
+                    "load_N": load,
+                    "F_R_drum_N": d["F_R"],
+                    "F_R_flat_N": f["F_R"],
+                    "coefficient_drum": d["coefficient"],
+                    "coefficient_flat": f["coefficient"],
+                    "flat_over_drum": f["F_R"] / d["F_R"],
+                    "approach_drum_mm": d["approach_mm"],
+                    "approach_flat_mm": f["approach_mm"],
+                    "energy_balance_error_drum": d["energy_balance_error"],
+                    "energy_balance_error_flat": f["energy_balance_error"],
+                }
+            )
+    return rows, lost, wall
 
 
 def _fits(rows):
@@ -73,17 +90,20 @@ def _fits(rows):
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, reference=None):
     """Run fig5; returns the table rows (per load: F_R on the drum, on the road, the ratio), fits and paths.
 
-    reference : a second scene (dict, TOML path), the uncalibrated one, solved at the same loads (``reference``
-        in the returned dict: its rows and fits).
+    reference : a second scene (dict, TOML path), the uncalibrated one, differing from the scene in ε0 and G*
+        only, solved at the same loads (``reference`` in the returned dict: its rows and fits).
     """
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     loads = SMOKE_LOADS if smoke else LOADS
-    rows, failed, wall = _series(base, loads, out_dir, "fig5", jobs, quiet)
-    ref_rows, ref_failed, ref_wall = [], [], 0.0
+    rubbers = {"scene": base}
     if reference is not None:
         ref = common.base_scene(reference, smoke)
-        ref_rows, ref_failed, ref_wall = _series(ref, loads, out_dir, "fig5_reference", jobs, quiet)
+        rubbers["reference"] = ref
+    all_rows, all_failed, walls = _series(base, rubbers, loads, out_dir, jobs, quiet)
+    rows, failed = all_rows["scene"], all_failed["scene"]
+    ref_rows, ref_failed = all_rows.get("reference", []), all_failed.get("reference", [])
+    wall, ref_wall = walls["scene"], walls.get("reference", 0.0)
     header = list(rows[0]) if rows else ["load_N"]
     csv_path = common.write_table(
         out_dir / "fig5.csv",
