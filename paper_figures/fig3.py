@@ -176,7 +176,8 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     ax.set_ylabel("contact stress (MPa)")
     ax.set_title(
         f"Fig. 3: central section $x_3$ = 0, {LOAD / 1000:g} kN, {SPEED:g} km/h; pressure centroid "
-        f"rolling {mr['pressure_centroid_x2_mm']:.1f} mm, static {ms['pressure_centroid_x2_mm']:.1f} mm",
+        f"rolling {mr['pressure_centroid_x2_mm']:.1f} mm, "
+        f"static {round(ms['pressure_centroid_x2_mm'], 1) + 0.0:.1f} mm",  # + 0.0: no "-0.0"
         fontsize=9,
     )
     ax.legend(fontsize=8, loc="upper right")

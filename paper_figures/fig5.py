@@ -159,8 +159,8 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
             f"{r['flat_over_drum']:.2f}",
             (r["load_N"] / 1000.0, r["F_R_flat_N"]),
             textcoords="offset points",
-            xytext=(0, -12),
-            ha="center",
+            xytext=(7, -3),
+            ha="left",
             fontsize=7,
             color="C2",
         )
@@ -169,7 +169,7 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     fig.text(
         0.01,
         0.01,
-        f"numbers under the flat-road points: calibrated F_R∞/F_R at that load; mesh {common.mesh_label(base)}",
+        f"numbers beside the calibrated flat-road points: F_R∞/F_R at that load; mesh {common.mesh_label(base)}",
         fontsize=8,
     )
     fig.tight_layout(rect=(0, 0.03, 1, 1))

@@ -237,7 +237,7 @@ def reproduction_markdown(data, where):
             ),
         )
         + f" rolling; static on the flat plate peak {s['central_peak_pressure_MPa']:.3f} MPa, centroid "
-        f"{s['pressure_centroid_x2_mm']:.2f} mm. On the next finer mesh ({f3['finer_mesh']}) the central peak "
+        f"{round(s['pressure_centroid_x2_mm'], 2) + 0.0:.2f} mm. On the next finer mesh ({f3['finer_mesh']}) the central peak "
         f"changes by {_pct_signed(change_peak)}, the centroid by {_pct_signed(change_centroid)}; the patch maximum "
         f"({r['patch_peak_pressure_MPa']:.3f} MPa {where_patch} x3 = {r['patch_peak_x3_mm']:.1f} mm) by "
         f"{_pct_signed(change_patch)}",
