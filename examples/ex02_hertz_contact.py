@@ -249,6 +249,8 @@ if __name__ == "__main__":
     )
     ax[1].legend(fontsize=8)
 
+    if not out["cost"]:
+        ax[2].text(0.5, 0.5, "cost study skipped in --fast", ha="center", va="center", transform=ax[2].transAxes)
     kn = [c["kn"] for c in out["cost"]]
     ax[2].loglog(kn, [c["condition_number"] for c in out["cost"]], "o-", label=r"condition number $\kappa$")
     ax[2].set(xlabel="$k_n$ (MPa/mm)", ylabel=r"$\kappa$ (free dofs)", title="cost against the penalty (coarser mesh)")

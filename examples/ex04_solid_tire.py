@@ -257,6 +257,9 @@ if __name__ == "__main__":
         p = res[key]["profile"]
         ax.plot(p["x2_mm"], p["pressure_MPa"], style, ms=3, label=label)
     ax.plot(p["x2_mm"], p["shear_MPa"], "C3s-", ms=3, label="rolling, adhesion shear")
+    for key, name, color in (("rolling", "rolling", "C0"), ("static_flat", "static", "k")):  # the converging measure
+        c = round(out[key]["pressure_centroid_x2_mm"], 1) + 0.0
+        ax.axvline(c, color=color, ls=":", lw=1, label=f"{name} pressure centroid {c:+.1f} mm")
     ax.set(
         xlim=(-60, 60),
         xlabel="$x_2$ (mm)  (inlet at negative $x_2$)",
