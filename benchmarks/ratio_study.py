@@ -96,7 +96,7 @@ QUICK = ("default", "coarse_implicit", "paper_rubber", "paper_rubber_coarse", "p
 
 def _git_commit():
     try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=REPO, capture_output=True, text=True)
         return out.stdout.strip() or None
     except OSError:
         return None
