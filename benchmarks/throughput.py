@@ -1,6 +1,7 @@
 """Throughput of skroll against the unit, before and after, measured side by side.
 
-    python benchmarks/throughput.py [--before PATH] [--pairs 7] [--only single|sweep|calibrate|make_all]
+    python benchmarks/throughput.py [--before PATH] [--pairs 7] [--cal-pairs 3]
+                                    [--only single|sweep|calibrate|calibrate2|make_all]
 
 PATH is a checkout of the code to compare against (default: none, only this tree).  Every
 measurement runs in fresh processes with ``PYTHONPATH`` set to the tree measured, alternating
@@ -12,7 +13,10 @@ the trees, because the machine's speed drifts by up to 1.5× within minutes:
   of the medians and of each pair;
 * ``sweep``: the 7-load sweep 5–11.5 kN (one process, ``jobs = 1``): total, per point, per point
   over the unit (the new tree chains its points and warm-starts each from the one before);
-* ``calibrate``: ``skroll calibrate`` with its default fit, wall time;
+* ``calibrate``: ``skroll calibrate`` with its default fit, ``--cal-pairs`` alternated runs per tree:
+  wall times, the fitted values and their largest relative difference from the first tree's;
+* ``calibrate2``: ``skroll calibrate --fit epsilon0,viscous_shear_modulus`` (the paper figures'
+  fit), one run per tree (not in the default set);
 * ``make_all``: ``python paper_figures/make_all.py`` (full run) into a temporary directory, wall time.
 
 Writes the tables to stdout and, with ``--write``, to ``benchmarks/results/throughput.md``.
@@ -125,23 +129,55 @@ def sweep(trees, unit):
     return out, lines
 
 
+def _calibrate_command(tmp, extra=()):
+    return [
+        sys.executable,
+        "-c",
+        "import sys; from skroll.cli import main; sys.exit(main(sys.argv[1:]))",
+        "calibrate",
+        *extra,
+        "--out",
+        tmp,
+        "--quiet",
+    ]
+
+
+def calibrations(trees, pairs, extra=()):
+    """``skroll calibrate [extra]`` in ``pairs`` alternating runs per tree: wall times, fitted values, cost."""
+    runs = {name: [] for name in trees}
+    for _ in range(pairs):
+        for name, tree in trees.items():
+            with tempfile.TemporaryDirectory() as tmp:
+                s = _wall(tree, _calibrate_command(tmp, extra))
+                report = json.loads((Path(tmp) / "calibration.json").read_text())
+            iterations = sum(sum(h.get("iterations") or [0]) for h in report["history"])
+            runs[name].append(
+                {"s": s, "fitted": report["fitted"], "solves": report["solves"], "iterations": iterations}
+            )
+    first = next(iter(runs.values()))[0]["fitted"]
+    lines = [
+        "| tree | wall, median (s) | runs (s) | fitted | largest relative difference from the first tree "
+        "| evaluations' rolling solves | outer iterations |",
+        "|---|---:|---|---|---:|---:|---:|",
+    ]
+    for name, r in runs.items():
+        walls = [x["s"] for x in r]
+        fitted = r[0]["fitted"]
+        diff = max(abs(x["fitted"][k] / first[k] - 1) for x in r for k in first)
+        lines.append(
+            f"| {name} | {statistics.median(walls):.1f} | {', '.join(f'{w:.1f}' for w in walls)} | "
+            + ", ".join(f"{k.split('.')[1]} = {v:.7g}" for k, v in fitted.items())
+            + f" | {diff:.1e} | {r[0]['solves']} | {r[0]['iterations'] or 'not recorded'} |"
+        )
+    return runs, lines
+
+
 def walls(trees, what):
     lines = [f"| tree | {what} wall (s) |", "|---|---:|"]
     out = {}
     for name, tree in trees.items():
         with tempfile.TemporaryDirectory() as tmp:
-            if what == "calibrate":
-                command = [
-                    sys.executable,
-                    "-c",
-                    "import sys; from skroll.cli import main; sys.exit(main(sys.argv[1:]))",
-                    "calibrate",
-                    "--out",
-                    tmp,
-                    "--quiet",
-                ]
-            else:
-                command = [sys.executable, "paper_figures/make_all.py", "--out", tmp, "--quiet"]
+            command = [sys.executable, "paper_figures/make_all.py", "--out", tmp, "--quiet"]
             out[name] = _wall(tree, command)
         lines.append(f"| {name} | {out[name]:.0f} |")
     return out, lines
@@ -151,7 +187,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", default=None, help="a checkout of the code to compare against")
     parser.add_argument("--pairs", type=int, default=7)
-    parser.add_argument("--only", action="append", choices=["single", "sweep", "calibrate", "make_all"])
+    parser.add_argument("--cal-pairs", type=int, default=3, help="alternated runs of the default calibration per tree")
+    parser.add_argument("--only", action="append", choices=["single", "sweep", "calibrate", "calibrate2", "make_all"])
     parser.add_argument("--write", action="store_true", help="write benchmarks/results/throughput.md")
     args = parser.parse_args()
     trees = ({"before": Path(args.before).resolve()} if args.before else {}) | {"after": ROOT}
@@ -168,9 +205,21 @@ def main():
             text += ["## Default rolling solve against the unit\n", *lines, ""]
     if "sweep" in only:
         text += ["## The 7-load sweep 5–11.5 kN (jobs = 1)\n", *sweep(trees, unit)[1], ""]
-    for what in ("calibrate", "make_all"):
-        if what in only:
-            text += [f"## {what}\n", *walls(trees, what)[1], ""]
+    if "calibrate" in only:
+        text += [
+            "## calibrate (default fit: ε0 to the band 0.017–0.019 at 6, 8.5, 11.5 kN; "
+            f"{args.cal_pairs} alternated runs)\n",
+            *calibrations(trees, args.cal_pairs)[1],
+            "",
+        ]
+    if "calibrate2" in only:
+        text += [
+            "## calibrate --fit epsilon0,viscous_shear_modulus (the paper figures' fit; one run per tree)\n",
+            *calibrations(trees, 1, ["--fit", "epsilon0,viscous_shear_modulus"])[1],
+            "",
+        ]
+    if "make_all" in only:
+        text += ["## make_all\n", *walls(trees, "make_all")[1], ""]
     report = "\n".join(text)
     print(report)
     if args.write:

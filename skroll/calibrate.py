@@ -6,11 +6,15 @@ flow_exponent_n), each within its bounds.  The target (a band of F_R/F1, the def
 coefficient, or measured F_R) and its ln residuals r_i: :mod:`skroll.targets`.
 
 ``scipy.optimize.least_squares`` minimises Σ r_i² over ln p within the bounds, with a
-forward-difference Jacobian (step ``DIFF_STEP`` in ln p); every evaluation is one sweep over the
-loads (:func:`skroll.sweep.run_sweep`), cached in ``work_dir/evaluations`` so that a rerun solves
-nothing again.  The report gives the fitted values, the residual, the sensitivities
-d ln F_R / d ln p of every fitted parameter (and of ε0 and B/ω) and the condition number of the
-Jacobian of the fitted columns.
+forward-difference Jacobian (step ``DIFF_STEP`` in ln p).  An evaluation is one rolling solve per
+load, each warm-started from the state solved at that load for the nearest parameters so far
+(moved linearly along a short line to the second nearest, :func:`_interpolated`); the solves of a
+point, or of a point and its Jacobian columns, run at once on a pool of worker processes (one per
+load by default), each keeping its discretization and factorization, so only the state travels.
+Every solved (p, load) is cached in ``work_dir/evaluations`` so that a rerun solves nothing again.
+The report gives the fitted values, the residual, the sensitivities d ln F_R / d ln p of every
+fitted parameter (and of ε0 and B/ω) and the condition number of the Jacobian of the fitted columns.
+What it costs and why: docs/numerics.md#calibration.
 
 Why the band is the default and how F_R depends on ε0 and G*: see docs/numerics.md#calibration.
 
@@ -27,21 +31,26 @@ as ``calibration.json`` and every evaluation as ``calibration.csv``.
 
 import contextlib
 import csv
+import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from .active_set import Start
+from .discretize import GEOMETRY
 from .output import open_atomic, write_json, write_text_atomic
+from .points import point_dir_name, scene_hash
 from .processes import output_lock, process_pool
 from .scene import as_scene, scene_to_toml
-from .sweep import run_sweep
 from .targets import COMPUTED_BAND, MEASURED_BAND, CalibrationError, make_target, residuals, target_F_R
 
 DEFAULT_LOADS = (6000.0, 8500.0, 11500.0)  # N
 DIFF_STEP = 0.02  # forward-difference step in ln p (2 %)
+LINEAR_SPAN = 0.1  # in ln p: two solved points this close predict the warm state between them linearly
 EPS0 = "rubber.epsilon0"
 B_OMEGA = "rubber.b_over_omega"
 #: the fittable fields and their default search ranges; every one is > 0 (the fit runs in ln p)
@@ -92,38 +101,90 @@ def fit_names(fit=None, fit_b_over_omega=False):
 
 
 class _Model:
-    """Evaluations of F_R(loads; p), cached by the exact parameter values."""
+    """Evaluations of F_R(loads; p), cached by the exact parameter values.
 
-    def __init__(self, base, loads, target, jobs, work_dir, scheduler, executor, progress):
+    Every (p, load) is one rolling solve, warm-started from the state solved at that load for the
+    nearest p so far (docs/numerics.md#calibration); the solves of a batch (a point and its
+    Jacobian columns) run at once on the executor.  submit: task -> future (None: solve here).
+    """
+
+    def __init__(self, base, loads, target, submit, work_dir, progress):
         self.base, self.loads, self.target = base, list(loads), target
-        self.jobs, self.scheduler, self.executor, self.progress = jobs, scheduler, executor, progress
+        self.submit, self.progress = submit, progress
         self.work_dir = Path(work_dir) / "evaluations" if work_dir is not None else None
         self.cache, self.history, self.solves = {}, [], 0
+        self.states = {load: [] for load in self.loads}  # (ln p by field, warm state) per load
+        self.kept = {}  # this process's discretizations when it solves the tasks itself
 
     def scene(self, values):
         return as_scene(self.base, {name: float(value) for name, value in values.items()})
 
     def F_R(self, values):
         """F_R at every load for the parameter values {name: value} (every fitted or probed field given)."""
-        key = tuple(sorted((k, float(v)) for k, v in values.items()))
-        if key in self.cache:
-            return self.cache[key]
-        points = [{**{k: float(v) for k, v in values.items()}, "operation.load": load} for load in self.loads]
-        rows = run_sweep(
-            self.base,
-            points,
-            jobs=self.jobs,
-            out=self.work_dir,
-            scheduler=self.scheduler,
-            executor=self.executor,
-            progress=False,
-        )
-        self.solves += sum(r["solved"] for r in rows)
-        failed = [r for r in rows if r["status"] != "ok"]
-        if failed:
-            raise CalibrationError(
-                f"evaluation at {dict(key)} failed: " + "; ".join(f"{r['point']}: {r['error']}" for r in failed)
-            )
+        return self.batch([values])[0]
+
+    def batch(self, points):
+        """F_R at every load for each parameter point of points (a list of {name: value}), solved at once."""
+        keys = [tuple(sorted((k, float(v)) for k, v in values.items())) for values in points]
+        todo = list(dict.fromkeys(k for k in keys if k not in self.cache))
+        tasks = [(key, load) for key in todo for load in self.loads]
+        found = {t: self._read(*t) for t in tasks}
+        runs = {t: self._task(*t) for t in tasks if found[t] is None}
+        if self.submit is None:
+            futures = {t: solve_task(task, self.kept) for t, task in runs.items()}
+        else:
+            futures = {t: self.submit(task) for t, task in runs.items()}
+        for t in runs:
+            found[t] = self._finish(t, futures[t])
+        for key in todo:
+            self._record(key, [found[(key, load)] for load in self.loads])
+        return [self.cache[k] for k in keys]
+
+    def _task(self, key, load):
+        """(scene, warm state or None) of one solve: from the state at this load nearest in ln p."""
+        values = dict(key)
+        scene = as_scene(self.base, {**values, "operation.load": load})
+        near = sorted(self.states[load], key=lambda s: _distance(s[0], values))[:2]
+        if not near:
+            return scene, None
+        # from a neighbour the rk4 start only moves away from the implicit fixed point it is near
+        return as_scene(scene, {"rolling.explicit_until": 0.0}), _interpolated(values, *near)
+
+    def _point_dir(self, key, load):
+        point = {**dict(key), "operation.load": load}
+        return self.work_dir / point_dir_name(point, as_scene(self.base, point), "roll")
+
+    def _read(self, key, load):
+        """The F_R of an earlier run of this calibration's cache (None: not there, or of another scene)."""
+        if self.work_dir is None:
+            return None
+        path = self._point_dir(key, load) / "results.json"
+        try:
+            saved = json.loads(path.read_text())
+            scene = as_scene(self.base, {**dict(key), "operation.load": load})
+            if saved["scene_hash"] == scene_hash(scene, "roll") and saved["converged"] is True:
+                return {"F_R": float(saved["F_R_N"]), "solved": 0}
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        return None
+
+    def _finish(self, t, future):
+        """The solved task's row: its warm state kept, its result written to the cache."""
+        row = future if isinstance(future, dict) else _row(future)
+        key, load = t
+        if row.get("error"):
+            raise CalibrationError(f"evaluation at {dict(key)} failed: operation.load={load:g}: {row['error']}")
+        self.solves += 1
+        self.states[load].append((dict(key), row.pop("state")))
+        if self.work_dir is not None:
+            scene = as_scene(self.base, {**dict(key), "operation.load": load})
+            out = self._point_dir(key, load)
+            out.mkdir(parents=True, exist_ok=True)
+            record = {"scene_hash": scene_hash(scene, "roll"), "converged": True, "F_R_N": row["F_R"], **row}
+            write_text_atomic(out / "results.json", json.dumps(record, indent=1) + "\n")
+        return row
+
+    def _record(self, key, rows):
         F = np.array([r["F_R"] for r in rows], float)
         residual = residuals(F, self.loads, self.target)
         self.cache[key] = F
@@ -133,6 +194,8 @@ class _Model:
                 "F_R_N": F.tolist(),
                 "residual": residual.tolist(),
                 "rms": float(np.sqrt(np.mean(residual**2))),
+                "iterations": [r.get("iterations") for r in rows],
+                "warm_started": [r.get("warm") for r in rows],
             }
         )
         if self.progress:
@@ -144,7 +207,77 @@ class _Model:
                 file=sys.stderr,
                 flush=True,
             )
-        return F
+
+
+def _distance(a, b):
+    """Distance of two parameter points {name: value > 0} in ln p (over the fields of b)."""
+    return math.sqrt(sum(math.log(a[k] / b[k]) ** 2 for k in b))
+
+
+def _interpolated(values, nearest, second=None):
+    """The warm state for values: the unknowns of the nearest solved point moved along the line to the
+    second nearest (linear in ln p, projected), its contact set and ring state as they are.
+
+    Taken when the two points are within LINEAR_SPAN of each other and the values within twice
+    that distance of the nearest, else the nearest's as it is: a linear predictor cuts the fixed
+    point's start error from O(δ) to O(δ²), along a short line only.
+    """
+    (pa, sa), (pb, sb) = nearest, second or nearest
+    keys = sorted(values)
+    a, b, p = (np.log([q[k] for k in keys]) for q in (pa, pb, values))
+    d = b - a
+    span = float(np.linalg.norm(d))
+    if not 0 < span <= LINEAR_SPAN or np.linalg.norm(p - a) > 2 * span or sa[1].shape != sb[1].shape:
+        return sa
+    t = float((p - a) @ d / (d @ d))
+    return (sa[0], sa[1] + t * (sb[1] - sa[1]), sa[2])
+
+
+def _row(future):
+    """A worker's row, or the error of a worker that crashed."""
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001 - a crashed worker: the evaluation failed
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+#: in a worker process: per geometry, the discretization, stiffness and factorization of its last solve
+_KEPT = {}
+
+
+def solve_task(task, kept=None):
+    """One solve of the calibration (in a worker process): F_R of the scene, warm from the state given.
+
+    task: (scene, state) with state = (contact set, unknowns, ring end state) of an earlier solve at
+    a neighbouring point, or None (from rest).  The discretization, stiffness and factorization are
+    this process's own (kept, default the worker's), so only the state travels.  Returns a row
+    with F_R (N), iterations, wall_time_s and the new state, or an error.
+    """
+    from .rolling import solve_rolling
+
+    scene, state = task
+    kept = _KEPT if kept is None else kept
+    geometry = json.dumps([scene[s] for s in GEOMETRY] + [scene["contact"]["quadrature"]], default=str)
+    held = kept.get(geometry)
+    start = None
+    if held is not None and state is not None:
+        start = Start("rolling", held["disc"], held["operators"], held.pop("system", {}), *state)
+    try:
+        result = solve_rolling(scene, disc=held["disc"] if held else None, start=start)
+    except Exception as exc:  # noqa: BLE001 - reported to the fit, which stops with it
+        return {"error": f"{type(exc).__name__}: {exc}"}
+    if not result["converged"]:
+        return {"error": f"not converged: {result.summary.get('reason', 'unknown reason')}"}
+    s = result.start
+    kept.clear()  # one geometry at a time: the last
+    kept[geometry] = {"disc": s.disc, "operators": s.operators, "system": s.system}
+    return {
+        "F_R": float(result["rolling"]["rolling_resistance_N"]),
+        "iterations": int(result["solver"]["iterations"]),
+        "wall_time_s": float(result["solver"]["wall_time_s"]),
+        "warm": start is not None,
+        "state": (s.active, s.x, s.ev_last),
+    }
 
 
 def calibrate(
@@ -180,7 +313,9 @@ def calibrate(
     bounds : {"rubber.epsilon0": (lo, hi), ...} search ranges (default :data:`DEFAULT_BOUNDS`).
     scan : evaluate this many log-spaced values of the first fitted parameter over its bounds
         first (the others at their start) and start from the best.
-    jobs, scheduler : as for :func:`skroll.sweep.run_sweep` (one local pool is kept for the fit).
+    jobs : local worker processes for the solves (default: one per load, at least one per core; 1
+        solves in this process).  scheduler : a Dask scheduler to run them on instead, as for
+        :func:`skroll.sweep.run_sweep`.
     work_dir : cache of the evaluations (work_dir/evaluations); None keeps them in memory.
     max_evaluations : cap on the optimiser's function evaluations (Jacobian columns not counted).
     tolerance : the largest |ln residual| at which the fit counts as a success (default
@@ -206,12 +341,11 @@ def calibrate(
     cache = Path(work_dir) / "evaluations" if work_dir is not None else None
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
-    pool = process_pool(jobs) if scheduler is None and (jobs or 2) > 1 and len(loads) > 1 else None
     with (
         output_lock(cache) if cache is not None else contextlib.nullcontext(),
-        pool if pool is not None else contextlib.nullcontext(),
+        _executor(jobs, scheduler, len(loads)) as submit,
     ):
-        model = _Model(base_scene, loads, goal, jobs, work_dir, scheduler, pool, progress)
+        model = _Model(base_scene, loads, goal, submit, work_dir, progress)
         sol, scanned = _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations)
         fitted = _values(start, names, sol.x)
         F = model.F_R(fitted)
@@ -219,6 +353,32 @@ def calibrate(
     return _report(
         model, sol, scanned, fitted, F, sens, names, probed, start, bounds, ln_bounds, target_info, t0, settings
     )
+
+
+@contextlib.contextmanager
+def _executor(jobs, scheduler, n_loads):
+    """task -> future on a Dask cluster or a local pool, or None (solve in this process: jobs = 1).
+
+    The local pool has ``jobs`` processes, by default one per load (at least one per core): a
+    batch's solves are one per load and Jacobian column, so they keep every core busy even when
+    the loads do not divide among the cores.
+    """
+    if scheduler is not None:
+        from .sweep import _dask_client
+
+        client, owned = _dask_client(scheduler)
+        try:
+            yield lambda task: client.submit(solve_task, task, pure=False)
+        finally:
+            if owned:
+                client.close()
+        return
+    workers = jobs or max(os.cpu_count() or 1, n_loads)
+    if workers == 1:
+        yield None
+        return
+    with process_pool(workers) as pool:
+        yield lambda task: pool.submit(solve_task, task)
 
 
 def _start_and_bounds(base_scene, names, bounds):
@@ -255,14 +415,16 @@ def _values(start, names, x):
 
 
 def _sensitivities(model, values, which):
-    """d ln F_R / d ln p at the values, one column per field of which (forward differences, step DIFF_STEP)."""
-    f0 = np.log(model.F_R(values))
-    cols = []
+    """d ln F_R / d ln p at the values, one column per field of which (forward differences, step DIFF_STEP),
+    the columns' solves at once."""
+    points = [values]
     for name in which:
         v = dict(values)
         v[name] = float(f"{v[name] * math.exp(DIFF_STEP):.10g}")
-        cols.append((np.log(model.F_R(v)) - f0) / DIFF_STEP)
-    return np.column_stack(cols)
+        points.append(v)
+    F = model.batch(points)
+    f0 = np.log(F[0])
+    return np.column_stack([(np.log(Fj) - f0) / DIFF_STEP for Fj in F[1:]])
 
 
 def _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations):
@@ -283,7 +445,7 @@ def _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations):
         active = (fun(x) != 0.0) if goal[0] == "band" else np.ones(len(model.loads), bool)
         return _sensitivities(model, _values(start, names, x), names) * active[:, None]
 
-    x0, scanned = _scan(fun, np.clip(np.log([start[n] for n in names]), lo, hi), lo, hi, scan)
+    x0, scanned = _scan(model, start, names, np.clip(np.log([start[n] for n in names]), lo, hi), lo, hi, scan)
     # keep the start strictly inside the bounds (least_squares requires it)
     x0 = np.minimum(np.maximum(x0, lo + 1e-9), hi - 1e-9)
     sol = least_squares(
@@ -301,17 +463,19 @@ def _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations):
     return sol, scanned
 
 
-def _scan(fun, x0, lo, hi, scan):
+def _scan(model, start, names, x0, lo, hi, scan):
     """(start, scan): the best of scan log-spaced values of the first fitted parameter over its bounds
-    (the others at x0) and every (Σ r_i², ln p) evaluated; x0 and [] without a scan."""
-    scanned = []
-    if scan and scan > 1:
-        for xe in np.linspace(lo[0], hi[0], int(scan)):
-            x = x0.copy()
-            x[0] = xe
-            scanned.append((float(np.sum(fun(x) ** 2)), x))
-        x0 = min(scanned, key=lambda s: s[0])[1]
-    return x0, scanned
+    (the others at x0, all solved at once) and every (Σ r_i², ln p) evaluated; x0 and [] without a scan."""
+    if not (scan and scan > 1):
+        return x0, []
+    xs = []
+    for xe in np.linspace(lo[0], hi[0], int(scan)):
+        x = x0.copy()
+        x[0] = xe
+        xs.append(x)
+    F = model.batch([_values(start, names, x) for x in xs])
+    scanned = [(float(np.sum(residuals(f, model.loads, model.target) ** 2)), x) for f, x in zip(F, xs)]
+    return min(scanned, key=lambda s: s[0])[1], scanned
 
 
 def _load_rows(loads, F, residual, goal, sens, probed):

@@ -1,5 +1,6 @@
 """skroll calibrate with a chosen set of fitted parameters and the band objective (tiny mesh)."""
 
+import functools
 import json
 
 import numpy as np
@@ -13,6 +14,7 @@ from skroll.sweep import run_sweep
 from skroll.targets import CalibrationError, residuals
 
 TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
+COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 LOADS = [6000.0, 11500.0]
 
 
@@ -114,3 +116,74 @@ def test_two_parameter_fit_on_a_band(tmp_path):
         progress=False,
     )
     assert again["fitted"] == report["fitted"] and again["solves"] == 0
+
+
+def test_interpolated_warm_state_is_linear_in_ln_p_along_a_short_line():
+    """The predictor of a warm state: exact for unknowns linear in ln p between two solved points within
+    LINEAR_SPAN; the nearest state as it is when the two are farther apart, or the values far outside."""
+    from skroll.calibrate import LINEAR_SPAN, _interpolated
+
+    def state(eps):  # unknowns linear in ln ε0, a contact set that is the nearest's
+        return (np.array([eps > 0.01]), np.array([1.0, 2.0]) + 3.0 * np.log(eps), None)
+
+    a, b = {"rubber.epsilon0": 0.01}, {"rubber.epsilon0": 0.0102}
+    for eps in (0.0101, 0.0098, 0.0104):  # between, and extrapolated on either side
+        got = _interpolated({"rubber.epsilon0": eps}, (a, state(0.01)), (b, state(0.0102)))
+        assert got[1] == pytest.approx(state(eps)[1], abs=1e-12)
+        assert got[0] is not None and not got[0][0]  # the nearest's contact set
+    far = {"rubber.epsilon0": 0.01 * np.exp(1.5 * LINEAR_SPAN)}
+    nearest = state(0.01)
+    assert _interpolated({"rubber.epsilon0": 0.0101}, (a, nearest), (far, state(far["rubber.epsilon0"]))) is nearest
+    assert _interpolated({"rubber.epsilon0": 0.0115}, (a, nearest), (b, state(0.0102))) is nearest  # 7x the span away
+    assert _interpolated({"rubber.epsilon0": 0.0101}, (a, nearest)) is nearest
+
+
+def test_warm_batched_fit_lands_on_the_fit_of_cold_solves(tmp_path):
+    """The default fit (ε0 alone to a band it cannot reach, so a true minimum of the residual) from warm,
+    batched evaluations on a pool of two workers ends where scipy's least_squares ends on cold solves
+    (every F_R from rest, one by one; the optimiser as calibrate configures it) to 1e-4, and its F_R at
+    the fitted point is the cold one to 1e-6."""
+    from scipy.optimize import least_squares
+
+    from skroll.rolling import solve_rolling
+    from skroll.scene import as_scene
+
+    base = load_scene(None, COARSE)  # the tiny mesh's contact sets cycle near the minimum (frozen: F_R not unique)
+    band = (0.017, 0.019)
+
+    @functools.cache
+    def cold(eps):
+        return np.array(
+            [
+                solve_rolling(as_scene(base, {"rubber.epsilon0": eps, "operation.load": load}))["rolling"][
+                    "rolling_resistance_N"
+                ]
+                for load in LOADS
+            ]
+        )
+
+    def value(x):
+        return float(f"{np.exp(x[0]):.10g}")
+
+    def fun(x):
+        return residuals(cold(value(x)), LOADS, ("band", band))
+
+    def jac(x):
+        eps = value(x)
+        inside = fun(x) == 0.0  # the band's residual is flat inside it
+        return ((np.log(cold(float(f"{eps * np.exp(0.02):.10g}"))) - np.log(cold(eps))) / 0.02 * ~inside)[:, None]
+
+    x0 = np.log([0.01])
+    lo, hi = np.log([1e-4, 1.0])
+    sol = least_squares(
+        fun, x0, jac=jac, bounds=(lo, hi), method="trf", xtol=1e-3, ftol=1e-10, gtol=1e-10, max_nfev=20, x_scale=1.0
+    )
+    reference = value(sol.x)
+
+    report = calibrate.calibrate(base, loads=LOADS, band=band, jobs=2, work_dir=tmp_path, progress=False)
+    fitted = report["fitted"]["rubber.epsilon0"]
+    assert abs(np.log(reference / 0.01)) > 0.1  # the fit moved
+    assert fitted == pytest.approx(reference, rel=1e-4)
+    assert [r["F_R_N"] for r in report["rows"]] == pytest.approx(list(cold(fitted)), rel=1e-6)
+    warm = [w for h in report["history"] for w in h["warm_started"]]
+    assert warm[: len(LOADS)] == [False] * len(LOADS) and all(warm[len(LOADS) :])

@@ -112,7 +112,12 @@ def add_arguments(parser):
         action="store_true",
         help="write the fitted scene even if the fit missed its target (its first line says so)",
     )
-    parser.add_argument("--jobs", default=None, metavar="N", help="local worker processes (default: all cores)")
+    parser.add_argument(
+        "--jobs",
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per load, at least one per core)",
+    )
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (skroll[dask])")
     parser.add_argument("--out", default="calibrate", help="output and cache directory (default: calibrate)")
     parser.add_argument(
