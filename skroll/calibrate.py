@@ -113,7 +113,7 @@ class _Model:
         self.submit, self.progress = submit, progress
         self.work_dir = Path(work_dir) / "evaluations" if work_dir is not None else None
         self.cache, self.history, self.solves = {}, [], 0
-        self.states = {load: [] for load in self.loads}  # (ln p by field, warm state) per load
+        self.states = {load: [] for load in self.loads}  # per load: (parameter values, warm state) solved
         self.kept = {}  # this process's discretizations when it solves the tasks itself
 
     def scene(self, values):
