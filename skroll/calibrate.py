@@ -7,8 +7,9 @@ coefficient, or measured F_R) and its ln residuals r_i: :mod:`skroll.targets`.
 
 ``scipy.optimize.least_squares`` minimises Σ r_i² over ln p within the bounds, with a
 forward-difference Jacobian (step ``DIFF_STEP`` in ln p).  An evaluation is one rolling solve per
-load, each warm-started from the state solved at that load for the nearest parameters so far
-(moved linearly along a short line to the second nearest, :func:`_interpolated`); the solves of a
+load, warm-started from the state solved at that load for the nearest parameters so far when they
+are within ``LINEAR_SPAN`` in ln p (moved linearly along a short line to the second nearest,
+:func:`_interpolated`), else from rest; the solves of a
 point, or of a point and its Jacobian columns, run at once on a pool of worker processes (one per
 load by default), each keeping its discretization and factorization, so only the state travels.
 Every solved (p, load) is cached in ``work_dir/evaluations`` so that a rerun solves nothing again.
@@ -50,7 +51,9 @@ from .targets import COMPUTED_BAND, MEASURED_BAND, CalibrationError, make_target
 
 DEFAULT_LOADS = (6000.0, 8500.0, 11500.0)  # N
 DIFF_STEP = 0.02  # forward-difference step in ln p (2 %)
-LINEAR_SPAN = 0.1  # in ln p: two solved points this close predict the warm state between them linearly
+#: in ln p: a solve starts warm from a solved point this close (else from rest), and two solved points
+#: this close predict the warm state between them linearly
+LINEAR_SPAN = 0.1
 EPS0 = "rubber.epsilon0"
 B_OMEGA = "rubber.b_over_omega"
 #: the fittable fields and their default search ranges; every one is > 0 (the fit runs in ln p)
@@ -104,7 +107,7 @@ class _Model:
     """Evaluations of F_R(loads; p), cached by the exact parameter values.
 
     Every (p, load) is one rolling solve, warm-started from the state solved at that load for the
-    nearest p so far (docs/numerics.md#calibration); the solves of a batch (a point and its
+    nearest p so far if it is near (docs/numerics.md#cost-of-a-calibration); the solves of a batch (a point and its
     Jacobian columns) run at once on the executor.  submit: task -> future (None: solve here).
     """
 
@@ -141,11 +144,13 @@ class _Model:
         return [self.cache[k] for k in keys]
 
     def _task(self, key, load):
-        """(scene, warm state or None) of one solve: from the state at this load nearest in ln p."""
+        """(scene, warm state or None) of one solve: from the state at this load nearest in ln p, if it is
+        within LINEAR_SPAN; else from rest (on the discretization kept)."""
         values = dict(key)
         scene = as_scene(self.base, {**values, "operation.load": load})
         near = sorted(self.states[load], key=lambda s: _distance(s[0], values))[:2]
-        if not near:
+        if not near or _distance(near[0][0], values) > LINEAR_SPAN:
+            # from a far state the fixed point can settle elsewhere (docs/numerics.md#cost-of-a-calibration)
             return scene, None
         # from a neighbour the rk4 start only moves away from the implicit fixed point it is near
         return as_scene(scene, {"rolling.explicit_until": 0.0}), _interpolated(values, *near)

@@ -185,5 +185,7 @@ def test_warm_batched_fit_lands_on_the_fit_of_cold_solves(tmp_path):
     assert abs(np.log(reference / 0.01)) > 0.1  # the fit moved
     assert fitted == pytest.approx(reference, rel=1e-4)
     assert [r["F_R_N"] for r in report["rows"]] == pytest.approx(list(cold(fitted)), rel=1e-6)
-    warm = [w for h in report["history"] for w in h["warm_started"]]
-    assert warm[: len(LOADS)] == [False] * len(LOADS) and all(warm[len(LOADS) :])
+    # the Jacobian columns (2 % steps) start warm; the start and the long first step from rest
+    warm = [all(h["warm_started"]) for h in report["history"]]
+    cold_ones = [not any(h["warm_started"]) for h in report["history"]]
+    assert warm[1] and warm[3] and cold_ones[0] and cold_ones[2] and sum(warm) >= len(warm) - 2
