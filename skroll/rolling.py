@@ -86,6 +86,12 @@ class RollingOperators:
     law: "TangentialLaw" = None  # friction, slip angle and the longitudinal condition (docs/model.md §9)
 
     @cached_property
+    def stacked_tangential(self):
+        """The tangential operators stacked as the friction coupling's gaps are: (T2; T3), or T2 in plane strain."""
+        tread = self.disc.tread
+        return sp.vstack([tread.T2, tread.T3]).tocsr() if self.axial_closure else tread.T2
+
+    @cached_property
     def tread_stiffness(self):
         """The tire's own stiffness under each tread point along e2, diag(K) there per unit area (MPa/mm)."""
         tread = self.disc.tread
@@ -171,11 +177,14 @@ def solve_rolling(
 def _solve_prescribed(scene, disc, start, t_start, law, force=False, flow_factor=None):
     start = usable_start(start, scene, "rolling")
     disc = for_scene(scene, start.disc if start is not None and disc is None else disc, "roll", force)
-    if disc.n_dofs >= SINGLE_THREAD_MAX_DOFS:
+    with _threads_for(disc):
         return _solve_warm_or_cold(scene, disc, start, t_start, law, flow_factor)
-    # PARDISO single-threaded: its idle OpenMP worker would slow the march (linsolve.pardiso_threads)
-    with pardiso_threads(1):
-        return _solve_warm_or_cold(scene, disc, start, t_start, law, flow_factor)
+
+
+def _threads_for(disc):
+    """PARDISO single-threaded below ``SINGLE_THREAD_MAX_DOFS``: its idle OpenMP worker would slow the march
+    (linsolve.pardiso_threads)."""
+    return pardiso_threads(1) if disc.n_dofs < SINGLE_THREAD_MAX_DOFS else contextlib.nullcontext()
 
 
 def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
@@ -201,8 +210,7 @@ def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
         step_scene["operation"]["slip_ratio"] = k
         law = TangentialLaw.from_scene(step_scene, slip=effective / (1.0 + k) - R0)
         try:
-            small = result.start.disc.n_dofs < SINGLE_THREAD_MAX_DOFS
-            with pardiso_threads(1) if small else contextlib.nullcontext():
+            with _threads_for(result.start.disc):
                 trial = _solve(step_scene, result.start.disc, result.start, t_start, law, flow_factor)
             if not trial["converged"] and k != kappa:
                 raise RollingNotConverged(trial["reason"])
@@ -555,12 +563,6 @@ def _same_coupling(a, b):
     return (a != b).nnz == 0
 
 
-def _stacked(ops):
-    """The tangential operators stacked as Q's gaps are: (T2; T3), or T2 in plane strain."""
-    tread = ops.disc.tread
-    return sp.vstack([tread.T2, tread.T3]).tocsr() if ops.axial_closure else tread.T2
-
-
 def _coupled_solve(ops, system, Q):
     """A⁻¹ for A = A_s + Tᵀ Q T, T = (T2; T3): the upstream coupling of the friction tangent (not symmetric).
 
@@ -570,7 +572,7 @@ def _coupled_solve(ops, system, Q):
     """
     if Q is None:
         return system
-    T = _stacked(ops)
+    T = ops.stacked_tangential
     Qc = Q[: T.shape[0], : T.shape[0]].tocsc()
     cols = np.flatnonzero(np.diff(Qc.indptr))
     U, V = (T.T @ Qc[:, cols]).toarray(), T[cols]
@@ -587,7 +589,8 @@ def _coupled_solve(ops, system, Q):
 def _tangential_forces(ops, state, W2, W3):
     """f2(v), f3(v): the nodal forces Tᵀ (W g + Q g) of a gap v in e2 (or in e3) alone (N)."""
     tread, Q = ops.disc.tread, state.coupling
-    T = None if Q is None else _stacked(ops)
+    T = None if Q is None else ops.stacked_tangential
+    Qm = None if Q is None else Q[: T.shape[0], : T.shape[0]]  # the gaps T has (g2 alone in plane strain)
     n = tread.w.size
 
     def force(v, W, Top, part):
@@ -596,7 +599,7 @@ def _tangential_forces(ops, state, W2, W3):
             return f
         g = np.zeros(T.shape[0])
         g[part * n : (part + 1) * n] = v
-        return f + T.T @ (Q[: T.shape[0], : T.shape[0]] @ g)
+        return f + T.T @ (Qm @ g)
 
     return (lambda v: force(v, W2, tread.T2, 0)), (lambda v: force(v, W3, tread.T3, 1))
 
