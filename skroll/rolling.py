@@ -54,6 +54,7 @@ from .discretize import Discretization, for_scene
 from .linsolve import pardiso_threads
 from .material import Rubber
 from .post import Result, rolling_result
+from .quality import LIMITS
 from .scene import validate
 from .scope import ScopeError, check_approach, check_contact, check_penalties
 from .tensor import to_cartesian
@@ -64,6 +65,10 @@ log = logging.getLogger(__name__)
 
 # PARDISO on one thread below this size (docs/numerics.md#pardiso-threads)
 SINGLE_THREAD_MAX_DOFS = 30_000
+# a converged frozen contact set is accepted with wrong-side pressure up to this share of the peak
+# (quality.LIMITS["inconsistent_pressure"]); else up to REFREEZE_TRIES sets are converged on
+INCONSISTENT_PRESSURE = LIMITS["inconsistent_pressure"]
+REFREEZE_TRIES = 3
 # the largest step in slip ratio between two solves of a prescribed κ (docs/model.md §9.7)
 SLIP_RATIO_STEP = 0.02
 SLIP_RATIO_MAX_STEP = 0.05
@@ -109,7 +114,8 @@ class RollingState:
     history: SetHistory = field(default_factory=SetHistory)
     lines: np.ndarray = None  # tread lines in contact, for which ``columns`` hold
     columns: np.ndarray = None  # A⁻¹ [r_u0, T2ᵀ Wt φ, r_c_l, r_d_l] of the current set
-    frozen: bool = False  # the set cycled and is kept from here
+    frozen: np.ndarray = None  # the set kept since the set cycled (None: the set follows the overlap)
+    refrozen: list = field(default_factory=list)  # (wrong-side pressure, set) of the frozen sets converged on
     slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
     sliding: np.ndarray = None  # the last march's partition
     coupling: tuple = None  # (Q2, Q3) the upstream coupling of the friction tangent, or None
@@ -345,16 +351,18 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None):
             and out.slip_changes == 0
             and small_enough(rel, remaining, opts["tolerance"])
         )
-        if converged and _balanced(out, scene, law) and out.info["integrator"] == opts["integrator"]:
+        if converged and state.frozen is not None and _refreeze(ops, state, out):
+            converged = False  # the frozen set had the wrong member of its cycle: on with another
+        elif converged and _balanced(out, scene, law) and out.info["integrator"] == opts["integrator"]:
             if not stages:
                 break
             stage_start, x, rel, converged = _next_stage(state, stages, it), out.x, 1.0, False
             anderson.reset()
             continue
         converged = False
-        if out.changes and state.history.repeats(out.active):
+        if out.changes and state.frozen is None and state.history.repeats(out.active):
             # a few points flip in and out for ever: freeze the set, report what that costs
-            state.frozen = True
+            state.frozen = out.active
             log.warning("rolling %2d: the contact set cycles (%d points flip); frozen from here", it, out.changes)
         if not same_map:  # the map changed (active set, tread lines, integrator): restart the acceleration
             anderson.reset()
@@ -395,6 +403,38 @@ def _next_stage(state, stages, it):
     state.mu = stages.pop(0)
     state.slip, state.sliding = friction.SlipState(), None
     return it
+
+
+def _refreeze(ops, state, out):
+    """At a converged frozen set: True (and ``state.frozen`` changed) if another set is to be tried.
+
+    The set frozen is the cycle's member met last, not the one that fits best: a point just
+    past a braking patch's exit, out, is pressed in by several times the peak pressure, and in
+    it holds with a small tension.  So the points on the wrong side past the limit are flipped
+    and the frozen set solved on; of the (at most ``REFREEZE_TRIES``) sets converged on, the
+    one with the least wrong-side pressure is kept (docs/model.md §8.4).
+    """
+    tread = ops.disc.tread
+    overlap = tread.gap_shape + out.z[0] - ops.disc.normal @ out.u
+    wrong = (overlap > 0) != out.active
+    kn = ops.scene["contact"]["normal_penalty"]
+    worst = kn * np.abs(overlap[wrong]).max(initial=0.0) / max(out.p_n.max(), 1e-300)
+    key = out.active.tobytes()
+    if not any(k == key for _, k, _ in state.refrozen):
+        state.refrozen.append((worst, key, out.active.copy()))
+    if worst <= INCONSISTENT_PRESSURE:
+        return False
+    flipped = out.active ^ wrong
+    if len(state.refrozen) < REFREEZE_TRIES and not any(k == flipped.tobytes() for _, k, _ in state.refrozen):
+        log.info("rolling: the frozen set has %d point(s) on the wrong side (%.2g of the peak pressure); "
+                 "flipped", int(wrong.sum()), worst)  # fmt: skip
+        state.frozen = flipped
+        return True
+    best = min(state.refrozen, key=lambda t: t[0])
+    if best[1] == key:
+        return False
+    state.frozen = best[2]
+    return True
 
 
 def _choose_integrator(march, rel, opts):
@@ -445,12 +485,14 @@ def _diverged(out, it, scene):
 
 def _record(it, rel, remaining, out, integrator):
     log.info(
-        "rolling %2d: du %.2e, |F1 - target| %.2e N, |M_t| %.2e Nmm, active changes %d, F_R %.6g N%s",
+        "rolling %2d: du %.2e, |F1 - target| %.2e N, |M_t| %.2e Nmm, active changes %d, stick/slip changes %d, "
+        "F_R %.6g N%s",
         it,
         rel,
         abs(out.load_error),
         abs(out.torque),
         out.changes,
+        out.slip_changes,
         out.rolling_resistance,
         " (rk4 march)" if out.info.get("integrator", integrator) != integrator else "",
     )
@@ -461,6 +503,7 @@ def _record(it, rel, remaining, out, integrator):
         "load_error_N": out.load_error,
         "axle_torque_Nmm": out.torque,
         "active_set_changes": out.changes,
+        "stick_slip_changes": out.slip_changes,
         "rolling_resistance_N": out.rolling_resistance,
     }
 
@@ -516,7 +559,7 @@ def _frozen_contact(ops, state, x):
     else:
         u, u0 = x[: disc.n_dofs], x[disc.n_dofs]
         e, ev, info = state.march(u)
-        active = state.active if state.frozen else tread.gap_shape + u0 - C @ u > 0
+        active = state.frozen if state.frozen is not None else tread.gap_shape + u0 - C @ u > 0
         changes = int((active != state.active).sum())
     overlap = tread.gap_shape + u0 - C @ u
     if start:

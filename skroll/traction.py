@@ -133,13 +133,17 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
         W2, W3, Q = state.linearization[1:]
     else:
         D = _slip_tangent(march, g, kt, state.tangent, ops.tread_stiffness)
-        W2, W3 = w * D[0].ravel(), w * D[1].ravel()
+        W2, W3 = w * D[0, 0].ravel(), w * D[1, 1].ravel()
         Q = None
         if state.tangent != "initial":
-            Q = upstream_coupling(march, friction.tangent_weights(march, g, kt).D, kt, tread.w.reshape(tread.phi.shape))
+            w2d = tread.w.reshape(tread.phi.shape)
+            Q = upstream_coupling(march, friction.tangent_weights(march, g, kt).D, kt, w2d, reversed_)
+            if ops.axial_closure:
+                Q = _summed(Q, cross_terms(march, D, w2d, march.sliding & ~reversed_))
         # reversing points take the stick branch, w p_t = w kt (g − q_(k−1)), for one step
         W2, W3 = np.where(r, kt * w, W2), np.where(r, kt * w, W3)
         state.linearization = (partition, W2, W3, Q)
+        log.debug("friction: new linearization, %d sliding, %d reversed", int(march.sliding.sum()), int(r.sum()))
     g2, g3 = g[0].ravel(), g[1].ravel()
     Qg2, Qg3 = coupled(Q, g2, g3)
     P2 = w * march.p_t[0].ravel() - W2 * g2 - Qg2
@@ -174,36 +178,69 @@ def _reversed_slides(state, march):
     return state.reversed
 
 
-def upstream_coupling(march, D, kt, w):
-    """Q, sparse (2n × 2n) on the stacked gaps (g2, g3) (N/mm): sticking points' traction on the last slide upstream.
+def upstream_coupling(march, D, kt, w, stick_rows=None):
+    """Q, sparse (2n × 2n) on the stacked gaps (g2, g3) (N/mm): each point's traction on the gaps upstream of it.
 
-    A point k that sticks after its line slid at j (and stuck since) carries q_(k−1) = q_j =
-    g_j − μ p_n,j n_j/kt, so w p_t,k = w kt (g_k − g_j) + w μ p_n,j n_j: it depends on g_j with
-    ∂p_t,k/∂g_j = −(kt I − D_j) (D_j the 2 × 2 sliding tangent at j), the dependence the local
-    tangent leaves out.  Without it a sliding point, free to move along its sliding direction,
-    swings the trial of the sticking points after it by kt times its move, and the partition
-    cycles (docs/model.md §9.3).  D: (2, 2, n_lines, n_along) MPa/mm; w: (n_lines, n_along) mm².
-    None where no point sticks after a slide.
+    The march makes p_t,k depend on g_k and, through q_(k−1), on the gaps of the points that
+    slid before it on its line.  With M_(k,j) = ∂q_k/∂g_j (2 × 2, zero at the entry):
+
+        stick at k:  dp_t,k = kt (dg_k − dq_(k−1)),   M_(k,j) = M_(k−1,j)
+        slide at k:  dp_t,k = D_k (dg_k − dq_(k−1)),  M_(k,k) = I − D_k/kt,  M_(k,j) = (D_k/kt) M_(k−1,j)
+
+    so Q_(k,j) = −w_k D_k M_(k−1,j) (D_k = kt I at a sticking point).  A point sticking after one
+    slide at j gets −(kt I − D_j), the 1D case; a run of sliding points also couples across its
+    sliding direction (D_k/kt there is μ p_n/|p*| ≈ 1), the dependence whose absence made the
+    partition crawl in 2D.  Left out, a sliding point, free to move along its sliding direction,
+    swings the trial of the points after it by kt times its move (docs/model.md §9.3).
+    D: (2, 2, n_lines, n_along) the return mapping's tangent (MPa/mm); w: (n_lines, n_along) mm²;
+    stick_rows: points whose own row takes the stick branch (a reversing slide, solved once as
+    sticking) while the march's q goes on as it slid.  None where no point has a slide upstream.
     """
     n_lines, n_along = march.active.shape
     n = n_lines * n_along
-    last = np.full(n_lines, -1)
+    stick_rows = np.zeros((n_lines, n_along), bool) if stick_rows is None else stick_rows
+    eye = np.eye(2)[:, :, None]
+    M = np.zeros((2, 2, n_lines, n_along))  # ∂q_(k−1)/∂g_j of every line
+    reach = np.zeros((n_lines, n_along), bool)  # the j with M_(k−1,j) ≠ 0
+    lines = np.arange(n_lines)[:, None] * n_along
     rows, cols, vals = [], [], []
     for k in range(n_along):
         on = march.active[:, k]
         slide = march.sliding[:, k] & on
-        after = np.flatnonzero(on & ~slide & (last >= 0))
-        j = last[after]
+        Dk = np.where((slide & ~stick_rows[:, k])[None, None], D[:, :, :, k], kt * eye)
+        C = -np.einsum("abl,bclj->aclj", Dk, M) * w[:, k][None, None, :, None]
+        li, j = np.nonzero(reach & on[:, None])
         for a in range(2):
             for b in range(2):
-                rows.append(a * n + after * n_along + k)
-                cols.append(b * n + after * n_along + j)
-                vals.append(-w[after, k] * (kt * (a == b) - D[a, b][after, j]))
-        last = np.where(on, np.where(slide, k, last), -1)
+                rows.append(a * n + lines[li, 0] + k)
+                cols.append(b * n + lines[li, 0] + j)
+                vals.append(C[a, b, li, j])
+        Ds = np.where(slide[None, None], D[:, :, :, k], 0.0) / kt
+        M = np.where(slide[None, None, :, None], np.einsum("abl,bclj->aclj", Ds, M), M)
+        M[:, :, :, k] = np.where(slide[None, None], eye - Ds, 0.0)
+        reach = np.where(on[:, None], reach, False)
+        reach[:, k] = slide
+        M = M * reach[None, None]
     rows = np.concatenate(rows)
     if rows.size == 0:
         return None
     return sp.csr_matrix((np.concatenate(vals), (rows, np.concatenate(cols))), shape=(2 * n, 2 * n))
+
+
+def cross_terms(march, D_local, w, rows):
+    """The local 2 × 2 tangent's off-diagonal w D23 at the ``rows`` points, as a sparse (2n × 2n) on (g2, g3)
+    (the weights W carry its diagonal); None where it is zero everywhere."""
+    n = w.size
+    k = np.flatnonzero(rows.ravel() & (D_local[0, 1].ravel() != 0))
+    if k.size == 0:
+        return None
+    v = (w * D_local[0, 1]).ravel()[k]
+    return sp.csr_matrix((np.concatenate([v, v]), (np.concatenate([k, n + k]), np.concatenate([n + k, k]))),
+                         shape=(2 * n, 2 * n))  # fmt: skip
+
+
+def _summed(a, b):
+    return b if a is None else a if b is None else (a + b).tocsr()
 
 
 def coupled(Q, g2, g3):
@@ -230,14 +267,17 @@ def final_march(ops, state, out):
 
 
 def _slip_tangent(march, g, kt, tangent, k_node=None):
-    """(D22, D33) per point for the ``tangent`` (MPa/mm); any choice keeps the fixed point (D g + p0 = p_t).
+    """The local 2 × 2 tangent per point for the ``tangent``, (2, 2, n_lines, n_along) (MPa/mm); any choice
+    keeps the fixed point (D g + p0 = p_t).
 
     "consistent": the return mapping's local tangent kt (μ p_n/|p*|) (I − n nᵀ) at a sliding point,
     given, along the sliding direction n, the stiffness k_node of the tire under the point instead
-    of none (N/mm per mm² of the point: the diagonal of K there).  With none, a sliding node is free
-    to move, swings by its whole elastic response per iteration and its partition cycles; with
-    its own stiffness the move is relaxed by about half.
+    of none (N/mm per mm² of the point: the diagonal of K there): kt ratio (I − n nᵀ) + k_node n nᵀ.
+    With none, a sliding node is free to move, swings by its whole elastic response per iteration
+    and its partition cycles; with its own stiffness the move is relaxed by about half.
+    "initial": kt I; "secant": kt μ p_n/|p*| I at the sliding points.
     """
+    eye = np.eye(2)[:, :, None, None]
     if tangent == "consistent":
         pstar, slide = march.trial, march.sliding
         norm = np.hypot(*pstar)
@@ -245,10 +285,10 @@ def _slip_tangent(march, g, kt, tangent, k_node=None):
             n = np.where(norm > 0, pstar / norm, 0.0)
             ratio = np.where(slide & (norm > 0), np.minimum(march.bound / norm, 1.0), 0.0)
         along = np.zeros_like(norm) if k_node is None else np.minimum(k_node, kt)
-        d22 = np.where(slide, kt * ratio * n[1] ** 2 + along * n[0] ** 2, kt)
-        d33 = np.where(slide, kt * ratio * n[0] ** 2 + along * n[1] ** 2, kt)
-        return np.stack([d22, d33]) * march.active
-    D = np.broadcast_to(kt * march.active, (2,) + march.active.shape).astype(float)
+        nn = n[:, None] * n[None, :]
+        D = np.where(slide, kt * ratio * (eye - nn) + along * nn, kt * eye)
+        return D * march.active
+    D = kt * eye * march.active
     if tangent == "secant":
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = np.where(march.sliding, np.minimum(march.bound / np.hypot(*march.trial), 1.0), 1.0)

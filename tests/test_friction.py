@@ -243,3 +243,28 @@ def test_upstream_coupling_completes_the_tangent_along_a_line():
     np.testing.assert_allclose(lin[0], fd[0], atol=1e-5 * np.abs(fd[0]).max())
     local = np.einsum("ij...,j...->i...", tw.D, d)
     assert np.abs(local[0] - fd[0]).max() > 0.1 * np.abs(fd[0]).max()  # the local tangent alone misses it
+
+
+def test_upstream_coupling_is_the_exact_derivative_in_2d():
+    # both gap components: through a run of sliding points q_(k−1) moves across their sliding
+    # direction too, so the coupling needs the recursion over the run (finite differences)
+    rng = np.random.default_rng(5)
+    n_lines, n_along, kt = 4, 30, 50.0
+    x = np.linspace(-1, 1, n_along)
+    p_n = np.tile(1.0 - x**2 + 0.01, (n_lines, 1))
+    active = np.ones(p_n.shape, bool)
+    active[:, :2] = active[:, -2:] = False
+    g = np.zeros((2, n_lines, n_along))
+    g[0] = 0.05 * (x + 1) + 0.01 * np.sin(7 * x) + 0.002 * rng.standard_normal(p_n.shape)
+    g[1] = 0.03 * (x + 1) * np.arange(1, n_lines + 1)[:, None] / n_lines + 0.01 * np.cos(5 * x)
+    out, _ = march_slip(g, p_n, 1.0, kt, active)
+    assert (out.sliding[:, 1:] & out.sliding[:, :-1]).any()  # runs of sliding points
+    tw = tangent_weights(out, g, kt)
+    Q = upstream_coupling(out, tw.D, kt, np.ones(p_n.shape))
+    d = rng.standard_normal(g.shape) * active
+    eps = 1e-7
+    fixed = SlipState(frozen=out.sliding, pinned=np.ones_like(out.sliding))
+    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, fixed)[0].p_t
+          - march_slip(g - eps * d, p_n, 1.0, kt, active, fixed)[0].p_t) / (2 * eps)  # fmt: skip
+    lin = np.einsum("ij...,j...->i...", tw.D, d) + (Q @ d.reshape(-1)).reshape(d.shape)
+    np.testing.assert_allclose(lin, fd, atol=1e-6 * np.abs(fd).max())

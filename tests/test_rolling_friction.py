@@ -212,3 +212,34 @@ def test_moderate_slip_converges_trusted_and_balances_power():
         assert 0.1 < r["traction"]["sliding_fraction"] < 0.5
         assert r["rolling"]["energy_balance_error"] < 0.02
     assert out[0.05]["traction"]["longitudinal_force_N"] < 0 < out[-0.05]["traction"]["longitudinal_force_N"]
+
+
+def braking(mu, kappa):
+    drive = ['operation.drive="slip_ratio"', f"operation.slip_ratio={kappa}"]
+    return load_scene(overrides=[f"contact.friction_coefficient={mu}", *drive])
+
+
+@pytest.mark.slow
+def test_braking_adhesion_keeps_the_consistent_member_of_a_contact_cycle():
+    # default mesh, κ = −0.03, adhesion: the point just past the exit flips in and out; the set
+    # frozen first (it out) presses it in by 3.8 × the peak pressure, the other member (it in) holds
+    # it with a tension of 0.4 % of the peak; catches a frozen set kept without comparing its members
+    r = solve_rolling(braking("inf", -0.03))
+    c = r["contact"]
+    assert r["converged"] and r["quality"]["trusted"], r["quality"]["reasons"]
+    assert c["active_set_frozen"]
+    assert c["inconsistent_pressure_MPa"] <= 0.01 * c["peak_pressure_MPa"]
+
+
+@pytest.mark.slow
+def test_braking_with_friction_converges_on_the_default_mesh():
+    # default mesh, κ = −0.02, μ = 1: at e2e9d6c the stick/slip fixed point crawled (relative change
+    # ~1e-5 for 20 iterations) and missed rolling.max_iterations = 80; the full 2 × 2 tangent with the
+    # coupling across sliding runs (traction.upstream_coupling) and the choice among a contact
+    # cycle's members (rolling._refreeze) each make it converge (measured one at a time)
+    r = solve_rolling(braking(1.0, -0.02))
+    tr = r["traction"]
+    assert r["converged"] and r["quality"]["trusted"], r["quality"]["reasons"]
+    assert 0.0 < tr["sliding_fraction"] < 0.5
+    assert tr["coulomb_residual"] <= 0.01
+    assert r["rolling"]["energy_balance_error"] < 0.01
