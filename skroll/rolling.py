@@ -69,6 +69,10 @@ SINGLE_THREAD_MAX_DOFS = 30_000
 # (quality.LIMITS["inconsistent_pressure"]); else up to REFREEZE_TRIES sets are converged on
 INCONSISTENT_PRESSURE = LIMITS["inconsistent_pressure"]
 REFREEZE_TRIES = 3
+# the share of the tire's own stiffness (diag K) a sliding point's tangent gets along its sliding
+# direction: the first (a near-Newton step); if that diverges, the solve again with the last (damped)
+# (docs/model.md §9.3, benchmarks/results/friction_tangent.md)
+ALONG_SLIDING = (0.25, 1.0)
 # the largest step in slip ratio between two solves of a prescribed κ (docs/model.md §9.7)
 SLIP_RATIO_STEP = 0.02
 SLIP_RATIO_MAX_STEP = 0.05
@@ -122,6 +126,7 @@ class RollingState:
     solve: object = None  # A⁻¹ of the current matrix with its coupling
     weights: tuple = None  # (W2, W3) the current matrix was factorized with (friction)
     tangent: str = "consistent"  # the friction stage's linearization (traction.FRICTION_TANGENTS)
+    along: float = ALONG_SLIDING[0]  # of the tire's stiffness, a sliding point's tangent along its direction
     linearization: tuple = None  # (partition, W2, W3, Q) of the friction stage, kept while it holds
     slide_direction: np.ndarray = None  # the last march's sliding directions (2, n_lines, n_along)
     reversed: np.ndarray = None  # the points whose sliding direction reversed at the last march
@@ -221,7 +226,7 @@ def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
             if not trial["converged"] and k != kappa:
                 raise RollingNotConverged(trial["reason"])
         except (NotConverged, ScopeError) as err:
-            step /= 2
+            step = min(step, abs(k - reached)) / 2  # (a step longer than the one tried would try it again)
             if step < SLIP_RATIO_STEP / 16:
                 raise RollingNotConverged(
                     f"rolling solve failed: operation.slip_ratio = {kappa:g} not reached: the step from "
@@ -309,9 +314,9 @@ def _setup(scene, disc, start, law, flow_factor=None):
     return ops, state
 
 
-def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None):
+def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None, along=ALONG_SLIDING[0]):
     ops, state = _setup(scene, disc, start, law, flow_factor)
-    state.tangent = tangent or traction.FRICTION_TANGENTS[0]
+    state.tangent, state.along = tangent or traction.FRICTION_TANGENTS[0], along
     opts = scene["rolling"]
     anderson, history = Anderson(opts["anderson_depth"]), []
     x = None if start is None else start.x
@@ -343,6 +348,11 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None):
         remaining = estimated_error(rel, rel_prev, same_map)[1]
         history.append(_record(it, rel, remaining, out, opts["integrator"]))
         reason = _diverged(out, it, scene)
+        if reason and math.isfinite(state.mu) and state.along < ALONG_SLIDING[-1]:
+            # the near-Newton step of a sliding patch overshot: again from the start, damped along the slide
+            log.warning("rolling %2d: the friction stage diverged; solving again from the start with the tire's "
+                        "full stiffness along the sliding direction", it)  # fmt: skip
+            return _solve(scene, disc, start, t_start, law, flow_factor, tangent, ALONG_SLIDING[-1])
         if reason:
             break
         converged = (

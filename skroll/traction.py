@@ -132,7 +132,7 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
     if state.linearization is not None and state.linearization[0] == partition:
         W2, W3, Q = state.linearization[1:]
     else:
-        D = _slip_tangent(march, g, kt, state.tangent, ops.tread_stiffness)
+        D = _slip_tangent(march, g, kt, state.tangent, state.along * ops.tread_stiffness)
         W2, W3 = w * D[0, 0].ravel(), w * D[1, 1].ravel()
         Q = None
         if state.tangent != "initial":
