@@ -55,13 +55,24 @@ class SetHistory:
 
     def __init__(self):
         self._seen = set()
+        self._sets = []  # (key, set) in the order met
 
     def repeats(self, active):
         """Record ``active``; True if it was met before."""
-        key = np.asarray(active).tobytes()
-        seen = key in self._seen
+        return self.cycle_members(active) is not None
+
+    def cycle_members(self, active):
+        """Record ``active``; if it was met before, the points that differ among the sets met since its
+        first visit (the cycle's members, a bool array), else None."""
+        active = np.asarray(active, dtype=bool)
+        key = active.tobytes()
+        first = next((i for i, (k, _) in enumerate(self._sets) if k == key), None) if key in self._seen else None
         self._seen.add(key)
-        return seen
+        self._sets.append((key, active.copy()))
+        if first is None:
+            return None
+        cycle = np.stack([a for _, a in self._sets[first:]])
+        return cycle.any(axis=0) & ~cycle.all(axis=0)
 
 
 def load_row(disc, Wn, target):

@@ -106,8 +106,8 @@ def _contact_checks(summary, scene):
             frozen,
             LIMITS["inconsistent_pressure"],
             frozen <= LIMITS["inconsistent_pressure"],
-            f"the contact set cycled and was frozen with {c.get('inconsistent_points', 0)} point(s) on "
-            f"the wrong side ({100 * frozen:.2g} % of the peak pressure)",
+            f"the contact set cycled; with its flipping points pinned, {c.get('inconsistent_points', 0)} point(s) "
+            f"are on the wrong side ({100 * frozen:.2g} % of the peak pressure)",
         )
     )
     return checks

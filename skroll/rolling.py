@@ -118,8 +118,9 @@ class RollingState:
     history: SetHistory = field(default_factory=SetHistory)
     lines: np.ndarray = None  # tread lines in contact, for which ``columns`` hold
     columns: np.ndarray = None  # A⁻¹ [r_u0, T2ᵀ Wt φ, r_c_l, r_d_l] of the current set
-    frozen: np.ndarray = None  # the set kept since the set cycled (None: the set follows the overlap)
-    refrozen: list = field(default_factory=list)  # (wrong-side pressure, set) of the frozen sets converged on
+    pinned: np.ndarray = None  # the points of the contact set's cycles, kept at ``frozen`` (None: no cycle yet)
+    frozen: np.ndarray = None  # the decisions (in contact or not) of the pinned points
+    refrozen: list = field(default_factory=list)  # (wrong-side pressure, key, frozen) of the pinnings converged on
     slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
     sliding: np.ndarray = None  # the last march's partition
     coupling: tuple = None  # (Q2, Q3) the upstream coupling of the friction tangent, or None
@@ -361,8 +362,8 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None, alo
             and out.slip_changes == 0
             and small_enough(rel, remaining, opts["tolerance"])
         )
-        if converged and state.frozen is not None and _refreeze(ops, state, out):
-            converged = False  # the frozen set had the wrong member of its cycle: on with another
+        if converged and state.pinned is not None and _refreeze(ops, state, out):
+            converged = False  # the pinned points had the wrong member of their cycle: on with another
         elif converged and _balanced(out, scene, law) and out.info["integrator"] == opts["integrator"]:
             if not stages:
                 break
@@ -370,10 +371,12 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None, alo
             anderson.reset()
             continue
         converged = False
-        if out.changes and state.frozen is None and state.history.repeats(out.active):
-            # a few points flip in and out for ever: freeze the set, report what that costs
-            state.frozen = out.active
-            log.warning("rolling %2d: the contact set cycles (%d points flip); frozen from here", it, out.changes)
+        members = state.history.cycle_members(out.active) if out.changes else None
+        if members is not None and members.any():
+            # a few points flip in and out for ever: pin them, the others go on deciding; report what it costs
+            state.pinned = members if state.pinned is None else state.pinned | members
+            state.frozen = out.active.copy() if state.frozen is None else np.where(members, out.active, state.frozen)
+            log.warning("rolling %2d: the contact set cycles (%d points flip); pinned from here", it, members.sum())
         if not same_map:  # the map changed (active set, tread lines, integrator): restart the acceleration
             anderson.reset()
             x = out.x
@@ -416,13 +419,13 @@ def _next_stage(state, stages, it):
 
 
 def _refreeze(ops, state, out):
-    """At a converged frozen set: True (and ``state.frozen`` changed) if another set is to be tried.
+    """At a converged state with pinned points: True (and ``state.frozen`` changed) if another pinning is to be tried.
 
-    The set frozen is the cycle's member met last, not the one that fits best: a point just
-    past a braking patch's exit, out, is pressed in by several times the peak pressure, and in
-    it holds with a small tension.  So the points on the wrong side past the limit are flipped
-    and the frozen set solved on; of the (at most ``REFREEZE_TRIES``) sets converged on, the
-    one with the least wrong-side pressure is kept (docs/model.md §8.4).
+    The pinned points keep the decision of the cycle's member met last, not the one that fits
+    best: a point just past a braking patch's exit, out, is pressed in by several times the
+    peak pressure, and in it holds with a small tension.  So the pinned points on the wrong side
+    past the limit are flipped and the solve goes on; of the (at most ``REFREEZE_TRIES``) pinnings
+    converged on, the one with the least wrong-side pressure is kept (docs/model.md §8.4).
     """
     tread = ops.disc.tread
     overlap = tread.gap_shape + out.z[0] - ops.disc.normal @ out.u
@@ -431,14 +434,15 @@ def _refreeze(ops, state, out):
     worst = kn * np.abs(overlap[wrong]).max(initial=0.0) / max(out.p_n.max(), 1e-300)
     key = out.active.tobytes()
     if not any(k == key for _, k, _ in state.refrozen):
-        state.refrozen.append((worst, key, out.active.copy()))
-    if worst <= INCONSISTENT_PRESSURE:
+        state.refrozen.append((worst, key, state.frozen.copy()))
+    flip = wrong & state.pinned
+    if worst <= INCONSISTENT_PRESSURE or not flip.any():
         return False
-    flipped = out.active ^ wrong
+    flipped = out.active ^ flip
     if len(state.refrozen) < REFREEZE_TRIES and not any(k == flipped.tobytes() for _, k, _ in state.refrozen):
-        log.info("rolling: the frozen set has %d point(s) on the wrong side (%.2g of the peak pressure); "
-                 "flipped", int(wrong.sum()), worst)  # fmt: skip
-        state.frozen = flipped
+        log.info("rolling: %d pinned point(s) on the wrong side (%.2g of the peak pressure); flipped",
+                 int(flip.sum()), worst)  # fmt: skip
+        state.frozen = state.frozen ^ flip
         return True
     best = min(state.refrozen, key=lambda t: t[0])
     if best[1] == key:
@@ -569,11 +573,15 @@ def _frozen_contact(ops, state, x):
     else:
         u, u0 = x[: disc.n_dofs], x[disc.n_dofs]
         e, ev, info = state.march(u)
-        active = state.frozen if state.frozen is not None else tread.gap_shape + u0 - C @ u > 0
+        active = tread.gap_shape + u0 - C @ u > 0
+        if state.pinned is not None:
+            active = np.where(state.pinned, state.frozen, active)
         changes = int((active != state.active).sum())
     overlap = tread.gap_shape + u0 - C @ u
     if start:
         overlap = np.where(active, np.maximum(overlap, 1e-12), -1.0)
+    elif state.pinned is not None:  # the entry points of the set used, pinned points included
+        overlap = np.where(active, np.maximum(overlap, 1e-12), np.minimum(overlap, -1e-12))
     phi0, E = entry_points(overlap, tread.phi)
     lines = np.flatnonzero(np.isfinite(phi0))
     check_contact(disc, active)

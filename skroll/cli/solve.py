@@ -148,7 +148,7 @@ def summary_lines(result):
             lines.append(f"  {estimate_line(s)}: mesh {mesh} ({len(e['rungs'])} rungs), sector {e['sector']['chosen']}")
         if c.get("active_set_frozen"):
             lines.append(
-                f"  WARNING            the contact set cycled and was frozen: "
+                f"  WARNING            the contact set cycled and its flipping points were pinned: "
                 f"{c['inconsistent_points']} points on the wrong side, "
                 f"pressure error up to {c['inconsistent_pressure_MPa']:.3g} MPa there"
             )
