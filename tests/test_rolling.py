@@ -187,3 +187,15 @@ def test_unconverged_solve_stops_or_is_marked():
     assert len(err.value.history) == 3
     kept = solve_rolling(coarse("rolling.max_iterations=3", "rolling.keep_unconverged=true"))
     assert kept["converged"] is False and "max_iterations" in kept["reason"]
+
+
+def test_set_history_names_the_members_of_a_cycle():
+    # A, B, C, A: the points that differ among A, B, C are the cycle's; a point the same in all is not
+    from skroll.active_set import SetHistory
+
+    A = np.array([1, 1, 0, 0, 1], bool)
+    B = np.array([1, 0, 1, 0, 1], bool)
+    C = np.array([1, 1, 1, 0, 1], bool)
+    h = SetHistory()
+    assert all(h.cycle_members(s) is None for s in (A, B, C))
+    np.testing.assert_array_equal(h.cycle_members(A), [False, True, True, False, False])

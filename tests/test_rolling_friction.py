@@ -243,3 +243,15 @@ def test_braking_with_friction_converges_on_the_default_mesh():
     assert 0.0 < tr["sliding_fraction"] < 0.5
     assert tr["coulomb_residual"] <= 0.01
     assert r["rolling"]["energy_balance_error"] < 0.01
+
+
+@pytest.mark.slow
+def test_full_lateral_sliding_saturates_at_mu_times_load():
+    # μ = 0.3 at α = 10° on the full model: the whole patch slides sideways, so F3 → μ F1 (each point
+    # at its bound μ p_n, nearly all of it lateral); catches a wrong drift, bound or sign of F3
+    r = solve_rolling(coarse("contact.friction_coefficient=0.3", "operation.slip_angle=10", *FULL))
+    tr = r["traction"]
+    assert r["converged"] and r["quality"]["trusted"], r["quality"]["reasons"]
+    assert tr["sliding_fraction"] > 0.95
+    assert tr["lateral_force_N"] == pytest.approx(0.3 * 11500, rel=0.02)
+    assert abs(tr["lateral_force_N"]) <= 0.3 * r["load_N"] * (1 + 1e-9)  # never past the bound
