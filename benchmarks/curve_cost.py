@@ -9,7 +9,8 @@ machine's speed drifts by 1.5× within minutes:
 * ``cold``: every point a cold ``solve_rolling`` (one process, one after the other);
 * ``warm chains, jobs 1``: ``skroll.curves.run_curve`` in one process: the chains 0 → +max and
   0 → −max, each point started from the one before (the point 0 solved twice, once per chain);
-* ``warm chains, jobs 2``: the same chains in two worker processes (the target: ≤ 30 s on 2 cores).
+* ``warm chains, jobs 2``: the same chains in two worker processes (the target: ≤ 30 s on 2 cores);
+* ``warm chains of the finite μ alone, jobs 2``: the chains of the --mu curves only (``2f``).
 
 Also the largest difference of F2 between the warm and the cold points (relative to max |F2|).
 Writes the table to stdout and, with ``--write``, to ``benchmarks/results/curve_cost.md``.
@@ -40,6 +41,15 @@ if how == "cold":
         r = solve_rolling(scene)
         rows.append({"mu": mu, "kappa": kappa, "F2_N": r["traction"]["longitudinal_force_N"],
                      "converged": int(r["converged"]), "iterations": r["solver"]["iterations"]})
+elif how == "2f":  # the finite-μ curves alone, their chains on 2 workers
+    import math
+    from skroll import curves
+    tasks, chains, var = plan(None, "longitudinal", kmax, points, mus)
+    chains = [c for c in chains if math.isfinite(tasks[c[0]][0])]
+    out = {}
+    curves._run_locally(chains, [[(tasks[i][2], "roll", None, False) for i in c] for c in chains],
+                        lambda i, raw: out.setdefault(i, curves._row(var, *tasks[i][:2], raw)), 2, None)
+    rows = [out[i] for i in sorted(out)]
 else:
     rows = run_curve(None, "longitudinal", kmax, points, mus, jobs=int(how), progress=False)
 s = time.perf_counter() - t0
@@ -47,7 +57,12 @@ keys = ("mu", "kappa", "F2_N", "converged", "iterations")
 print(json.dumps({"s": s, "rows": [{k: r[k] for k in keys} for r in rows]}))
 """
 
-MODES = {"cold": "cold", "1": "warm chains, jobs 1", "2": "warm chains, jobs 2"}
+MODES = {
+    "cold": "cold",
+    "1": "warm chains, jobs 1",
+    "2": "warm chains, jobs 2",
+    "2f": "warm chains of the finite μ alone, jobs 2",
+}
 
 
 def _run(how, kmax, points, mus):
@@ -71,35 +86,41 @@ def main(argv=None):
     parser.add_argument("--mu", type=float, action="append", default=[], help="finite mu besides inf (repeatable)")
     parser.add_argument("--points", type=int, default=11)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--modes", default=",".join(MODES), help=f"comma-separated, of {', '.join(MODES)}")
     parser.add_argument("--write", action="store_true", help="append the table to benchmarks/results/curve_cost.md")
     args = parser.parse_args(argv)
-    times = {m: [] for m in MODES}
+    modes = [m for m in args.modes.split(",") if m]
+    if not modes or any(m not in MODES for m in modes):
+        parser.error(f"--modes {args.modes!r}: comma-separated, of {', '.join(MODES)}")
+    times = {m: [] for m in modes}
     last = {}
     for k in range(args.repeats):
-        for how in MODES:  # alternated: the machine drifts
+        for how in modes:  # alternated: the machine drifts
             r = _run(how, args.max, args.points, args.mu)
             times[how].append(r["s"])
             last[how] = r["rows"]
             print(f"[curve_cost] repeat {k + 1}: {MODES[how]} {r['s']:.1f} s", file=sys.stderr, flush=True)
-    cold = {(r["mu"], r["kappa"]): r for r in last["cold"]}
-    scale = max(abs(r["F2_N"]) for r in cold.values())
+    cold = {(r["mu"], r["kappa"]): r for r in last.get("cold", [])}
+    scale = max((abs(r["F2_N"]) for r in cold.values()), default=None)
     lines = [
         f"`python benchmarks/curve_cost.py --max {args.max:g}"
         + "".join(f" --mu {m:g}" for m in args.mu)
-        + f" --points {args.points} --repeats {args.repeats}` "
+        + f" --points {args.points} --repeats {args.repeats} --modes {','.join(modes)}` "
         f"({os.cpu_count()} cores; {time.strftime('%Y-%m-%d %H:%M')} UTC)",
         "",
         "| how | wall, median (s) | all runs (s) | per point (s) | converged | max abs(F2 - F2 cold) / max abs(F2) | "
         "iterations |",
         "|---|---:|---|---:|---:|---:|---|",
     ]
-    for how, label in MODES.items():
+    for how in modes:
         rows = last[how]
-        diff = max(abs(r["F2_N"] - cold[(r["mu"], r["kappa"])]["F2_N"]) for r in rows) / scale
+        diff = "not run (no cold reference)"
+        if scale:
+            diff = f"{max(abs(r['F2_N'] - cold[(r['mu'], r['kappa'])]['F2_N']) for r in rows) / scale:.1e}"
         median = statistics.median(times[how])
         lines.append(
-            f"| {label} | {median:.1f} | {', '.join(f'{t:.1f}' for t in times[how])} | {median / len(rows):.2f} | "
-            f"{sum(r['converged'] for r in rows)}/{len(rows)} | {diff:.1e} | "
+            f"| {MODES[how]} | {median:.1f} | {', '.join(f'{t:.1f}' for t in times[how])} | {median / len(rows):.2f} | "
+            f"{sum(r['converged'] for r in rows)}/{len(rows)} | {diff} | "
             f"{', '.join(str(r['iterations']) for r in rows)} |"
         )
     text = "\n".join(lines) + "\n"
