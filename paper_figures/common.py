@@ -15,6 +15,7 @@ if str(REPO) not in sys.path:  # run as a script: make skroll and paper_figures 
     sys.path.insert(0, str(REPO))
 
 from skroll.output import open_atomic  # noqa: E402
+from skroll.points import expand, point_dir_name, scene_hash  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
 from skroll.sweep import run_sweep  # noqa: E402
 
@@ -51,19 +52,51 @@ def clark_ratio(drum_radius, outer_radius):
     return math.sqrt(drum_radius / (drum_radius + outer_radius))
 
 
-#: running totals over the sweeps of this process (make_all resets and reports them)
-STATS = {"points": 0, "solved": 0, "rolling_solve_times_s": []}
+#: running totals over the sweeps of this process (make_all resets and reports them); shared: points
+#: whose scene an earlier sweep of this process solved, taken from it instead of solved again
+STATS = {"points": 0, "solved": 0, "shared": 0, "rolling_solve_times_s": []}
+#: the ok rows of this process's sweeps by scene_hash(resolved scene, mode): the figures share scenes
+#: (e.g. 11.5 kN on the 1000 mm drum is in fig3, fig4, fig5 and drum_radius), each is solved once
+SOLVED = {}
+#: an open executor every sweep runs on (make_all's one pool for all its steps); None: a pool per sweep
+EXECUTOR = None
 
 
 def sweep(base, variations, out_dir, name, jobs=None, mode="roll", quiet=False):
-    """run_sweep into out_dir/runs/name; returns (ok rows, failed rows)."""
-    rows = run_sweep(
-        base, variations, mode=mode, jobs=jobs, out=Path(out_dir) / "runs" / name, keep_fields=False, progress=not quiet
+    """run_sweep into out_dir/runs/name of the points no earlier sweep of this process solved; returns
+    (ok rows, failed rows) of every point, in point order.
+
+    A point whose resolved scene (and mode) an earlier sweep solved gets that sweep's row, with its own
+    varied values and point name (``"solved": 0``, counted in ``STATS["shared"]``).
+    """
+    base = as_scene(base)
+    points, _ = expand(variations)
+    scenes = [as_scene(base, p) for p in points]
+    keys = [scene_hash(s, mode) for s in scenes]
+    todo = [p for p, k in zip(points, keys) if k not in SOLVED]
+    out = Path(out_dir) / "runs" / name
+    new = iter(
+        run_sweep(base, todo, mode=mode, jobs=jobs, out=out, keep_fields=False, progress=not quiet, executor=EXECUTOR)
+        if todo
+        else []
     )
+    rows = []
+    for point, scene, key in zip(points, scenes, keys):
+        if key in SOLVED:
+            rows.append({**SOLVED[key], **point, "point": point_dir_name(point, scene, mode), "solved": 0})
+            STATS["shared"] += 1
+        else:
+            rows.append(next(new))
+    for r, key in zip(rows, keys):
+        if r["status"] == "ok":
+            SOLVED.setdefault(key, r)
+    fresh = [r for r in rows if r["solved"]]
     STATS["points"] += len(rows)
-    STATS["solved"] += sum(r["solved"] for r in rows)
+    STATS["solved"] += len(fresh)
     if mode == "roll":  # each point's own solve time, stored in its results.json (resume-independent)
-        STATS["rolling_solve_times_s"] += [r["wall_time_s"] for r in rows if r["status"] == "ok"]
+        STATS["rolling_solve_times_s"] += [
+            r["wall_time_s"] for r, k in zip(rows, keys) if r["status"] == "ok" and SOLVED[k] is r
+        ]
     ok = [r for r in rows if r["status"] == "ok"]
     failed = [r for r in rows if r["status"] != "ok"]
     for r in failed:

@@ -17,6 +17,7 @@ except ImportError:  # run as a script
     import common
 
 from skroll.heating import steady_heating  # noqa: E402  (common put the repo on sys.path)
+from skroll.post import KMH  # noqa: E402
 from skroll.processes import process_pool  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
 
@@ -74,6 +75,25 @@ def hot_curve(base, load, speeds, quiet=True):
     return rows
 
 
+def cold_rows(solved, speeds, speed):
+    """Rows (load, V, F_R, F_R/F1, P, ω, energy-balance error) at every speed V of speeds from the cold
+    solves (sweep rows) at one speed per load.
+
+    Cold, the solve does not depend on the speed: B/ω is held fixed (B ∝ ω) and the steady problem is
+    posed in the rotation angle, so u, e^v, F_R and the energy balance are those of any speed; the
+    speed enters the post-processing only (skroll/post.py), as ω = V/travel ∝ V and P = F_R·V.
+    ``tests/test_paper_figures.py`` checks this against solves at two speeds.
+    """
+    rows = []
+    for r in solved:
+        omega = r["summary"]["rolling"]["omega_rad_s"]
+        for v in speeds:
+            power = r["F_R"] * (v * KMH) * 1e-3  # as skroll/post.py: F_R · V (N · mm/s · 1e-3 = W)
+            rows.append((r["operation.load"], v, r["F_R"], r["coefficient"], power, omega * v / speed,
+                         r["energy_balance_error"]))  # fmt: skip
+    return rows
+
+
 def _hot_in_parallel(base, load, speeds, jobs, quiet):
     """hot_curve over the speeds in ``jobs`` chains of neighbouring speeds, one worker process each."""
     n = max(1, min(jobs or os.cpu_count() or 1, len(speeds)))
@@ -81,8 +101,12 @@ def _hot_in_parallel(base, load, speeds, jobs, quiet):
     chunks = [speeds[k : k + size] for k in range(0, len(speeds), size)]
     if len(chunks) == 1:
         return hot_curve(base, load, speeds, quiet)
-    with process_pool(len(chunks)) as pool:
-        parts = list(pool.map(hot_curve, [base] * len(chunks), [load] * len(chunks), chunks, [quiet] * len(chunks)))
+    args = [base] * len(chunks), [load] * len(chunks), chunks, [quiet] * len(chunks)
+    if common.EXECUTOR is not None:  # make_all's pool, whose workers are started already
+        parts = list(common.EXECUTOR.map(hot_curve, *args))
+    else:
+        with process_pool(len(chunks)) as pool:
+            parts = list(pool.map(hot_curve, *args))
     return [row for part in parts for row in part]
 
 
@@ -94,21 +118,8 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     loads, speeds = (SMOKE_LOADS, SMOKE_SPEEDS) if smoke else (LOADS, SPEEDS)
-    ok, failed = common.sweep(
-        base, {"operation.load": loads, "operation.speed_kmh": speeds}, out_dir, "fig4", jobs=jobs, quiet=quiet
-    )
-    rows = [
-        (
-            r["operation.load"],
-            r["operation.speed_kmh"],
-            r["F_R"],
-            r["coefficient"],
-            r["summary"]["rolling"]["dissipated_power_W"],
-            r["summary"]["rolling"]["omega_rad_s"],
-            r["energy_balance_error"],
-        )
-        for r in ok
-    ]
+    ok, failed = common.sweep(base, {"operation.load": loads}, out_dir, "fig4", jobs=jobs, quiet=quiet)
+    rows = cold_rows(ok, speeds, base["operation"]["speed_kmh"])
     hot_rows = _hot_in_parallel(base, max(loads), speeds, jobs, quiet) if hot else []
     nan = float("nan")
     csv_path = common.write_table(

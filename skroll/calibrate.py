@@ -302,6 +302,7 @@ def calibrate(
     xtol=1e-3,
     progress=True,
     tolerance=None,
+    executor=None,
 ):
     """Fit the flow-law parameters (default ε0) so that F_R/F1 at the loads matches the target.
 
@@ -320,7 +321,9 @@ def calibrate(
         first (the others at their start) and start from the best.
     jobs : local worker processes for the solves (default: one per load, at least one per core; 1
         solves in this process).  scheduler : a Dask scheduler to run them on instead, as for
-        :func:`skroll.sweep.run_sweep`.
+        :func:`skroll.sweep.run_sweep`.  executor : an open ``concurrent.futures`` executor of
+        worker processes to run them on instead (e.g. one pool for a calibration and the sweeps
+        after it: ``paper_figures/make_all.py``); jobs is then ignored.
     work_dir : cache of the evaluations (work_dir/evaluations); None keeps them in memory.
     max_evaluations : cap on the optimiser's function evaluations (Jacobian columns not counted).
     tolerance : the largest |ln residual| at which the fit counts as a success (default
@@ -348,7 +351,7 @@ def calibrate(
         cache.mkdir(parents=True, exist_ok=True)
     with (
         output_lock(cache) if cache is not None else contextlib.nullcontext(),
-        _executor(jobs, scheduler, len(loads)) as submit,
+        _executor(jobs, scheduler, len(loads), executor) as submit,
     ):
         model = _Model(base_scene, loads, goal, submit, work_dir, progress)
         sol, scanned = _least_squares(model, start, names, ln_bounds, scan, xtol, max_evaluations)
@@ -361,8 +364,9 @@ def calibrate(
 
 
 @contextlib.contextmanager
-def _executor(jobs, scheduler, n_loads):
-    """task -> future on a Dask cluster or a local pool, or None (solve in this process: jobs = 1).
+def _executor(jobs, scheduler, n_loads, executor=None):
+    """task -> future on a Dask cluster, the executor given, or a local pool, or None (solve in this
+    process: jobs = 1).
 
     The local pool has ``jobs`` processes, by default one per load (at least one per core): a
     batch's solves are one per load and Jacobian column, so they keep every core busy even when
@@ -377,6 +381,9 @@ def _executor(jobs, scheduler, n_loads):
         finally:
             if owned:
                 client.close()
+        return
+    if executor is not None:
+        yield lambda task: executor.submit(solve_task, task)
         return
     workers = jobs or max(os.cpu_count() or 1, n_loads)
     if workers == 1:

@@ -12,8 +12,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from paper_figures import make_all  # noqa: E402
+from paper_figures import common, fig4, make_all  # noqa: E402
 from skroll.scene import load_scene  # noqa: E402
+from skroll.sweep import run_sweep  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -149,6 +150,35 @@ def test_fig5_and_drum_radius_agree(f5, fd):
     b = next(r["F_R_N"] for r in fd["rows"] if r["drum_radius_mm"] == 1000.0)
     # each solved to rolling.tolerance = 1e-6; one of them may be warm-started from a neighbour
     assert a == pytest.approx(b, rel=1e-6)
+
+
+def test_a_scene_two_figures_share_is_solved_once(everything, f3, f5, fd):
+    """make_all solves 11.5 kN on the 1000 mm drum (calibrated) once: fig3's rolling case, fig4's cold solve
+    (at the scene's 60 km/h), fig5's and drum_radius's rows are that one solve, bit for bit; every other point is
+    solved (fresh output)."""
+    points = everything["points"]
+    assert points["shared"] >= 4 and points["solved"] + points["shared"] == points["points"]
+    a = next(r["F_R_drum_N"] for r in f5["rows"] if r["load_N"] == 11500.0)
+    b = next(r["F_R_N"] for r in fd["rows"] if r["drum_radius_mm"] == 1000.0)
+    c = next(r["F_R"] for r in everything["fig4"]["rows"] if r["load_N"] == 11500.0)
+    assert a == b == c == f3["rolling"]["F_R"]
+    assert len(points["rolling_solve_times_s"]) == points["solved"] - 2  # the two static solves have none
+
+
+def test_fig4_cold_rows_at_every_speed_are_the_solve_at_one(tmp_path):
+    """fig4 solves each load once: a cold solve at 70 km/h is the one at 30 km/h (F_R, energy balance, to
+    rounding), its ω and P those of 30 km/h scaled by the speed (cold_rows)."""
+    base = load_scene(None, ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"])
+    solved = {
+        v: run_sweep(base, {"operation.load": [6000.0], "operation.speed_kmh": [v]}, jobs=1, progress=False)[0]
+        for v in (30.0, 70.0)
+    }
+    for v, r in solved.items():
+        (row,) = fig4.cold_rows([solved[30.0]], [v], 30.0)
+        rolling = r["summary"]["rolling"]
+        expected = (6000.0, v, r["F_R"], r["coefficient"], rolling["dissipated_power_W"], rolling["omega_rad_s"])
+        assert row[:6] == pytest.approx(expected, rel=1e-12)
+        assert row[6] == pytest.approx(r["energy_balance_error"], rel=1e-9)
 
 
 def test_each_csv_holds_the_columns_its_plot_draws(everything):
