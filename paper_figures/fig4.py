@@ -95,19 +95,25 @@ def cold_rows(solved, speeds, speed):
 
 
 def _hot_in_parallel(base, load, speeds, jobs, quiet):
-    """hot_curve over the speeds in ``jobs`` chains of neighbouring speeds, one worker process each."""
+    """hot_curve over the speeds; returns a callable that returns its rows.
+
+    On make_all's pool (``common.EXECUTOR``) one task per speed, submitted at once so that they run
+    beside the cold sweep; each speed's coupling starts from rest (hot_curve shares only the mesh
+    between speeds), so the split changes no number.  Else ``jobs`` chunks of speeds, one worker
+    process each, solved now.
+    """
+    if common.EXECUTOR is not None:
+        futures = [common.EXECUTOR.submit(hot_curve, base, load, [v], quiet) for v in speeds]
+        return lambda: [row for f in futures for row in f.result()]
     n = max(1, min(jobs or os.cpu_count() or 1, len(speeds)))
     size = -(-len(speeds) // n)
     chunks = [speeds[k : k + size] for k in range(0, len(speeds), size)]
     if len(chunks) == 1:
-        return hot_curve(base, load, speeds, quiet)
-    args = [base] * len(chunks), [load] * len(chunks), chunks, [quiet] * len(chunks)
-    if common.EXECUTOR is not None:  # make_all's pool, whose workers are started already
-        parts = list(common.EXECUTOR.map(hot_curve, *args))
-    else:
-        with process_pool(len(chunks)) as pool:
-            parts = list(pool.map(hot_curve, *args))
-    return [row for part in parts for row in part]
+        rows = hot_curve(base, load, speeds, quiet)
+        return lambda: rows
+    with process_pool(len(chunks)) as pool:
+        parts = list(pool.map(hot_curve, [base] * len(chunks), [load] * len(chunks), chunks, [quiet] * len(chunks)))
+    return lambda: [row for part in parts for row in part]
 
 
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, hot=True):
@@ -118,9 +124,10 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     loads, speeds = (SMOKE_LOADS, SMOKE_SPEEDS) if smoke else (LOADS, SPEEDS)
+    hot_rows = _hot_in_parallel(base, max(loads), speeds, jobs, quiet) if hot else list
     ok, failed = common.sweep(base, {"operation.load": loads}, out_dir, "fig4", jobs=jobs, quiet=quiet)
     rows = cold_rows(ok, speeds, base["operation"]["speed_kmh"])
-    hot_rows = _hot_in_parallel(base, max(loads), speeds, jobs, quiet) if hot else []
+    hot_rows = hot_rows()
     nan = float("nan")
     csv_path = common.write_table(
         out_dir / "fig4.csv",
