@@ -1,8 +1,11 @@
 """Shared helpers of the paper-figure scripts: scenes, sweeps, CSV and plotting set-up."""
 
+import concurrent.futures as cf
+import contextlib
 import csv
 import math
 import sys
+import threading
 from pathlib import Path
 
 import matplotlib
@@ -53,50 +56,94 @@ def clark_ratio(drum_radius, outer_radius):
 
 
 #: running totals over the sweeps of this process (make_all resets and reports them); shared: points
-#: whose scene an earlier sweep of this process solved, taken from it instead of solved again
+#: whose scene another sweep of this process solved, taken from it instead of solved again
 STATS = {"points": 0, "solved": 0, "shared": 0, "rolling_solve_times_s": []}
 #: the ok rows of this process's sweeps by scene_hash(resolved scene, mode): the figures share scenes
 #: (e.g. 11.5 kN on the 1000 mm drum is in fig3, fig4, fig5 and drum_radius), each is solved once
 SOLVED = {}
+#: the scenes a running sweep has claimed (scene hash -> Future of its row), for the steps make_all overlaps
+PENDING = {}
 #: an open executor every sweep runs on (make_all's one pool for all its steps); None: a pool per sweep
 EXECUTOR = None
+#: per thread: the lock a make_all step holds outside its waits, and the event it sets once it has claimed
+_STEP = threading.local()
+
+
+def run_step(lock, claimed, main, *args, **kwargs):
+    """main(*args, **kwargs) as one of make_all's overlapping steps (in its own thread).
+
+    The step holds ``lock`` except while it waits for solves (:func:`waiting`), so the figure scripts'
+    own code, plotting included, never runs in two threads at once; ``claimed`` is set once its first
+    sweep has claimed its scenes (or at its end), so make_all can start the next step only then and
+    which step solves a shared scene does not depend on timing.
+    """
+    _STEP.lock, _STEP.claimed = lock, claimed
+    try:
+        with lock:
+            return main(*args, **kwargs)
+    finally:
+        claimed.set()
+        _STEP.lock = _STEP.claimed = None
+
+
+@contextlib.contextmanager
+def waiting():
+    """Let make_all's other steps run while this one waits for solves (nothing outside make_all's steps)."""
+    lock = getattr(_STEP, "lock", None)
+    if lock is None:
+        yield
+        return
+    lock.release()
+    try:
+        yield
+    finally:
+        lock.acquire()
 
 
 def sweep(base, variations, out_dir, name, jobs=None, mode="roll", quiet=False):
-    """run_sweep into out_dir/runs/name of the points no earlier sweep of this process solved; returns
+    """run_sweep into out_dir/runs/name of the points no other sweep of this process solves; returns
     (ok rows, failed rows) of every point, in point order.
 
-    A point whose resolved scene (and mode) an earlier sweep solved gets that sweep's row, with its own
-    varied values and point name (``"solved": 0``, counted in ``STATS["shared"]``).
+    A point whose resolved scene (and mode) another sweep solved or is solving gets that sweep's row,
+    with its own varied values and point name (``"solved": 0``, counted in ``STATS["shared"]``).
     """
     base = as_scene(base)
     points, _ = expand(variations)
     scenes = [as_scene(base, p) for p in points]
     keys = [scene_hash(s, mode) for s in scenes]
-    todo = [p for p, k in zip(points, keys) if k not in SOLVED]
-    out = Path(out_dir) / "runs" / name
-    new = iter(
-        run_sweep(base, todo, mode=mode, jobs=jobs, out=out, keep_fields=False, progress=not quiet, executor=EXECUTOR)
-        if todo
-        else []
-    )
-    rows = []
-    for point, scene, key in zip(points, scenes, keys):
-        if key in SOLVED:
-            rows.append({**SOLVED[key], **point, "point": point_dir_name(point, scene, mode), "solved": 0})
+    theirs = {k: PENDING[k] for k in keys if k in PENDING}
+    mine = {k: cf.Future() for k in keys if k not in SOLVED and k not in theirs}
+    PENDING.update(mine)
+    if getattr(_STEP, "claimed", None) is not None:
+        _STEP.claimed.set()
+    todo = [p for p, k in zip(points, keys) if k in mine]
+    with waiting():
+        new = iter(
+            run_sweep(
+                base, todo, mode=mode, jobs=jobs, out=Path(out_dir) / "runs" / name, keep_fields=False,
+                progress=not quiet, executor=EXECUTOR,
+            )
+            if todo
+            else []
+        )  # fmt: skip
+    rows = [next(new) if k in mine else None for k in keys]
+    for r, k in zip(rows, keys):
+        if r is not None and not mine[k].done():
+            mine[k].set_result(r)
+            del PENDING[k]
+            if r["status"] == "ok":
+                SOLVED[k] = r
+                if mode == "roll":  # each point's own solve time, stored in its results.json (resume-independent)
+                    STATS["rolling_solve_times_s"].append(r["wall_time_s"])
+    with waiting():
+        other = {k: f.result() for k, f in theirs.items()}
+    for i, (point, scene, k) in enumerate(zip(points, scenes, keys)):
+        if rows[i] is None:
+            row = SOLVED.get(k) or other[k]
+            rows[i] = {**row, **point, "point": point_dir_name(point, scene, mode), "solved": 0}
             STATS["shared"] += 1
-        else:
-            rows.append(next(new))
-    for r, key in zip(rows, keys):
-        if r["status"] == "ok":
-            SOLVED.setdefault(key, r)
-    fresh = [r for r in rows if r["solved"]]
     STATS["points"] += len(rows)
-    STATS["solved"] += len(fresh)
-    if mode == "roll":  # each point's own solve time, stored in its results.json (resume-independent)
-        STATS["rolling_solve_times_s"] += [
-            r["wall_time_s"] for r, k in zip(rows, keys) if r["status"] == "ok" and SOLVED[k] is r
-        ]
+    STATS["solved"] += sum(1 for r in rows if r["solved"])
     ok = [r for r in rows if r["status"] == "ok"]
     failed = [r for r in rows if r["status"] != "ok"]
     for r in failed:

@@ -127,7 +127,8 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     hot_rows = _hot_in_parallel(base, max(loads), speeds, jobs, quiet) if hot else list
     ok, failed = common.sweep(base, {"operation.load": loads}, out_dir, "fig4", jobs=jobs, quiet=quiet)
     rows = cold_rows(ok, speeds, base["operation"]["speed_kmh"])
-    hot_rows = hot_rows()
+    with common.waiting():
+        hot_rows = hot_rows()
     nan = float("nan")
     csv_path = common.write_table(
         out_dir / "fig4.csv",

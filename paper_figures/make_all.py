@@ -17,12 +17,14 @@ under OUT/runs/ make a rerun solve only what changed.
 """
 
 import argparse
+import concurrent.futures as cf
 import json
 import math
 import os
 import platform
 import re
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -117,13 +119,15 @@ def _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, executor=
             + (_smoke_sets() if smoke else "")
         )
         base = report["scene"]
-    timings = {}
     common.STATS.update(points=0, solved=0, shared=0, rolling_solve_times_s=[])
-    for name, module in (("fig3", fig3), ("fig4", fig4), ("fig5", fig5), ("drum_radius", drum_radius)):
-        t = time.perf_counter()
-        extra = {"reference": reference} if name in ("fig3", "fig5") else {}
-        data[name] = module.main(smoke=smoke, out_dir=out_dir, scene=base, jobs=jobs, quiet=quiet, **extra)
-        timings[name] = time.perf_counter() - t
+    steps = {
+        name: (module.main, {"smoke": smoke, "out_dir": out_dir, "scene": base, "jobs": jobs, "quiet": quiet})
+        for name, module in (("fig3", fig3), ("fig4", fig4), ("fig5", fig5), ("drum_radius", drum_radius))
+    }
+    for name in ("fig3", "fig5"):
+        steps[name][1]["reference"] = reference
+    results, timings = _overlapped(steps) if executor is not None else _in_turn(steps)
+    data.update(results)
     if RATIO_STUDY.is_file():
         data["ratio_study"] = json.loads(RATIO_STUDY.read_text())
     data["timings_s"] = timings
@@ -140,6 +144,37 @@ def _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, executor=
         slim[name] = {k: v for k, v in data[name].items() if k != "scene"}
     write_json(out_dir / "summary.json", slim, indent=1)
     return data
+
+
+def _in_turn(steps):
+    """({name: main(**kwargs)}, {name: seconds}) of the steps {name: (main, kwargs)}, one after another."""
+    results, timings = {}, {}
+    for name, (main, kwargs) in steps.items():
+        t = time.perf_counter()
+        results[name] = main(**kwargs)
+        timings[name] = time.perf_counter() - t
+    return results, timings
+
+
+def _overlapped(steps):
+    """As :func:`_in_turn`, but each step in its own thread, so that its solves queue on the pool while
+    the steps before still solve (no core idles at a step's last chain); a step starts once the one
+    before has claimed its scenes (``common.run_step``), so the same step solves a shared scene every
+    run.  The timings are each step's span, from its start to its end: they overlap."""
+    lock, started, futures = threading.Lock(), {}, {}
+    with cf.ThreadPoolExecutor(len(steps)) as threads:
+        for name, (main, kwargs) in steps.items():
+            claimed = threading.Event()
+            started[name] = time.perf_counter()
+            futures[name] = threads.submit(_timed, common.run_step, lock, claimed, main, **kwargs)
+            claimed.wait()
+        done = {name: f.result() for name, f in futures.items()}
+    results = {name: r for name, (r, _) in done.items()}
+    return results, {name: end - started[name] for name, (_, end) in done.items()}
+
+
+def _timed(fn, *args, **kwargs):
+    return fn(*args, **kwargs), time.perf_counter()
 
 
 def _smoke_sets():

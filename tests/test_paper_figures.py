@@ -165,6 +165,20 @@ def test_a_scene_two_figures_share_is_solved_once(everything, f3, f5, fd):
     assert len(points["rolling_solve_times_s"]) == points["solved"] - 2  # the two static solves have none
 
 
+@pytest.mark.slow
+def test_overlapped_steps_give_the_tables_of_steps_in_turn(everything, tmp_path):
+    """make_all on its pool runs the figure steps overlapped; in this process (jobs = 1) one after another:
+    the same points in the same chains, so every table agrees (to rounding: a worker reuses the symbolic
+    factorization of whatever it solved last)."""
+    from benchmarks.compare_figures import TABLES, compare
+
+    make_all.main(smoke=True, out_dir=tmp_path, jobs=1, quiet=True)
+    assert everything["points"]["shared"] == common.STATS["shared"]
+    for name in TABLES:
+        worst, where, problems = compare(Path(everything["fig3"]["csv"]).parent / name, tmp_path / name)
+        assert not problems and worst < 1e-9, (name, where)
+
+
 def test_fig4_cold_rows_at_every_speed_are_the_solve_at_one(tmp_path):
     """fig4 solves each load once: a cold solve at 70 km/h is the one at 30 km/h (F_R, energy balance, to
     rounding), its ω and P those of 30 km/h scaled by the speed (cold_rows)."""
