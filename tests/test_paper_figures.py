@@ -3,6 +3,7 @@
 import csv
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -163,6 +164,35 @@ def test_a_scene_two_figures_share_is_solved_once(everything, f3, f5, fd):
     c = next(r["F_R"] for r in everything["fig4"]["rows"] if r["load_N"] == 11500.0)
     assert a == b == c == f3["rolling"]["F_R"]
     assert len(points["rolling_solve_times_s"]) == points["solved"] - 2  # the two static solves have none
+
+
+def test_overlapped_steps_claim_shared_scenes_in_step_order(monkeypatch, tmp_path):
+    """make_all's overlapped steps: a later step starts only once the one before has claimed its scenes, so
+    a scene both sweep is solved by the earlier step (even if that one waits before its sweep) and the later
+    one takes its row."""
+    calls = []
+
+    def fake_run_sweep(base, points, **kwargs):
+        calls.append([p["operation.load"] for p in points])
+        time.sleep(0.05)
+        return [{**p, "status": "ok", "solved": 1, "wall_time_s": 0, "F_R": p["operation.load"] / 100} for p in points]
+
+    for name, value in (("run_sweep", fake_run_sweep), ("SOLVED", {}), ("PENDING", {}), ("STATS", {**common.STATS})):
+        monkeypatch.setattr(common, name, value)
+    common.STATS.update(points=0, solved=0, shared=0, rolling_solve_times_s=[])
+
+    def first():
+        with common.waiting():  # lets the other steps run before this one has claimed anything
+            time.sleep(0.2)
+        return common.sweep(None, {"operation.load": [6000.0, 8000.0]}, tmp_path, "first")
+
+    def second():
+        return common.sweep(None, {"operation.load": [8000.0, 9000.0]}, tmp_path, "second")
+
+    results, _ = make_all._overlapped({"first": (first, {}), "second": (second, {})})
+    assert calls == [[6000.0, 8000.0], [9000.0]]
+    shared = results["second"][0][0]
+    assert shared["F_R"] == 80.0 and shared["solved"] == 0 and common.STATS["shared"] == 1
 
 
 @pytest.mark.slow
