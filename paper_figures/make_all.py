@@ -1,6 +1,6 @@
 """Regenerate every result of the paper (docs/model.md §7) with one command:
 
-    python paper_figures/make_all.py            # full: default mesh, about 4 min on 2 cores
+    python paper_figures/make_all.py            # full: default mesh, about 2 min on 2 cores
     python paper_figures/make_all.py --smoke    # coarse mesh, few points (what the tests run)
 
 Steps: (1) ``skroll calibrate --fit epsilon0,viscous_shear_modulus``: ε0 and G* fitted so that the
@@ -13,7 +13,9 @@ the figures on the scene as given; (3) paper_figures/REPRODUCTION.md, a table wi
 result of docs/model.md §7 whose numbers come from this run, except the F_R∞/F_R study, read from
 the committed benchmarks/results/ratio_study.json (``python benchmarks/ratio_study.py``), and
 summary.json.  Outputs go to paper_figures/output/ (``--out DIR``); the per-point sweep directories
-under OUT/runs/ make a rerun solve only what changed.
+under OUT/runs/ make a rerun solve only what changed.  Every step runs on one pool of worker
+processes, the figure steps overlapped (each queues its solves while the ones before still solve),
+and a scene two figures share is solved once (``common.SOLVED``): benchmarks/results/make_all_time.md.
 """
 
 import argparse
