@@ -2,9 +2,10 @@
 
 B/ω is held constant over speed, as in the paper (B ∝ ω): cold, F_R is speed-independent by
 assumption, so each load is solved once, at the scene's speed, and its rows at the other speeds
-follow from it (ω ∝ V, P = F_R·V: :func:`cold_rows`).  With self-heating (``skroll.heating.steady_heating``, docs/model.md §10) the steady
-temperature of the section rises with the speed and lowers the flow coefficient: the hot F_R at
-the largest load over the same speeds.  Writes fig4.png and fig4.csv.
+follow from it (ω ∝ V, P = F_R·V: :func:`cold_rows`).  With self-heating
+(``skroll.heating.steady_heating``, docs/model.md §10) the steady temperature of the section rises
+with the speed and lowers the flow coefficient: the hot F_R at the largest load over the same
+speeds.  Writes fig4.png and fig4.csv.
 
     python paper_figures/fig4.py [--smoke] [--out DIR] [--scene FILE]
 """

@@ -160,9 +160,9 @@ def _in_turn(steps):
 
 def _overlapped(steps):
     """As :func:`_in_turn`, but each step in its own thread, so that its solves queue on the pool while
-    the steps before still solve (no core idles at a step's last chain); a step starts once the one
-    before has claimed its scenes (``common.run_step``), so the same step solves a shared scene every
-    run.  The timings are each step's span, from its start to its end: they overlap."""
+    the steps before still solve (a step's last chains share the cores with the next step's first);
+    a step starts once the one before has claimed its scenes (``common.run_step``), so the same step
+    solves a shared scene every run.  The timings are each step's span, start to end: they overlap."""
     lock, started, futures = threading.Lock(), {}, {}
     with cf.ThreadPoolExecutor(len(steps)) as threads:
         for name, (main, kwargs) in steps.items():

@@ -189,3 +189,24 @@ def test_warm_batched_fit_lands_on_the_fit_of_cold_solves(tmp_path):
     warm = [all(h["warm_started"]) for h in report["history"]]
     cold_ones = [not any(h["warm_started"]) for h in report["history"]]
     assert warm[1] and warm[3] and cold_ones[0] and cold_ones[2] and sum(warm) >= len(warm) - 2
+
+
+def test_an_executor_given_runs_every_solve(tmp_path):
+    """calibrate(executor=...) submits every solve to that executor (make_all's one pool) and fits what
+    the solves in this process fit."""
+    import concurrent.futures as cf
+
+    class Counting(cf.ThreadPoolExecutor):
+        submitted = 0
+
+        def submit(self, fn, *args, **kwargs):
+            Counting.submitted += 1
+            return super().submit(fn, *args, **kwargs)
+
+    base = load_scene(None, TINY)
+    kwargs = {"loads": [11500.0], "band": (0.0138, 0.019), "max_evaluations": 2, "progress": False}
+    with Counting(1) as pool:
+        pooled = calibrate.calibrate(base, executor=pool, **kwargs)
+    here = calibrate.calibrate(base, jobs=1, **kwargs)
+    assert Counting.submitted == pooled["solves"] > 0
+    assert pooled["fitted"] == pytest.approx(here["fitted"], rel=1e-6)
