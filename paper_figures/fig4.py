@@ -1,9 +1,11 @@
 """Figure 4: rolling resistance F_R against speed, 30–70 km/h, for several loads (1000 mm drum).
 
 B/ω is held constant over speed, as in the paper (B ∝ ω): cold, F_R is speed-independent by
-assumption.  With self-heating (``skroll.heating.steady_heating``, docs/model.md §10) the steady
-temperature of the section rises with the speed and lowers the flow coefficient: the hot F_R at
-the largest load over the same speeds.  Writes fig4.png and fig4.csv.
+assumption, so each load is solved once, at the scene's speed, and its rows at the other speeds
+follow from it (ω ∝ V, P = F_R·V: :func:`cold_rows`).  With self-heating
+(``skroll.heating.steady_heating``, docs/model.md §10) the steady temperature of the section rises
+with the speed and lowers the flow coefficient: the hot F_R at the largest load over the same
+speeds.  Writes fig4.png and fig4.csv.
 
     python paper_figures/fig4.py [--smoke] [--out DIR] [--scene FILE]
 """
@@ -17,6 +19,7 @@ except ImportError:  # run as a script
     import common
 
 from skroll.heating import steady_heating  # noqa: E402  (common put the repo on sys.path)
+from skroll.post import KMH  # noqa: E402
 from skroll.processes import process_pool  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
 
@@ -74,16 +77,45 @@ def hot_curve(base, load, speeds, quiet=True):
     return rows
 
 
+def cold_rows(solved, speeds, speed):
+    """Rows (load, V, F_R, F_R/F1, P, ω, energy-balance error) at every speed V of speeds from the cold
+    solves (sweep rows) at one speed per load.
+
+    Cold, the solve does not depend on the speed: B/ω is held fixed (B ∝ ω) and the steady problem is
+    posed in the rotation angle, so u, e^v, F_R and the energy balance are those of any speed; the
+    speed enters the post-processing only (skroll/post.py), as ω = V/travel ∝ V and P = F_R·V.
+    ``tests/test_paper_figures.py`` checks this against solves at two speeds.
+    """
+    rows = []
+    for r in solved:
+        omega = r["summary"]["rolling"]["omega_rad_s"]
+        for v in speeds:
+            power = r["F_R"] * (v * KMH) * 1e-3  # as skroll/post.py: F_R · V (N · mm/s · 1e-3 = W)
+            rows.append((r["operation.load"], v, r["F_R"], r["coefficient"], power, omega * v / speed,
+                         r["energy_balance_error"]))  # fmt: skip
+    return rows
+
+
 def _hot_in_parallel(base, load, speeds, jobs, quiet):
-    """hot_curve over the speeds in ``jobs`` chains of neighbouring speeds, one worker process each."""
+    """hot_curve over the speeds; returns a callable that returns its rows.
+
+    On make_all's pool (``common.EXECUTOR``) one task per speed, submitted at once so that they run
+    beside the cold sweep; each speed's coupling starts from rest (hot_curve shares only the mesh
+    between speeds), so the split changes no number.  Else ``jobs`` chunks of speeds, one worker
+    process each, solved now.
+    """
+    if common.EXECUTOR is not None:
+        futures = [common.EXECUTOR.submit(hot_curve, base, load, [v], quiet) for v in speeds]
+        return lambda: [row for f in futures for row in f.result()]
     n = max(1, min(jobs or os.cpu_count() or 1, len(speeds)))
     size = -(-len(speeds) // n)
     chunks = [speeds[k : k + size] for k in range(0, len(speeds), size)]
     if len(chunks) == 1:
-        return hot_curve(base, load, speeds, quiet)
+        rows = hot_curve(base, load, speeds, quiet)
+        return lambda: rows
     with process_pool(len(chunks)) as pool:
         parts = list(pool.map(hot_curve, [base] * len(chunks), [load] * len(chunks), chunks, [quiet] * len(chunks)))
-    return [row for part in parts for row in part]
+    return lambda: [row for part in parts for row in part]
 
 
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, hot=True):
@@ -94,22 +126,11 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     out_dir = Path(out_dir)
     base = common.base_scene(scene, smoke)
     loads, speeds = (SMOKE_LOADS, SMOKE_SPEEDS) if smoke else (LOADS, SPEEDS)
-    ok, failed = common.sweep(
-        base, {"operation.load": loads, "operation.speed_kmh": speeds}, out_dir, "fig4", jobs=jobs, quiet=quiet
-    )
-    rows = [
-        (
-            r["operation.load"],
-            r["operation.speed_kmh"],
-            r["F_R"],
-            r["coefficient"],
-            r["summary"]["rolling"]["dissipated_power_W"],
-            r["summary"]["rolling"]["omega_rad_s"],
-            r["energy_balance_error"],
-        )
-        for r in ok
-    ]
-    hot_rows = _hot_in_parallel(base, max(loads), speeds, jobs, quiet) if hot else []
+    hot_rows = _hot_in_parallel(base, max(loads), speeds, jobs, quiet) if hot else list
+    ok, failed = common.sweep(base, {"operation.load": loads}, out_dir, "fig4", jobs=jobs, quiet=quiet)
+    rows = cold_rows(ok, speeds, base["operation"]["speed_kmh"])
+    with common.waiting():
+        hot_rows = hot_rows()
     nan = float("nan")
     csv_path = common.write_table(
         out_dir / "fig4.csv",

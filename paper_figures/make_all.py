@@ -1,6 +1,6 @@
 """Regenerate every result of the paper (docs/model.md §7) with one command:
 
-    python paper_figures/make_all.py            # full: default mesh, about 4 min on 2 cores
+    python paper_figures/make_all.py            # full: default mesh, about 2 min on 2 cores
     python paper_figures/make_all.py --smoke    # coarse mesh, few points (what the tests run)
 
 Steps: (1) ``skroll calibrate --fit epsilon0,viscous_shear_modulus``: ε0 and G* fitted so that the
@@ -13,16 +13,20 @@ the figures on the scene as given; (3) paper_figures/REPRODUCTION.md, a table wi
 result of docs/model.md §7 whose numbers come from this run, except the F_R∞/F_R study, read from
 the committed benchmarks/results/ratio_study.json (``python benchmarks/ratio_study.py``), and
 summary.json.  Outputs go to paper_figures/output/ (``--out DIR``); the per-point sweep directories
-under OUT/runs/ make a rerun solve only what changed.
+under OUT/runs/ make a rerun solve only what changed.  Every step runs on one pool of worker
+processes, the figure steps overlapped (each queues its solves while the ones before still solve),
+and a scene two figures share is solved once (``common.SOLVED``): benchmarks/results/make_all_time.md.
 """
 
 import argparse
+import concurrent.futures as cf
 import json
 import math
 import os
 import platform
 import re
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -39,6 +43,7 @@ except ImportError:  # run as a script
 
 from skroll.calibrate import calibrate, write_outputs  # noqa: E402  (common put the repo on sys.path)
 from skroll.output import write_json, write_text_atomic  # noqa: E402
+from skroll.processes import process_pool  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
 
 COMMAND = "python paper_figures/make_all.py"
@@ -59,9 +64,27 @@ def main(
 ):
     """Run calibration and all figure scripts; write REPRODUCTION.md and summary.json; return the data.
 
+    Every step runs on one pool of worker processes (``jobs``, default one per calibration load and
+    at least one per core), started once, and a scene that two figures share is solved once
+    (``common.SOLVED``).  jobs = 1 solves everything in this process.
+
     reproduction : path of REPRODUCTION.md (default: paper_figures/REPRODUCTION.md for a full run
         into the default output directory, else OUT/REPRODUCTION.md).
     """
+    workers = jobs or max(os.cpu_count() or 1, len(CAL_LOADS))
+    common.SOLVED.clear()  # a second run in this process solves again (or reads its output back)
+    if workers == 1:
+        return _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction)
+    with process_pool(workers) as pool:
+        common.EXECUTOR = pool
+        try:
+            return _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, pool)
+        finally:
+            common.EXECUTOR = None
+
+
+def _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, executor=None):
+    """The body of :func:`main`, the solves on executor (None: each step its own pool or this process)."""
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -81,6 +104,7 @@ def main(
             work_dir=cal_dir,
             max_evaluations=3 if smoke else 20,
             progress=not quiet,
+            executor=executor,
         )
         scene_file = write_outputs(report, cal_dir)
         data["calibration"] = {k: v for k, v in report.items() if k not in ("scene", "history")}
@@ -97,13 +121,15 @@ def main(
             + (_smoke_sets() if smoke else "")
         )
         base = report["scene"]
-    timings = {}
-    common.STATS.update(points=0, solved=0, rolling_solve_times_s=[])
-    for name, module in (("fig3", fig3), ("fig4", fig4), ("fig5", fig5), ("drum_radius", drum_radius)):
-        t = time.perf_counter()
-        extra = {"reference": reference} if name in ("fig3", "fig5") else {}
-        data[name] = module.main(smoke=smoke, out_dir=out_dir, scene=base, jobs=jobs, quiet=quiet, **extra)
-        timings[name] = time.perf_counter() - t
+    common.STATS.update(points=0, solved=0, shared=0, rolling_solve_times_s=[])
+    steps = {
+        name: (module.main, {"smoke": smoke, "out_dir": out_dir, "scene": base, "jobs": jobs, "quiet": quiet})
+        for name, module in (("fig3", fig3), ("fig4", fig4), ("fig5", fig5), ("drum_radius", drum_radius))
+    }
+    for name in ("fig3", "fig5"):
+        steps[name][1]["reference"] = reference
+    results, timings = _overlapped(steps) if executor is not None else _in_turn(steps)
+    data.update(results)
     if RATIO_STUDY.is_file():
         data["ratio_study"] = json.loads(RATIO_STUDY.read_text())
     data["timings_s"] = timings
@@ -120,6 +146,37 @@ def main(
         slim[name] = {k: v for k, v in data[name].items() if k != "scene"}
     write_json(out_dir / "summary.json", slim, indent=1)
     return data
+
+
+def _in_turn(steps):
+    """({name: main(**kwargs)}, {name: seconds}) of the steps {name: (main, kwargs)}, one after another."""
+    results, timings = {}, {}
+    for name, (main, kwargs) in steps.items():
+        t = time.perf_counter()
+        results[name] = main(**kwargs)
+        timings[name] = time.perf_counter() - t
+    return results, timings
+
+
+def _overlapped(steps):
+    """As :func:`_in_turn`, but each step in its own thread, so that its solves queue on the pool while
+    the steps before still solve (a step's last chains share the cores with the next step's first);
+    a step starts once the one before has claimed its scenes (``common.run_step``), so the same step
+    solves a shared scene every run.  The timings are each step's span, start to end: they overlap."""
+    lock, started, futures = threading.Lock(), {}, {}
+    with cf.ThreadPoolExecutor(len(steps)) as threads:
+        for name, (main, kwargs) in steps.items():
+            claimed = threading.Event()
+            started[name] = time.perf_counter()
+            futures[name] = threads.submit(_timed, common.run_step, lock, claimed, main, **kwargs)
+            claimed.wait()
+        done = {name: f.result() for name, f in futures.items()}
+    results = {name: r for name, (r, _) in done.items()}
+    return results, {name: end - started[name] for name, (_, end) in done.items()}
+
+
+def _timed(fn, *args, **kwargs):
+    return fn(*args, **kwargs), time.perf_counter()
 
 
 def _smoke_sets():
@@ -567,8 +624,8 @@ def reproduction_markdown(data, where):
 Generated by `{data["command"]}` — do not edit: every number below comes from that run
 ({"SMOKE run on the coarse mesh: a check of the tooling, not a result" if smoke else "full run"};
 {data["machine"]["cpus"]} cores, Python {data["machine"]["python"]}; this invocation took {data["wall_time_s"]:.0f} s and
-solved {data["points"]["solved"]} of the figures' {data["points"]["points"]} sweep points, the others were read back from
-earlier runs in `{_rel(Path(f3["csv"]).parent / "runs", where)}`).
+solved {data["points"]["solved"]} of the figures' {data["points"]["points"]} sweep points; {data["points"].get("shared", 0)} are scenes another figure
+solved in this run, taken from it, the others were read back from earlier runs in `{_rel(Path(f3["csv"]).parent / "runs", where)}`).
 Scene: the paper's (docs/model.md §1) with ε0 = {scene["rubber"]["epsilon0"]:.4g}, G* = {scene["rubber"]["viscous_shear_modulus"]:.4g} MPa, B/ω = {scene["rubber"]["b_over_omega"]:.4g},
 {scene["operation"]["speed_kmh"]:g} km/h, drum {scene["drum"]["radius"]:g} mm unless stated; mesh {mesh}.
 {cal_line}{study_line}
