@@ -18,7 +18,7 @@ try:
 except ImportError:  # run as a script
     import common
 
-from skroll.curves import plot, run_curve, write_csv
+from skroll.curves import plot, read_csv, run_curve, write_csv
 from skroll.output import atomic_write
 from skroll.scene import as_scene
 
@@ -31,28 +31,42 @@ CAPTION = (
     "F2 is the drum's force on the tire along the direction the tread moves through the patch "
     "(> 0 braking, < 0 driving; kappa > 0 drives); dashed: ±mu F1. Each curve is solved as two warm "
     "chains from free rolling outward. Open markers: points not converged or not trusted (the reason in "
-    "the CSV): with finite mu the stick/slip fixed point converges only while little of the patch slides."
+    "the CSV). In adhesion a point just past the exit has no consistent contact state when the patch is "
+    "driven, braked or steered hard (in, held by tension; out, pressed in), so those points are flagged; "
+    "with finite mu the exit slides and the longitudinal curves converge to 70 % sliding, while cornering "
+    "at 4 deg and beyond is not converged or not trusted on this mesh."
 )
 
 
-def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False):
-    """Run both curves; returns {"longitudinal": rows, "lateral": rows, "png", "csv", ...}."""
-    from matplotlib.figure import Figure
-
+def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, from_csv=False):
+    """Run both curves (or, ``from_csv``, read them back from out_dir) and draw them; returns
+    {"longitudinal": rows, "lateral": rows, "png", "csv", ...}."""
     out_dir = Path(out_dir)
     base = as_scene(common.base_scene(scene, fast), {"operation.load": 11500.0})
     full = as_scene(base, {"mesh.half_model": False})
-    kmax, kpoints = LONGITUDINAL[fast]
-    amax, apoints = LATERAL[fast]
-    progress = not quiet
-    rows = {
-        "longitudinal": run_curve(base, "longitudinal", kmax, kpoints, MUS, jobs=jobs, progress=progress),
-        "lateral": run_curve(full, "lateral", amax, apoints, MUS, jobs=jobs, progress=progress),
-    }
-    out_dir.mkdir(parents=True, exist_ok=True)
-    csv = {k: write_csv(r, k, out_dir / f"friction_curves_{k}.csv") for k, r in rows.items()}
+    path = {k: out_dir / f"friction_curves_{k}.csv" for k in ("longitudinal", "lateral")}
+    if from_csv:
+        rows = {k: read_csv(p, k) for k, p in path.items()}
+    else:
+        kmax, kpoints = LONGITUDINAL[fast]
+        amax, apoints = LATERAL[fast]
+        progress = not quiet
+        rows = {
+            "longitudinal": run_curve(base, "longitudinal", kmax, kpoints, MUS, jobs=jobs, progress=progress),
+            "lateral": run_curve(full, "lateral", amax, apoints, MUS, jobs=jobs, progress=progress),
+        }
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for k, r in rows.items():
+            write_csv(r, k, path[k])
+    return {**rows, **draw(rows, base, full, out_dir), "csv": ", ".join(str(p) for p in path.values())}
+
+
+def draw(rows, base, full, out_dir):
+    """friction_curves.png from the rows of both curves; returns {"png", "converged", "caption"}."""
+    from matplotlib.figure import Figure
+
     load = base["operation"]["load"]
-    fig = Figure(figsize=(16, 5.4))
+    fig = Figure(figsize=(16, 5.9))
     axes = fig.subplots(1, 3)
     plot(rows["longitudinal"], "longitudinal", load, axes[:1])
     plot(rows["lateral"], "lateral", load, axes[1:])
@@ -67,15 +81,9 @@ def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=Fa
         fontsize=10,
     )
     fig.text(0.01, 0.01, "\n".join(textwrap.wrap(CAPTION, 200)), fontsize=7)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.95))
-    png = atomic_write(out_dir / "friction_curves.png", lambda tmp: fig.savefig(tmp, dpi=110))
-    return {
-        **rows,
-        "png": str(png),
-        "csv": ", ".join(str(p) for p in csv.values()),
-        "converged": counts,
-        "caption": CAPTION,
-    }
+    fig.tight_layout(rect=(0, 0.09, 1, 0.95))
+    png = atomic_write(Path(out_dir) / "friction_curves.png", lambda tmp: fig.savefig(tmp, dpi=110))
+    return {"png": str(png), "converged": counts, "caption": CAPTION}
 
 
 def cli(argv=None):
@@ -84,10 +92,11 @@ def cli(argv=None):
     parser.add_argument("--out", default=str(common.DEFAULT_OUT), help="output directory")
     parser.add_argument("--scene", default=None, help="base scene TOML (default: the paper's scene)")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes")
+    parser.add_argument("--from-csv", action="store_true", help="redraw the figure from the CSVs in --out (no solves)")
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error("--jobs must be >= 1")
-    data = main(fast=args.fast, out_dir=args.out, scene=args.scene, jobs=args.jobs)
+    data = main(fast=args.fast, out_dir=args.out, scene=args.scene, jobs=args.jobs, from_csv=args.from_csv)
     print(f"friction_curves: {data['png']}, {data['csv']}; converged and trusted {data['converged']}")
     return 0
 

@@ -235,6 +235,25 @@ def write_csv(rows, kind, path):
     return path
 
 
+def read_csv(path, kind):
+    """The rows :func:`write_csv` wrote (numbers as floats, the counts as ints, empty cells None)."""
+    import csv
+
+    counts = ("converged", "trusted", "iterations")
+    with open(path, newline="") as file:
+        rows = list(csv.DictReader(file))
+    names = [KINDS[kind].column] + COLUMNS
+    return [{n: _parsed(n, r.get(n, ""), counts) for n in names} for r in rows]
+
+
+def _parsed(name, text, counts):
+    if name == "reason":
+        return text
+    if text == "":
+        return None
+    return int(text) if name in counts else float(text)
+
+
 def _cell(value):
     if value is None:
         return ""

@@ -229,3 +229,16 @@ def test_longitudinal_force_saturates_at_mu_load():
     assert r["converged"] == 1
     assert -r["F2_N"] == pytest.approx(mu * r["F1_N"], rel=0.02)
     assert r["sliding_fraction"] == pytest.approx(1.0, abs=1e-9)  # reported as a fully sliding patch
+
+
+def test_csv_round_trip(tmp_path):
+    # what write_csv writes, read_csv gives back (friction_curves --from-csv draws from it)
+    from skroll.curves import read_csv, write_csv
+
+    rows = [
+        {"kappa": -0.05, "mu": math.inf, "F2_N": 6526.1, "F3_N": 0.0, "Mz_Nmm": None, "F1_N": 11500.0,
+         "sliding_fraction": 0.25, "friction_force_N": 1.5, "F_R_N": 196.2, "converged": 1, "trusted": 0,
+         "iterations": 15, "seconds": 6.2, "reason": "the contact set cycled, 2 points"},
+    ]  # fmt: skip
+    path = write_csv(rows, "longitudinal", tmp_path / "c.csv")
+    assert read_csv(path, "longitudinal") == rows
