@@ -174,7 +174,7 @@ def _nearest_neighbour_path(coords):
 
 
 def _solve_point(scene, mode, point_dir=None, keep_fields=False, start=None):
-    """(row, the result's warm start or None) of :func:`solve_point`, the solve started from ``start``."""
+    """(row, the result to warm-start from, or None) of :func:`solve_point`, the solve started from ``start``."""
     t0 = time.perf_counter()
     row = {"status": "ok", "error": "", "solved": 1, "summary": None}
     out = Path(point_dir) if point_dir is not None else None
@@ -220,8 +220,9 @@ def _solve_point(scene, mode, point_dir=None, keep_fields=False, start=None):
             except OSError:
                 pass
         return row, None
-    # a ladder's finest rung is another mesh than the scene's: the next point of the chain starts cold
-    return row, None if _accurate(scene, mode) else result.start
+    # a ladder's finest rung is another mesh than the scene's: the next point of the chain starts cold;
+    # the result, not only its .start: a slip-ratio solve goes on from its neighbour's κ and R_e
+    return row, None if _accurate(scene, mode) else result
 
 
 def _sha256(path):

@@ -242,3 +242,20 @@ def test_csv_round_trip(tmp_path):
     ]  # fmt: skip
     path = write_csv(rows, "longitudinal", tmp_path / "c.csv")
     assert read_csv(path, "longitudinal") == rows
+
+
+def test_a_chain_point_goes_on_from_its_neighbours_slip_ratio(monkeypatch):
+    # the sweep chain hands the next point the whole result, so a slip-ratio solve continues from its
+    # neighbour's κ and R_e; handed only result.start it re-solved free rolling and walked from κ = 0
+    import skroll.rolling as rolling
+    from skroll.sweep import solve_chain
+
+    seen = []
+    original = rolling._same_but_slip_ratio
+    monkeypatch.setattr(rolling, "_same_but_slip_ratio", lambda *a: seen.append(original(*a)) or seen[-1])
+    drive = 'operation.drive="slip_ratio"'
+    scenes = [coarse(drive, f"operation.slip_ratio={k}") for k in (0.01, 0.02)]
+    rows = solve_chain([(s, "roll", None, False) for s in scenes])
+    assert all(r["status"] == "ok" for r in rows)
+    assert seen[0] is None and seen[1] is not None
+    assert seen[1]["traction"]["slip_ratio"] == 0.01
