@@ -121,6 +121,7 @@ class RollingState:
     pinned: np.ndarray = None  # the points of the contact set's cycles, kept at ``frozen`` (None: no cycle yet)
     frozen: np.ndarray = None  # the decisions (in contact or not) of the pinned points
     refrozen: list = field(default_factory=list)  # (wrong-side pressure, key, frozen) of the pinnings converged on
+    restored: bool = False  # the best pinning was restored: the next convergence is accepted
     slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
     sliding: np.ndarray = None  # the last march's partition
     coupling: tuple = None  # (Q2, Q3) the upstream coupling of the friction tangent, or None
@@ -427,6 +428,8 @@ def _refreeze(ops, state, out):
     past the limit are flipped and the solve goes on; of the (at most ``REFREEZE_TRIES``) pinnings
     converged on, the one with the least wrong-side pressure is kept (docs/model.md §8.4).
     """
+    if state.restored:  # (its free points may have moved: the set need not be the one recorded)
+        return False
     tread = ops.disc.tread
     overlap = tread.gap_shape + out.z[0] - ops.disc.normal @ out.u
     wrong = (overlap > 0) != out.active
@@ -447,7 +450,7 @@ def _refreeze(ops, state, out):
     best = min(state.refrozen, key=lambda t: t[0])
     if best[1] == key:
         return False
-    state.frozen = best[2]
+    state.frozen, state.restored = best[2], True
     return True
 
 
