@@ -147,7 +147,7 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     travel = law.travel(R0, slip)  # mm of drum surface per radian of tire rotation
     omega = speed / travel
     overlap = tread.gap_shape + approach - disc.normal @ u
-    check_scope(scene, approach, overlap, disc)
+    check_scope(scene, approach, overlap, disc, out.active)
     eps = disc.strain(u)
     theta = trace(eps)
     F_R = out.rolling_resistance

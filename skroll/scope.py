@@ -56,11 +56,13 @@ def check_contact(disc, active):
         )
 
 
-def check_scope(scene, approach, overlap, disc):
+def check_scope(scene, approach, overlap, disc, active=None):
     """Refuse results outside the model: a patch too long for the drum's paraboloid gap, a
     penalty that lets the tread sink in, the small-strain range, a patch cut by the sector edge.
 
-    approach: u0 (mm); overlap: g° − u_n at the tread points (mm).
+    approach: u0 (mm); overlap: g° − u_n at the tread points (mm); active: the contact set solved
+    for (default: overlap > 0).  The sink is the penalty's at the points in it: a point pinned out
+    of a cycling set that sinks in is the quality gate's to report (contact_set_consistent).
     """
     closed_x2 = np.abs(disc.tread.x2[overlap > 0])
     Rd = scene["drum"]["radius"]
@@ -69,7 +71,7 @@ def check_scope(scene, approach, overlap, disc):
             f"drum.radius = {Rd:g} mm: the contact patch reaches x2 = {closed_x2.max():.3g} mm, more than "
             f"{DRUM_PATCH_FRACTION:g} Rd, where the drum's parabolic gap x2²/(2 Rd) no longer holds; use a larger drum"
         )
-    sink = float(np.max(overlap, initial=0.0))
+    sink = float(np.max(overlap if active is None else overlap[active], initial=0.0))
     if sink > 0.1 * approach:
         kn = scene["contact"]["normal_penalty"]
         raise ScopeError(

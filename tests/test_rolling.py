@@ -199,3 +199,25 @@ def test_set_history_names_the_members_of_a_cycle():
     h = SetHistory()
     assert all(h.cycle_members(s) is None for s in (A, B, C))
     np.testing.assert_array_equal(h.cycle_members(A), [False, True, True, False, False])
+
+
+def test_sink_check_counts_the_contact_set_solved_for():
+    # a point pinned out of a cycling set and pressed in is the quality gate's to flag, not a penalty
+    # too soft: check_scope measures the sink at the points in the set only (when it is given)
+    from types import SimpleNamespace
+
+    from skroll.scope import ScopeError, check_scope
+
+    scene = load_scene()
+    n3, nphi = 3, 9
+    disc = SimpleNamespace(
+        tread=SimpleNamespace(x2=np.zeros(n3 * nphi)), surface=SimpleNamespace(weight=np.ones((n3, nphi)))
+    )
+    overlap = np.full(n3 * nphi, -1.0)
+    overlap[4] = 0.05  # in contact, a sink of 2 % of the approach
+    overlap[13] = 1.0  # pinned out, pressed in by 1 mm
+    active = overlap > 0
+    active[13] = False
+    check_scope(scene, 2.5, overlap, disc, active)  # no error
+    with pytest.raises(ScopeError, match="normal_penalty"):
+        check_scope(scene, 2.5, overlap, disc)
