@@ -6,7 +6,7 @@ free rolling outward).  Writes friction_curves.png, friction_curves_longitudinal
 friction_curves_lateral.csv.  Points that did not converge are kept in the CSV with their reason
 and drawn as open markers.
 
-    python paper_figures/friction_curves.py [--fast] [--out DIR] [--scene FILE] [--jobs N]
+    python paper_figures/friction_curves.py [--fast] [--out DIR] [--scene FILE] [--jobs N] [--from-csv | --only KIND]
 """
 
 import argparse
@@ -34,30 +34,27 @@ CAPTION = (
     "the CSV). In adhesion a point just past the exit has no consistent contact state when the patch is "
     "driven, braked or steered hard (in, held by tension; out, pressed in), so those points are flagged; "
     "with finite mu the exit slides and the longitudinal curves converge to 70 % sliding, while cornering "
-    "at 4 deg and beyond is not converged or not trusted on this mesh."
+    "at 4 deg and beyond converges with pinned contact points on the wrong side at the tread edge (flagged) "
+    "on this mesh."
 )
 
 
-def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, from_csv=False):
-    """Run both curves (or, ``from_csv``, read them back from out_dir) and draw them; returns
-    {"longitudinal": rows, "lateral": rows, "png", "csv", ...}."""
+def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, from_csv=False, only=None):
+    """Run both curves (or, ``from_csv``, read them back from out_dir; ``only``: run that one, read
+    the other) and draw them; returns {"longitudinal": rows, "lateral": rows, "png", "csv", ...}."""
     out_dir = Path(out_dir)
     base = as_scene(common.base_scene(scene, fast), {"operation.load": 11500.0})
     full = as_scene(base, {"mesh.half_model": False})
     path = {k: out_dir / f"friction_curves_{k}.csv" for k in ("longitudinal", "lateral")}
-    if from_csv:
-        rows = {k: read_csv(p, k) for k, p in path.items()}
-    else:
-        kmax, kpoints = LONGITUDINAL[fast]
-        amax, apoints = LATERAL[fast]
-        progress = not quiet
-        rows = {
-            "longitudinal": run_curve(base, "longitudinal", kmax, kpoints, MUS, jobs=jobs, progress=progress),
-            "lateral": run_curve(full, "lateral", amax, apoints, MUS, jobs=jobs, progress=progress),
-        }
+    spec = {"longitudinal": (base, *LONGITUDINAL[fast]), "lateral": (full, *LATERAL[fast])}
+    rows = {}
+    for kind, (sc, vmax, points) in spec.items():
+        if from_csv or only not in (None, kind):
+            rows[kind] = read_csv(path[kind], kind)
+            continue
+        rows[kind] = run_curve(sc, kind, vmax, points, MUS, jobs=jobs, progress=not quiet)
         out_dir.mkdir(parents=True, exist_ok=True)
-        for k, r in rows.items():
-            write_csv(r, k, path[k])
+        write_csv(rows[kind], kind, path[kind])
     return {**rows, **draw(rows, base, full, out_dir), "csv": ", ".join(str(p) for p in path.values())}
 
 
@@ -93,10 +90,13 @@ def cli(argv=None):
     parser.add_argument("--scene", default=None, help="base scene TOML (default: the paper's scene)")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes")
     parser.add_argument("--from-csv", action="store_true", help="redraw the figure from the CSVs in --out (no solves)")
+    parser.add_argument("--only", choices=("longitudinal", "lateral"), help="solve this curve, read the other's CSV")
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error("--jobs must be >= 1")
-    data = main(fast=args.fast, out_dir=args.out, scene=args.scene, jobs=args.jobs, from_csv=args.from_csv)
+    data = main(
+        fast=args.fast, out_dir=args.out, scene=args.scene, jobs=args.jobs, from_csv=args.from_csv, only=args.only
+    )
     print(f"friction_curves: {data['png']}, {data['csv']}; converged and trusted {data['converged']}")
     return 0
 
