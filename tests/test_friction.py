@@ -219,52 +219,51 @@ def test_slip_zones_by_weight_and_friction_power():
     np.testing.assert_allclose(friction_power(work, np.tile(wn, (3, 1)), phi), b * R * work.sum(), rtol=1e-12)
 
 
-def test_upstream_coupling_completes_the_tangent_along_a_line():
-    # circumferential gaps only: the local tangent plus the coupling of the sticking points to the
-    # last slide upstream is the exact derivative of the march at a fixed partition (finite differences)
-    rng = np.random.default_rng(3)
-    n_lines, n_along, kt = 3, 30, 50.0
-    x = np.linspace(-1, 1, n_along)
+def _line_case(seed, n_lines, axial):
+    """Parabolic pressure on tread lines, a growing creep with noise (and an axial one): (g, p_n, active, rng)."""
+    rng = np.random.default_rng(seed)
+    x = np.linspace(-1, 1, 30)
     p_n = np.tile(1.0 - x**2 + 0.01, (n_lines, 1))
     active = np.ones(p_n.shape, bool)
     active[:, :2] = active[:, -2:] = False
-    g = np.zeros((2, n_lines, n_along))
+    g = np.zeros((2,) + p_n.shape)
     g[0] = 0.05 * (x + 1) + 0.01 * np.sin(7 * x) + 0.002 * rng.standard_normal(p_n.shape)
+    if axial:
+        g[1] = 0.03 * (x + 1) * np.arange(1, n_lines + 1)[:, None] / n_lines + 0.01 * np.cos(5 * x)
+    return g, p_n, active, rng
+
+
+def _linearised_and_differenced(g, p_n, active, d, kt):
+    """(D d + Q d, D d, central difference of the march at its partition held, march, Q)."""
     out, _ = march_slip(g, p_n, 1.0, kt, active)
     tw = tangent_weights(out, g, kt)
     Q = upstream_coupling(out, tw.D, kt, np.ones(p_n.shape))
-    assert Q is not None  # the case has sticking points after slides
-    d = np.zeros_like(g)
-    d[0] = rng.standard_normal(p_n.shape) * active
     eps = 1e-7
     fixed = SlipState(frozen=out.sliding, pinned=np.ones_like(out.sliding))  # the partition held
-    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, fixed)[0].p_t - out.p_t) / eps
-    lin = np.einsum("ij...,j...->i...", tw.D, d) + (Q @ d.reshape(-1)).reshape(d.shape)
-    np.testing.assert_allclose(lin[0], fd[0], atol=1e-5 * np.abs(fd[0]).max())
+    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, fixed)[0].p_t
+          - march_slip(g - eps * d, p_n, 1.0, kt, active, fixed)[0].p_t) / (2 * eps)  # fmt: skip
     local = np.einsum("ij...,j...->i...", tw.D, d)
+    lin = local + (0.0 if Q is None else (Q @ d.reshape(-1)).reshape(d.shape))
+    return lin, local, fd, out, Q
+
+
+def test_upstream_coupling_completes_the_tangent_along_a_line():
+    # circumferential gaps only: the local tangent plus the coupling of the sticking points to the
+    # last slide upstream is the exact derivative of the march at a fixed partition (finite differences)
+    g, p_n, active, rng = _line_case(3, 3, axial=False)
+    d = np.zeros_like(g)
+    d[0] = rng.standard_normal(p_n.shape) * active
+    lin, local, fd, _, Q = _linearised_and_differenced(g, p_n, active, d, 50.0)
+    assert Q is not None  # the case has sticking points after slides
+    np.testing.assert_allclose(lin[0], fd[0], atol=1e-5 * np.abs(fd[0]).max())
     assert np.abs(local[0] - fd[0]).max() > 0.1 * np.abs(fd[0]).max()  # the local tangent alone misses it
 
 
 def test_upstream_coupling_is_the_exact_derivative_in_2d():
     # both gap components: through a run of sliding points q_(k−1) moves across their sliding
     # direction too, so the coupling needs the recursion over the run (finite differences)
-    rng = np.random.default_rng(5)
-    n_lines, n_along, kt = 4, 30, 50.0
-    x = np.linspace(-1, 1, n_along)
-    p_n = np.tile(1.0 - x**2 + 0.01, (n_lines, 1))
-    active = np.ones(p_n.shape, bool)
-    active[:, :2] = active[:, -2:] = False
-    g = np.zeros((2, n_lines, n_along))
-    g[0] = 0.05 * (x + 1) + 0.01 * np.sin(7 * x) + 0.002 * rng.standard_normal(p_n.shape)
-    g[1] = 0.03 * (x + 1) * np.arange(1, n_lines + 1)[:, None] / n_lines + 0.01 * np.cos(5 * x)
-    out, _ = march_slip(g, p_n, 1.0, kt, active)
-    assert (out.sliding[:, 1:] & out.sliding[:, :-1]).any()  # runs of sliding points
-    tw = tangent_weights(out, g, kt)
-    Q = upstream_coupling(out, tw.D, kt, np.ones(p_n.shape))
+    g, p_n, active, rng = _line_case(5, 4, axial=True)
     d = rng.standard_normal(g.shape) * active
-    eps = 1e-7
-    fixed = SlipState(frozen=out.sliding, pinned=np.ones_like(out.sliding))
-    fd = (march_slip(g + eps * d, p_n, 1.0, kt, active, fixed)[0].p_t
-          - march_slip(g - eps * d, p_n, 1.0, kt, active, fixed)[0].p_t) / (2 * eps)  # fmt: skip
-    lin = np.einsum("ij...,j...->i...", tw.D, d) + (Q @ d.reshape(-1)).reshape(d.shape)
+    lin, _, fd, out, _ = _linearised_and_differenced(g, p_n, active, d, 50.0)
+    assert (out.sliding[:, 1:] & out.sliding[:, :-1]).any()  # runs of sliding points
     np.testing.assert_allclose(lin, fd, atol=1e-6 * np.abs(fd).max())
