@@ -21,6 +21,7 @@ from .assembly import weighted_gram
 from .discretize import GEOMETRY
 from .linsolve import linear_solver
 from .lowrank import DIRECT_METHODS, LowRankError, UpdatedSolve, break_even_rank, set_change
+from .quality import LIMITS
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +74,63 @@ class SetHistory:
             return None
         cycle = np.stack([a for _, a in self._sets[first:]])
         return cycle.any(axis=0) & ~cycle.all(axis=0)
+
+
+class ContactPinning:
+    """The points of a cycling contact set kept at a decision, and the pinnings converged on (docs/model.md §8.4).
+
+    ``pin(members, active)``: the cycle's members keep their decision in ``active`` (added to any
+    pinned before); ``apply(active)``: the set with the pinned decisions in place; ``retry``: at a
+    converged state, whether another pinning is to be solved for.  The decision pinned is the
+    cycle's member met last, not the one that fits best: a point just past a braking patch's exit,
+    out, is pressed in by several times the peak pressure, and in it holds with a small tension.
+    So the pinned points on the wrong side past ``LIMITS["inconsistent_pressure"]`` are flipped;
+    of at most ``TRIES`` pinnings converged on, the one with the least wrong-side pressure is
+    restored and accepted at its next convergence (its free points may have moved, so the very set
+    recorded need not come back).
+    """
+
+    TRIES = 3
+
+    def __init__(self):
+        self.pinned = None  # (n_points,) bool, None before a cycle
+        self.frozen = None  # the pinned points' decisions (in contact or not)
+        self._converged = []  # (wrong-side pressure over the peak, set key, frozen) per pinning converged on
+        self._restored = False
+
+    def pin(self, members, active):
+        self.pinned = members if self.pinned is None else self.pinned | members
+        self.frozen = active.copy() if self.frozen is None else np.where(members, active, self.frozen)
+
+    def apply(self, active):
+        return active if self.pinned is None else np.where(self.pinned, self.frozen, active)
+
+    def retry(self, active, overlap, per_peak):
+        """True (and the decisions changed) if another pinning is to be solved for.
+
+        active: the converged set; overlap: g° − u_n there (mm); per_peak: kn / peak pressure (1/mm).
+        """
+        if self._restored:
+            return False
+        wrong = (overlap > 0) != active
+        worst = per_peak * np.abs(overlap[wrong]).max(initial=0.0)
+        key = active.tobytes()
+        if not any(k == key for _, k, _ in self._converged):
+            self._converged.append((worst, key, self.frozen.copy()))
+        flip = wrong & self.pinned
+        if worst <= LIMITS["inconsistent_pressure"] or not flip.any():
+            return False
+        flipped = (active ^ flip).tobytes()
+        if len(self._converged) < self.TRIES and not any(k == flipped for _, k, _ in self._converged):
+            log.info("contact: %d pinned point(s) on the wrong side (%.2g of the peak pressure); flipped",
+                     int(flip.sum()), worst)  # fmt: skip
+            self.frozen = self.frozen ^ flip
+            return True
+        best = min(self._converged, key=lambda t: t[0])
+        if best[1] == key:
+            return False
+        self.frozen, self._restored = best[2], True
+        return True
 
 
 def load_row(disc, Wn, target):

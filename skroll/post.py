@@ -155,8 +155,9 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     E_out = energy.stored_energy_out(disc, rubber, theta, out.e, out.ev) / travel
     contact, profile = contact_summary(scene, disc, overlap, out.p_n)
     wrong_side = (overlap > 0) != out.active
-    contact["active_set_frozen"] = state.pinned is not None
-    contact["pinned_points"] = 0 if state.pinned is None else int(state.pinned.sum())
+    pinned = state.pinning.pinned
+    contact["active_set_frozen"] = pinned is not None
+    contact["pinned_points"] = 0 if pinned is None else int(pinned.sum())
     contact["inconsistent_points"] = int(wrong_side.sum())
     contact["inconsistent_pressure_MPa"] = (
         float(scene["contact"]["normal_penalty"] * np.abs(overlap[wrong_side]).max()) if wrong_side.any() else 0.0

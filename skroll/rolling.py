@@ -39,6 +39,7 @@ import scipy.sparse as sp
 from . import energy, friction, traction
 from .accelerate import Anderson, estimated_error, small_enough
 from .active_set import (
+    ContactPinning,
     ContactSystem,
     NotConverged,
     SetHistory,
@@ -54,7 +55,6 @@ from .discretize import Discretization, for_scene
 from .linsolve import pardiso_threads
 from .material import Rubber
 from .post import Result, rolling_result
-from .quality import LIMITS
 from .scene import validate
 from .scope import ScopeError, check_approach, check_contact, check_penalties
 from .tensor import to_cartesian
@@ -65,10 +65,6 @@ log = logging.getLogger(__name__)
 
 # PARDISO on one thread below this size (docs/numerics.md#pardiso-threads)
 SINGLE_THREAD_MAX_DOFS = 30_000
-# a converged frozen contact set is accepted with wrong-side pressure up to this share of the peak
-# (quality.LIMITS["inconsistent_pressure"]); else up to REFREEZE_TRIES sets are converged on
-INCONSISTENT_PRESSURE = LIMITS["inconsistent_pressure"]
-REFREEZE_TRIES = 3
 # the share of the tire's own stiffness (diag K) a sliding point's tangent gets along its sliding
 # direction: the first (a near-Newton step); if that diverges, the solve again with the last (damped)
 # (docs/model.md §9.3, benchmarks/results/friction_tangent.md)
@@ -118,10 +114,7 @@ class RollingState:
     history: SetHistory = field(default_factory=SetHistory)
     lines: np.ndarray = None  # tread lines in contact, for which ``columns`` hold
     columns: np.ndarray = None  # A⁻¹ [r_u0, T2ᵀ Wt φ, r_c_l, r_d_l] of the current set
-    pinned: np.ndarray = None  # the points of the contact set's cycles, kept at ``frozen`` (None: no cycle yet)
-    frozen: np.ndarray = None  # the decisions (in contact or not) of the pinned points
-    refrozen: list = field(default_factory=list)  # (wrong-side pressure, key, frozen) of the pinnings converged on
-    restored: bool = False  # the best pinning was restored: the next convergence is accepted
+    pinning: ContactPinning = field(default_factory=ContactPinning)  # the points of the set's cycles, kept
     slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
     sliding: np.ndarray = None  # the last march's partition
     coupling: tuple = None  # (Q2, Q3) the upstream coupling of the friction tangent, or None
@@ -363,7 +356,7 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None, alo
             and out.slip_changes == 0
             and small_enough(rel, remaining, opts["tolerance"])
         )
-        if converged and state.pinned is not None and _refreeze(ops, state, out):
+        if converged and state.pinning.pinned is not None and _repin(ops, state, out):
             converged = False  # the pinned points had the wrong member of their cycle: on with another
         elif converged and _balanced(out, scene, law) and out.info["integrator"] == opts["integrator"]:
             if not stages:
@@ -375,8 +368,7 @@ def _solve(scene, disc, start, t_start, law, flow_factor=None, tangent=None, alo
         members = state.history.cycle_members(out.active) if out.changes else None
         if members is not None and members.any():
             # a few points flip in and out for ever: pin them, the others go on deciding; report what it costs
-            state.pinned = members if state.pinned is None else state.pinned | members
-            state.frozen = out.active.copy() if state.frozen is None else np.where(members, out.active, state.frozen)
+            state.pinning.pin(members, out.active)
             log.warning("rolling %2d: the contact set cycles (%d points flip); pinned from here", it, members.sum())
         if not same_map:  # the map changed (active set, tread lines, integrator): restart the acceleration
             anderson.reset()
@@ -419,39 +411,12 @@ def _next_stage(state, stages, it):
     return it
 
 
-def _refreeze(ops, state, out):
-    """At a converged state with pinned points: True (and ``state.frozen`` changed) if another pinning is to be tried.
-
-    The pinned points keep the decision of the cycle's member met last, not the one that fits
-    best: a point just past a braking patch's exit, out, is pressed in by several times the
-    peak pressure, and in it holds with a small tension.  So the pinned points on the wrong side
-    past the limit are flipped and the solve goes on; of the (at most ``REFREEZE_TRIES``) pinnings
-    converged on, the one with the least wrong-side pressure is kept (docs/model.md §8.4).
-    """
-    if state.restored:  # (its free points may have moved: the set need not be the one recorded)
-        return False
-    tread = ops.disc.tread
-    overlap = tread.gap_shape + out.z[0] - ops.disc.normal @ out.u
-    wrong = (overlap > 0) != out.active
+def _repin(ops, state, out):
+    """At a converged state with pinned points: True if another pinning is to be solved for
+    (``ContactPinning.retry`` with the wrong-side pressure of the state, docs/model.md §8.4)."""
+    overlap = ops.disc.tread.gap_shape + out.z[0] - ops.disc.normal @ out.u
     kn = ops.scene["contact"]["normal_penalty"]
-    worst = kn * np.abs(overlap[wrong]).max(initial=0.0) / max(out.p_n.max(), 1e-300)
-    key = out.active.tobytes()
-    if not any(k == key for _, k, _ in state.refrozen):
-        state.refrozen.append((worst, key, state.frozen.copy()))
-    flip = wrong & state.pinned
-    if worst <= INCONSISTENT_PRESSURE or not flip.any():
-        return False
-    flipped = out.active ^ flip
-    if len(state.refrozen) < REFREEZE_TRIES and not any(k == flipped.tobytes() for _, k, _ in state.refrozen):
-        log.info("rolling: %d pinned point(s) on the wrong side (%.2g of the peak pressure); flipped",
-                 int(flip.sum()), worst)  # fmt: skip
-        state.frozen = state.frozen ^ flip
-        return True
-    best = min(state.refrozen, key=lambda t: t[0])
-    if best[1] == key:
-        return False
-    state.frozen, state.restored = best[2], True
-    return True
+    return state.pinning.retry(out.active, overlap, kn / max(out.p_n.max(), 1e-300))
 
 
 def _choose_integrator(march, rel, opts):
@@ -577,13 +542,12 @@ def _frozen_contact(ops, state, x):
         u, u0 = x[: disc.n_dofs], x[disc.n_dofs]
         e, ev, info = state.march(u)
         active = tread.gap_shape + u0 - C @ u > 0
-        if state.pinned is not None:
-            active = np.where(state.pinned, state.frozen, active)
+        active = state.pinning.apply(active)
         changes = int((active != state.active).sum())
     overlap = tread.gap_shape + u0 - C @ u
     if start:
         overlap = np.where(active, np.maximum(overlap, 1e-12), -1.0)
-    elif state.pinned is not None:  # the entry points of the set used, pinned points included
+    elif state.pinning.pinned is not None:  # the entry points of the set used, pinned points included
         overlap = np.where(active, np.maximum(overlap, 1e-12), np.minimum(overlap, -1e-12))
     phi0, E = entry_points(overlap, tread.phi)
     lines = np.flatnonzero(np.isfinite(phi0))

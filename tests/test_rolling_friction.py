@@ -236,7 +236,7 @@ def test_braking_with_friction_converges_on_the_default_mesh():
     # default mesh, κ = −0.02, μ = 1: at e2e9d6c the stick/slip fixed point crawled (relative change
     # ~1e-5 for 20 iterations) and missed rolling.max_iterations = 80; the full 2 × 2 tangent with the
     # coupling across sliding runs (traction.upstream_coupling) and the choice among a contact
-    # cycle's members (rolling._refreeze) each make it converge (measured one at a time)
+    # cycle's members (active_set.ContactPinning) each make it converge (measured one at a time)
     r = solve_rolling(braking(1.0, -0.02))
     tr = r["traction"]
     assert r["converged"] and r["quality"]["trusted"], r["quality"]["reasons"]
