@@ -107,6 +107,8 @@ def rigid_body_modes(coords, fixed=None):
 
 def _import(name):
     """Import an optional backend, None if it is not installed."""
+    if name == "pypardiso":
+        _name_mkl_library()
     try:
         return importlib.import_module(name)
     except ImportError:
@@ -200,13 +202,22 @@ def _pardiso_solver(pypardiso):
     (``sys.prefix/lib``), else by pypardiso's own search, and the path is put
     there for every later handle.
     """
+    _name_mkl_library()
+    solver = pypardiso.PyPardisoSolver(mtype=2)
+    os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
+    return solver
+
+
+def _name_mkl_library():
+    """Name the MKL wheel's ``mkl_rt`` to pypardiso before it searches for it.
+
+    Importing pypardiso constructs a solver, so its search runs at the import too: the variable
+    is set before the first import (docs/numerics.md#the-auto-order).
+    """
     if "PYPARDISO_MKL_RT" not in os.environ:
         wheel = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")), key=len)
         if wheel:
             os.environ["PYPARDISO_MKL_RT"] = wheel[0]
-    solver = pypardiso.PyPardisoSolver(mtype=2)
-    os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
-    return solver
 
 
 def _setup_pardiso(A, previous=None):
