@@ -1,6 +1,7 @@
 """The friction effect on F_R under mesh refinement: is ΔF_R = F_R(μ) − F_R(∞) mesh-converging?
 
-    python benchmarks/friction_ladder.py [--mus 1.0,0.5] [--rungs 24x4x3,48x8x6,72x12x9,96x16x12] [--resume JSON] [--write]
+    python benchmarks/friction_ladder.py [--mus 1.0,0.5] [--rungs 24x4x3,48x8x6,72x12x9,96x16x12]
+                                         [--resume JSON] [--write]
 
 Paper's scene, free rolling, each mesh n_fine × n_radial × n_axial (half model) solved in adhesion
 (μ = inf) and at every μ given, cold, in this process. For every rung: F_R, its friction part
@@ -16,7 +17,6 @@ Writes the table to stdout and, with --write, to benchmarks/results/friction_lad
 import argparse
 import json
 import logging
-import math
 import time
 from pathlib import Path
 
@@ -123,8 +123,13 @@ def main():
                 f"{r['sliding']:.3f} | {100 * r['balance']:.2f} % | {r['iterations']} | {r['s']:.1f} | {ok} |"
             )
     n = [r[0] for r in rungs]
-    lines += ["", f"Observed order p of f = f0 + C h^p (h = 1/n_fine) through the three finest rungs "
-              f"({', '.join(meshes[-3:])}), and f0 (no order where the differences change sign: not monotone), and the changes from rung to rung:", ""]
+    lines += [
+        "",
+        f"Observed order p of f = f0 + C h^p (h = 1/n_fine) through the three finest rungs "
+        f"({', '.join(meshes[-3:])}), and f0 (no order where the differences change sign: not monotone), "
+        "and the changes from rung to rung:",
+        "",
+    ]
     for mu in mus[1:]:
         series = {
             "F_R": [by[(m, mu)]["F_R"] for m in meshes],

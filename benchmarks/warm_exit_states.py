@@ -22,6 +22,10 @@ RUBBER = ["rubber.epsilon0=0.003221740075", "rubber.viscous_shear_modulus=4.8497
 CHAIN = [5000.0, 6000.0, 7000.0, 8000.0]
 
 
+def scene(mu, load):
+    return load_scene(overrides=RUBBER + [f"operation.load={load}", f"contact.friction_coefficient={mu}"])
+
+
 def overlap(result):
     s = result.start
     disc = s.disc
@@ -44,11 +48,10 @@ def main():
         "|---|---:|---:|---:|---|---|",
     ]
     for mu in ("inf", "1.0"):
-        sc = lambda load: load_scene(overrides=RUBBER + [f"operation.load={load}", f"contact.friction_coefficient={mu}"])
-        cold = solve_rolling(sc(CHAIN[-1]))
+        cold = solve_rolling(scene(mu, CHAIN[-1]))
         warm = None
         for load in CHAIN:
-            warm = solve_rolling(sc(load), start=warm)
+            warm = solve_rolling(scene(mu, load), start=warm)
         a, b = cold["rolling"]["rolling_resistance_N"], warm["rolling"]["rolling_resistance_N"]
         n_along = cold.start.disc.tread.phi.shape[1]
         differ = np.flatnonzero(cold.start.active != warm.start.active)
@@ -60,8 +63,8 @@ def main():
         )
         row = (
             f"| {mu} | {a:.6f} | {b:.6f} | {abs(b / a - 1):.1e} | "
-            f"{100 * cold['rolling']['energy_balance_error']:.2f} % / {100 * warm['rolling']['energy_balance_error']:.2f} % "
-            f"| {where or 'none'} |"
+            f"{100 * cold['rolling']['energy_balance_error']:.2f} % / "
+            f"{100 * warm['rolling']['energy_balance_error']:.2f} % | {where or 'none'} |"
         )
         print(row, flush=True)
         lines.append(row)
