@@ -164,9 +164,36 @@ def output_lock(directory):
 
 
 def _limit_threads(threads):
-    """One point per process, so cap each process's BLAS/OpenMP threads."""
+    """One point per process, so cap each process's BLAS/OpenMP threads.
+
+    The variables reach the libraries loaded from now on (MKL, which PARDISO loads at its first
+    solve); the OpenBLAS builds numpy and scipy carry are loaded already (unpickling the
+    initializer imports skroll), so they are capped through their own call.
+    """
     for var in _THREAD_VARIABLES:
         os.environ.setdefault(var, str(threads))
+    _cap_loaded_openblas(int(os.environ["OPENBLAS_NUM_THREADS"]))
+
+
+def _cap_loaded_openblas(threads):
+    """openblas_set_num_threads(threads) on every OpenBLAS this process has loaded (Linux; the
+    names of plain and scipy-openblas builds); returns how many were capped."""
+    try:
+        maps = Path("/proc/self/maps").read_text()
+    except OSError:
+        return 0
+    capped = 0
+    for path in sorted({line.split()[-1] for line in maps.splitlines() if "openblas" in line.rsplit("/", 1)[-1]}):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("openblas_set_num_threads", "scipy_openblas_set_num_threads", "scipy_openblas_set_num_threads64_"):
+            if hasattr(lib, name):
+                getattr(lib, name)(ctypes.c_int(threads))
+                capped += 1
+                break
+    return capped
 
 
 def _set_parent_death_signal():

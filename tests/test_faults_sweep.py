@@ -200,6 +200,32 @@ def test_workers_die_with_their_killed_parent(tmp_path):
                 os.kill(w, signal.SIGKILL)
 
 
+def _openblas_threads():
+    """{library file: threads} of every OpenBLAS this process has loaded (Linux)."""
+    import ctypes
+
+    out = {}
+    for path in {line.split()[-1] for line in Path("/proc/self/maps").read_text().splitlines() if "openblas" in line}:
+        lib = ctypes.CDLL(path)
+        for name in ("openblas_get_num_threads", "scipy_openblas_get_num_threads", "scipy_openblas_get_num_threads64_"):
+            if hasattr(lib, name):
+                out[Path(path).name] = getattr(lib, name)()
+                break
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/self/maps")
+def test_pool_workers_run_their_openblas_on_cores_over_jobs_threads():
+    """numpy's and scipy's OpenBLAS are loaded before the worker's initializer runs, so the thread
+    variables alone would leave them at all cores: two workers on two cores oversubscribed them."""
+    from skroll.processes import process_pool
+
+    with process_pool(2) as pool:
+        threads = pool.submit(_openblas_threads).result()
+    assert len(threads) >= 1
+    assert set(threads.values()) == {max(1, (os.cpu_count() or 1) // 2)}, threads
+
+
 # ----------------------------------------------------------------------------- 5: resume verifies each point's files
 
 
