@@ -113,7 +113,7 @@ def _rate_factor(frame, p, q, c, law):
     return g2 * material.flow_law(g2 * np.sqrt(1.5 * D2), excess, b, m, n, eps0)
 
 
-def _rk4_step(frame, a0, h, law, newton, stage_x=None):
+def _rk4_step(frame, a0, h, law, newton):
     """Classical RK4 on (α, β): k1 at (e^v_(k−1), e_(k−1)), k2, k3 at e_mid, k4 at e_k.
 
     A stage e^v_(k−1) + α d + β Δ at node c has e(c) − e^v = (1 − α) d + (c − β) Δ,
@@ -134,16 +134,15 @@ def _rk4_step(frame, a0, h, law, newton, stage_x=None):
     return 1.0 - alpha, 1.0 - beta, [], True
 
 
-def _implicit_stage(frame, t0, t1, c, kappa, a_guess, law, tol, max_iter, x_guess=None):
+def _implicit_stage(frame, t0, t1, c, kappa, a_guess, law, tol, max_iter):
     """Solve the stage Y = B + κ F(Y) as e(c) − Y = x T, T = e(c) − B = t0 d + t1 Δ.
 
     g(x) = x (1 + κ a(x)) − 1 = 0 with a(x) = 2 G* (B/ω) (x σ_T)^m / (λ_ch(x) − 1 + ε0)^n,
     σ_T = 2 G* sqrt(3/2 |T|²) and |Y(x)|² = |E|² − 2 x E:T + x² |T|² (E = e(c));
     g(0) = −1 and g(1) ≥ 0, so a root lies in (0, 1].  Newton steps that leave
     the bracket [lo, hi] are replaced by bisection, which keeps the iteration
-    safe where λ_ch hardening makes g non-monotone.  The iteration starts from
-    ``x_guess`` if given (an earlier march's x of this stage), else from
-    1/(1 + κ a_guess).  Returns (x, a at the last iterate, sweeps, converged).
+    safe where λ_ch hardening makes g non-monotone.  Returns (x, a at the
+    last iterate, sweeps, converged).
     """
     g2, b, m, n, eps0 = law
     T2 = _norm2(frame, t0, t1)
@@ -153,7 +152,7 @@ def _implicit_stage(frame, t0, t1, c, kappa, a_guess, law, tol, max_iter, x_gues
     linear = m == 1 and n == 1  # the paper's law: no powers in the sweeps
     # κ a(x) = kappa_law x^m / (λ_ch − 1 + ε0)^n
     kappa_law = kappa * g2 * b * (g2 * np.sqrt(1.5 * T2)) ** (1 if linear else m)
-    x = 1.0 / (1.0 + kappa * a_guess) if x_guess is None else x_guess
+    x = 1.0 / (1.0 + kappa * a_guess)
     lo, hi = 0.0, 1.0
     for sweep in range(1, max_iter + 1):
         xq = x * q2 - q1
@@ -180,12 +179,8 @@ def _implicit_stage(frame, t0, t1, c, kappa, a_guess, law, tol, max_iter, x_gues
     return x, kappa_a / kappa, max_iter, False
 
 
-def _esdirk4_step(frame, a0, h, law, newton, stage_x=None):
-    """One ESDIRK4(3)6L[2]SA step; returns (p, q, Newton sweeps of each stage, converged).
-
-    stage_x: optional (x (5, n_rows), use): the x of the five implicit stages, the Newton start
-    of each if ``use``; overwritten with this step's.
-    """
+def _esdirk4_step(frame, a0, h, law, newton):
+    """One ESDIRK4(3)6L[2]SA step; returns (p, q, Newton sweeps of each stage, converged)."""
     A, c = ESDIRK4_A, ESDIRK4_C
     kappa = A[1, 1] * h
     # stage slopes (dα/dφ, dβ/dφ) of the stages e^v_(k−1) + α d + β Δ
@@ -195,10 +190,7 @@ def _esdirk4_step(frame, a0, h, law, newton, stage_x=None):
     for i in range(1, 6):
         t0 = 1.0 - h * (A[i, :i] @ slope_a[:i])
         t1 = c[i] - h * (A[i, :i] @ slope_b[:i])
-        guess = stage_x[0][i - 1] if stage_x is not None and stage_x[1] else None
-        x, a, n, ok = _implicit_stage(frame, t0, t1, c[i], kappa, a, law, *newton, x_guess=guess)
-        if stage_x is not None:
-            stage_x[0][i - 1] = x
+        x, a, n, ok = _implicit_stage(frame, t0, t1, c[i], kappa, a, law, *newton)
         sweeps.append(n)
         converged &= ok
         # the slope from the stage equation, (Y − B)/κ = (1 − x) T/κ: no product with a stiff a
@@ -229,7 +221,6 @@ def march(
     start=None,
     warn=True,
     dissipation=None,
-    stage_x=None,
 ):
     """Viscous strain e^v at the points of each row by an upwind march in φ.
 
@@ -247,11 +238,7 @@ def march(
     ``warn=False`` leaves the rk4 stability warning to the caller (the flag is
     set either way).  ``dissipation``, an optional (n_rows, n_phi) array, gets
     S^v : de^v/dφ = f̃ S^v:S^v = 2 G* a |e − e^v|² (MPa/rad) at every point, from
-    the flow the march evaluates there anyway.  ``stage_x``, an optional
-    (n_phi, 5, n_rows) array, holds the implicit stages' x of an earlier march on
-    the same rows: each stage's Newton iteration starts there instead of at
-    1/(1 + γ h a) (near a converged outer iterate one sweep instead of two,
-    the same x to the Newton tolerance's square: docs/numerics.md#cost-of-a-march).
+    the flow the march evaluates there anyway.
 
     The march reads e[:, :, k] and writes ev[:, :, k] once per step, so a
     φ-major memory layout (that of the returned ev) makes both contiguous.
@@ -267,9 +254,7 @@ def march(
       warned about through the "skroll" logger when integrator is "rk4";
     * rows_beyond_rk4_limit: how many rows have such a step;
     * newton_sweeps, max_newton_sweeps, newton_converged: Newton sweeps
-      in total and in the worst stage (0, 0, True for rk4);
-    * stage_x: this march's (n_phi, 5, n_rows) implicit stage x (``stage_x``
-      itself when given), for the next march to start from; None for rk4.
+      in total and in the worst stage (0, 0, True for rk4).
     """
     if integrator not in _STEPS:
         raise ValueError(f"integrator must be one of {sorted(_STEPS)}, got {integrator!r}")
@@ -288,12 +273,6 @@ def march(
     if out is None:
         out = np.moveaxis(np.empty((n_phi, 6, n_rows)), 0, 2)
     step, law, newton = _STEPS[integrator], _constants(rubber), (newton_tol, max_newton)
-    implicit = integrator == "implicit"
-    use_guess = implicit and stage_x is not None
-    if implicit and stage_x is None:
-        stage_x = np.empty((n_phi, 5, n_rows))
-    if use_guess and stage_x.shape != (n_phi, 5, n_rows):
-        raise ValueError(f"stage_x must be (n_phi, 5, n_rows) = {(n_phi, 5, n_rows)}, got {stage_x.shape}")
     dot = double_dot
     # state: d = e_(k−1) − e^v_(k−1), e_(k−1), and their products d:d, e:e, e:d
     if start is None:
@@ -315,7 +294,7 @@ def march(
         stiffness = np.maximum(stiffness, h * lam)
         if i:
             stiffness = np.maximum(stiffness, steps[i - 1] * lam)
-        p, q, n, ok = step((dd, dD, DD, ee, ed, eD), a0, h, law, newton, (stage_x[i], use_guess) if implicit else None)
+        p, q, n, ok = step((dd, dD, DD, ee, ed, eD), a0, h, law, newton)
         sweeps, max_sweeps, converged = sweeps + sum(n), max([max_sweeps] + n), converged and ok
         # carry d = e_k − e^v_k itself: in stiff flow it is small, and e_k − e^v_k would cancel
         d = p * d + q * delta
@@ -339,7 +318,6 @@ def march(
         "newton_sweeps": sweeps,
         "max_newton_sweeps": max_sweeps,
         "newton_converged": converged,
-        "stage_x": stage_x if implicit else None,
     }
     if not converged:
         log.warning("rows: implicit stage Newton iteration not converged in %d sweeps somewhere", max_newton)
@@ -355,7 +333,7 @@ def march(
     return out, info
 
 
-def march_ring(e, phi, rubber, integrator, ev_last, passes, warn=True, dissipation=None, stage_x=None):
+def march_ring(e, phi, rubber, integrator, ev_last, passes, warn=True, dissipation=None):
     """The march on closed rings: each row entered with the state it leaves with.
 
     ``ev_last`` (6, n_rows) is the guess of e^v at the rows' last points (the
@@ -363,13 +341,10 @@ def march_ring(e, phi, rubber, integrator, ev_last, passes, warn=True, dissipati
     from the previous pass's end state, and stops early once the end state
     repeats to 1e-10; the mismatch left is reported as info["periodicity_error"]
     for the caller to carry into its next iteration and check at convergence.
-    ``stage_x`` as in :func:`march`, carried from pass to pass.
     Returns (ev, info, ev_last) with the new end state.
     """
     for _ in range(passes):
-        start = (e[:, :, -1], ev_last)
-        ev, info = march(e, phi, rubber, integrator, start=start, warn=warn, dissipation=dissipation, stage_x=stage_x)
-        stage_x = info["stage_x"]
+        ev, info = march(e, phi, rubber, integrator, start=(e[:, :, -1], ev_last), warn=warn, dissipation=dissipation)
         mismatch = np.abs(ev[:, :, -1] - ev_last).max() / max(np.abs(ev).max(), 1e-300)
         ev_last = np.array(ev[:, :, -1])
         if mismatch < 1e-10:

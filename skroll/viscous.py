@@ -33,7 +33,6 @@ class ViscousMarch:
         self.disc, self.rubber, self.integrator = disc, _per_row(rubber, disc.points.rows), integrator
         self.next_integrator = "rk4"
         self.ev_last = None  # e^v at the rows' last points, on a closed ring
-        self.stage_x = None  # the last implicit march's stage x (rows.march)
         self.counts = {"explicit_marches": 0, "implicit_marches": 0}
         self.seconds = 0.0
 
@@ -67,22 +66,14 @@ class ViscousMarch:
         warn = integrator == self.integrator
         density = np.empty(phi_rows.shape)
         with np.errstate(**({} if warn else {"over": "ignore", "invalid": "ignore"})):
-            # implicit stages start from the last implicit march's x: one Newton sweep, not two, near convergence
-            stage_x = self.stage_x if integrator == "implicit" else None
             if not self.disc.sector.periodic:
-                ev_rows, info = march(
-                    e_rows, phi_rows, self.rubber, integrator, warn=warn, dissipation=density, stage_x=stage_x
-                )
+                ev_rows, info = march(e_rows, phi_rows, self.rubber, integrator, warn=warn, dissipation=density)
             else:
                 # closed ring: the remaining mismatch is carried to the next call and checked at convergence
                 ev_last = self.ev_last if self.ev_last is not None else np.zeros((6, e_rows.shape[1]))
                 ev_rows, info, self.ev_last = march_ring(
-                    e_rows, phi_rows, self.rubber, integrator, ev_last, PERIODIC_PASSES, warn=warn, dissipation=density,
-                    stage_x=stage_x,
-                )  # fmt: skip
-        stage_x = info.pop("stage_x")
-        if stage_x is not None:
-            self.stage_x = stage_x
+                    e_rows, phi_rows, self.rubber, integrator, ev_last, PERIODIC_PASSES, warn=warn, dissipation=density
+                )
         info["dissipation"] = density
         return ev_rows, info
 

@@ -222,25 +222,3 @@ def test_sink_check_counts_the_contact_set_solved_for():
     with pytest.raises(ScopeError, match="normal_penalty"):
         check_scope(scene, 2.5, overlap, disc)
 
-
-@pytest.mark.parametrize("periodic", [False, True])
-def test_the_viscous_march_starts_its_stages_from_the_last_implicit_march(periodic):
-    """Marching the same u twice: the second implicit march takes one Newton sweep per stage (its
-    start is the first's x), and the same e^v to the Newton tolerance's square."""
-    from skroll.discretize import discretize
-    from skroll.rolling import rubber_of
-    from skroll.viscous import ViscousMarch
-
-    scene = coarse(*(["mesh.full_revolution=true"] if periodic else []))
-    disc = discretize(scene)
-    r = solve_rolling(scene, disc=disc)
-    march = ViscousMarch(disc, rubber_of(scene, disc), "implicit")
-    march.next_integrator = "implicit"
-    u = r.start.x[: disc.n_dofs]
-    _, ev1, info1 = march(u)
-    _, ev2, info2 = march(u)
-    stages = 5 * disc.points.rows.shape[1]
-    assert info2["newton_sweeps"] == stages
-    if not periodic:  # (a ring's info is its last pass's, which started from the pass before)
-        assert info1["newton_sweeps"] > 1.5 * stages
-    assert np.abs(ev2 - ev1).max() <= 1e-9 * np.abs(ev1).max()

@@ -321,29 +321,6 @@ def test_many_rows_equal_each_row_alone(integrator):
     assert again is ev and np.array_equal(again, first)
 
 
-def test_stage_guesses_of_an_earlier_march_change_the_sweeps_not_the_answer():
-    """Newton started from a nearby march's stage x: one sweep per stage, e^v the same to the tolerance's
-    square; a far (or wrong) guess still converges, bracketed, to the same e^v."""
-    phi = np.tile(sector(0.01), (2, 1))
-    e = np.stack([bump(phi[0]), 0.5 * bump(phi[1], A2, 0.05)], axis=1)
-    rubber = replace(RUBBER, epsilon0=1e-3)
-    steps = 5 * phi.shape[1]  # implicit stages per row
-    ev0, info0 = rows.march(e, phi, rubber, "implicit")
-    assert info0["newton_sweeps"] > 1.5 * steps  # from 1/(1 + γ h a): mostly two sweeps
-    near = e * (1 + 1e-6)
-    ev_cold, _ = rows.march(near, phi, rubber, "implicit")
-    ev_warm, info = rows.march(near, phi, rubber, "implicit", stage_x=info0["stage_x"].copy())
-    assert info["newton_sweeps"] == steps
-    assert np.abs(ev_warm - ev_cold).max() <= 1e-9 * np.abs(ev_cold).max()
-    for wrong in (np.full_like(info0["stage_x"], 0.5), np.full_like(info0["stage_x"], 1e-6)):
-        ev_far, info = rows.march(near, phi, rubber, "implicit", stage_x=wrong)
-        assert info["newton_converged"]
-        assert np.abs(ev_far - ev_cold).max() <= 1e-9 * np.abs(ev_cold).max()
-    assert rows.march(e, phi, rubber, "rk4")[1]["stage_x"] is None
-    with pytest.raises(ValueError, match="stage_x"):
-        rows.march(e, phi, rubber, "implicit", stage_x=np.zeros((3, 5, 2)))
-
-
 @pytest.mark.parametrize("integrator", ["rk4", "implicit"])
 def test_march_dissipation_equals_the_flow_law_at_the_points(integrator):
     """The dissipation the march returns, from its own recurrences, against material's from e and e^v."""

@@ -262,3 +262,22 @@ def test_warm_up_rises_monotonically_towards_the_steady_state(coupled):
     assert np.all(np.diff(peaks) > 0)
     steady = steady_heating(scene, cold=h.cold)
     assert h.thermal["peak_temperature_C"] == pytest.approx(steady.thermal["peak_temperature_C"], abs=0.05)
+
+
+def test_the_hot_state_at_70_kmh_converges_on_the_default_mesh():
+    """The paper figures' hottest fast point (11.5 kN, 70 km/h, peak ~99 degC): its stiff hot flow
+    needs a march that is the same function of u at every call. A Newton start taken from the last
+    march (tried: docs/numerics.md#cost-of-a-march) left noise of 1e-4 there, and the hot solve
+    stalled for 80 iterations."""
+    scene = load_scene(
+        overrides=[
+            "rubber.epsilon0=0.003221740075",
+            "rubber.viscous_shear_modulus=4.849771667",
+            "operation.load=11500",
+            "operation.speed_kmh=70",
+        ]
+    )
+    h = steady_heating(scene)
+    assert h.result["converged"]
+    assert h.thermal["peak_temperature_C"] > 90.0
+    assert h.thermal["rolling_resistance_hot_N"] < 0.5 * h.thermal["rolling_resistance_cold_N"]
