@@ -221,4 +221,3 @@ def test_sink_check_counts_the_contact_set_solved_for():
     check_scope(scene, 2.5, overlap, disc, active)  # no error
     with pytest.raises(ScopeError, match="normal_penalty"):
         check_scope(scene, 2.5, overlap, disc)
-
