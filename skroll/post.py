@@ -198,7 +198,6 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         peak_memory_mb=peak_memory_mb(),
         timing=state.timing,
         history=history,
-        along_sliding=state.along if math.isfinite(state.mu) else None,
     )
     summary = {
         "mode": "rolling",

@@ -215,11 +215,9 @@ def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
         step_scene = {key: dict(v) for key, v in scene.items()}
         step_scene["operation"]["slip_ratio"] = k
         law = TangentialLaw.from_scene(step_scene, slip=effective / (1.0 + k) - R0)
-        # the share of stiffness along the slide the neighbour needed: its near-Newton step overshot there
-        along = result["solver"].get("along_sliding") or ALONG_SLIDING[0]
         try:
             with _threads_for(result.start.disc):
-                trial = _solve(step_scene, result.start.disc, result.start, t_start, law, flow_factor, along=along)
+                trial = _solve(step_scene, result.start.disc, result.start, t_start, law, flow_factor)
             if not trial["converged"] and k != kappa:
                 raise RollingNotConverged(trial["reason"])
         except (NotConverged, ScopeError) as err:

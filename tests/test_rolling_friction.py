@@ -255,22 +255,3 @@ def test_full_lateral_sliding_saturates_at_mu_times_load():
     assert tr["sliding_fraction"] > 0.95
     assert tr["lateral_force_N"] == pytest.approx(0.3 * 11500, rel=0.02)
     assert abs(tr["lateral_force_N"]) <= 0.3 * r["load_N"] * (1 + 1e-9)  # never past the bound
-
-
-def test_a_slip_ratio_step_starts_with_the_tangent_its_neighbour_needed(monkeypatch):
-    # catches: a chain point that tries the near-Newton tangent again where its neighbour's diverged
-    from skroll import rolling
-
-    def scene(kappa):
-        return coarse(
-            "contact.friction_coefficient=1.0", 'operation.drive="slip_ratio"', f"operation.slip_ratio={kappa}"
-        )
-
-    first = solve_rolling(scene(-0.01))
-    assert first["solver"]["along_sliding"] == rolling.ALONG_SLIDING[0]
-    first["solver"]["along_sliding"] = rolling.ALONG_SLIDING[-1]  # as if its friction stage had been redone
-    seen, real = [], rolling._solve
-    monkeypatch.setattr(rolling, "_solve", lambda *a, **k: seen.append(k.get("along")) or real(*a, **k))
-    second = solve_rolling(scene(-0.02), start=first)
-    assert second["converged"] and seen[0] == rolling.ALONG_SLIDING[-1]
-    assert second["solver"]["along_sliding"] == rolling.ALONG_SLIDING[-1]
