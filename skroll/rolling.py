@@ -209,7 +209,7 @@ def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
         result = solve_rolling(free_scene, disc, start, flow_factor=flow_factor)
         reached, effective = 0.0, R0 + result["rolling"]["slip_mm_per_rad"]
         free_F_R = result["rolling"]["rolling_resistance_N"]
-    step = SLIP_RATIO_STEP
+    step, kept = SLIP_RATIO_STEP, None  # kept: an unconverged solve at κ itself (rolling.keep_unconverged)
     while reached != kappa:
         k = kappa if abs(kappa - reached) <= step else reached + math.copysign(step, kappa)
         step_scene = {key: dict(v) for key, v in scene.items()}
@@ -218,10 +218,14 @@ def _solve_slip_ratio(scene, disc, start, t_start, flow_factor):
         try:
             with _threads_for(result.start.disc):
                 trial = _solve(step_scene, result.start.disc, result.start, t_start, law, flow_factor)
-            if not trial["converged"] and k != kappa:
+            if not trial["converged"]:  # the last step too: smaller steps may get there
+                kept = trial if k == kappa else kept
                 raise RollingNotConverged(trial["reason"])
         except (NotConverged, ScopeError) as err:
             step = min(step, abs(k - reached)) / 2  # (a step longer than the one tried would try it again)
+            if step < SLIP_RATIO_STEP / 16 and kept is not None:
+                result = kept  # returned unconverged and marked, as asked
+                break
             if step < SLIP_RATIO_STEP / 16:
                 raise RollingNotConverged(
                     f"rolling solve failed: operation.slip_ratio = {kappa:g} not reached: the step from "

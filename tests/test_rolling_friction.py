@@ -255,3 +255,31 @@ def test_full_lateral_sliding_saturates_at_mu_times_load():
     assert tr["sliding_fraction"] > 0.95
     assert tr["lateral_force_N"] == pytest.approx(0.3 * 11500, rel=0.02)
     assert abs(tr["lateral_force_N"]) <= 0.3 * r["load_N"] * (1 + 1e-9)  # never past the bound
+
+
+def test_a_last_slip_ratio_step_that_fails_is_retried_in_smaller_steps(monkeypatch):
+    # catches: the step onto κ itself accepted unconverged (rolling.keep_unconverged) without trying
+    # smaller ones, as three braking points of the friction curves were
+    from skroll import rolling
+
+    tried, real = [], rolling._solve
+
+    def first_fails(scene, *args, **kwargs):
+        out = real(scene, *args, **kwargs)
+        if args[3].slip is not None:
+            tried.append(scene["operation"]["slip_ratio"])
+            if len(tried) == 1:
+                out.summary["converged"], out.summary["reason"] = False, "made to fail"
+        return out
+
+    monkeypatch.setattr(rolling, "_solve", first_fails)
+    r = solve_rolling(
+        coarse(
+            "contact.friction_coefficient=1.0",
+            'operation.drive="slip_ratio"',
+            "operation.slip_ratio=-0.02",
+            "rolling.keep_unconverged=true",
+        )
+    )
+    assert tried == [-0.02, -0.01, -0.02]
+    assert r["converged"] and r["traction"]["slip_ratio"] == -0.02
