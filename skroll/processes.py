@@ -172,7 +172,8 @@ def _limit_threads(threads):
     """
     for var in _THREAD_VARIABLES:
         os.environ.setdefault(var, str(threads))
-    _cap_loaded_openblas(int(os.environ["OPENBLAS_NUM_THREADS"]))
+    given = os.environ["OPENBLAS_NUM_THREADS"]
+    _cap_loaded_openblas(int(given) if given.isdigit() and int(given) > 0 else threads)
 
 
 def _cap_loaded_openblas(threads):
