@@ -5,9 +5,8 @@ processes that die with their parent.
   with O_CREAT|O_EXCL) held for the duration, removed at the end, also on an exception; a second
   holder stops at once with a SweepError naming the first; the lock of a dead process on this host
   is taken over.  Nested holds by one process count.
-- ``process_pool(jobs)``: spawned workers, BLAS threads capped at cores / jobs, each with the
-  kernel's parent-death signal (Linux, pool made in the main thread) and a watchdog thread on the
-  parent pid, so a killed sweep leaves no worker behind.
+- ``process_pool(jobs)``: spawned workers, BLAS threads capped at cores / jobs, each with a
+  watchdog thread on the parent pid, so a killed sweep leaves no worker behind.
 """
 
 import concurrent.futures as cf
@@ -16,9 +15,7 @@ import ctypes
 import json
 import multiprocessing
 import os
-import signal
 import socket
-import sys
 import threading
 import time
 from datetime import UTC, datetime
@@ -197,17 +194,6 @@ def _cap_loaded_openblas(threads):
     return capped
 
 
-def _set_parent_death_signal():
-    """Linux: have the kernel SIGKILL this process when its parent thread ends; False if unavailable."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) == 0  # 1 = PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return False
-
-
 def _watch_parent(parent):
     """Exit this process as soon as its parent is gone (it is re-parented: the parent pid changes)."""
     while True:
@@ -216,11 +202,9 @@ def _watch_parent(parent):
         time.sleep(WATCHDOG_INTERVAL_S)
 
 
-def _init_worker(threads, parent, death_signal):
+def _init_worker(threads, parent):
     """Worker initializer: cap the threads, and die with the parent (see the module docstring)."""
     _limit_threads(threads)
-    if death_signal:
-        _set_parent_death_signal()
     threading.Thread(target=_watch_parent, args=(parent,), name="skroll-watchdog", daemon=True).start()
 
 
@@ -228,9 +212,10 @@ def process_pool(jobs=None):
     """A pool of ``jobs`` local worker processes (spawned; BLAS threads capped at cores / jobs) that
     die with this process.
 
-    The kernel's parent-death signal is tied to the thread that starts a worker, so it is set only
-    for a pool made in the main thread (whose workers it starts, on submit); every worker also has
-    a watchdog thread that exits it within WATCHDOG_INTERVAL_S of the parent's end.
+    Every worker has a watchdog thread that exits it within WATCHDOG_INTERVAL_S of the parent's
+    end.  (Not the kernel's parent-death signal: it is tied to the thread that starts a worker, and
+    the pool starts workers on submit, from any thread: make_all's figure threads did, and their
+    end killed the workers they had started.)
     """
     jobs = jobs or os.cpu_count() or 1
     threads = max(1, (os.cpu_count() or 1) // jobs)
@@ -238,5 +223,5 @@ def process_pool(jobs=None):
         max_workers=jobs,
         mp_context=multiprocessing.get_context("spawn"),
         initializer=_init_worker,
-        initargs=(threads, os.getpid(), threading.current_thread() is threading.main_thread()),
+        initargs=(threads, os.getpid()),
     )

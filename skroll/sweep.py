@@ -15,8 +15,8 @@ killed sweep leaves a whole table of what is done.
   holder; the lock of a dead process on this host is taken over.
 - Parallel: points run in local processes (``concurrent.futures.ProcessPoolExecutor``, ``jobs``,
   default ``os.cpu_count()``), or on a Dask distributed cluster (``scheduler``; optional extra
-  ``skroll[dask]``).  A local worker dies with its parent (``PR_SET_PDEATHSIG`` on Linux and a
-  watchdog thread on the parent pid): a killed sweep leaves no worker behind.
+  ``skroll[dask]``).  A local worker dies with its parent (a watchdog thread on the parent pid):
+  a killed sweep leaves no worker behind.
 - Resumable: a point whose directory holds a whole, parseable ``results.json`` of the identical
   resolved scene and mode (compared through :func:`skroll.points.scene_hash`), converged, and (with
   keep_fields) a ``fields.vtu`` of the recorded checksum is read back, not solved again; the row's
