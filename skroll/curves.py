@@ -27,6 +27,7 @@ fails without a result (an error) is kept with empty numbers and its reason.
 ``<kind>.csv`` and ``<kind>.png``.
 """
 
+import csv
 import math
 import sys
 from dataclasses import dataclass
@@ -224,8 +225,6 @@ def _row(var, mu, value, raw):
 
 def write_csv(rows, kind, path):
     """The curve's table: the variable's column, then :data:`COLUMNS`; inf as inf, missing empty."""
-    import csv
-
     names = [KINDS[kind].column] + COLUMNS
     with open_atomic(path, newline="") as file:
         writer = csv.writer(file)
@@ -237,8 +236,6 @@ def write_csv(rows, kind, path):
 
 def read_csv(path, kind):
     """The rows :func:`write_csv` wrote (numbers as floats, the counts as ints, empty cells None)."""
-    import csv
-
     counts = ("converged", "trusted", "iterations")
     with open(path, newline="") as file:
         rows = list(csv.DictReader(file))

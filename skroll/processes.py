@@ -175,12 +175,11 @@ def _limit_threads(threads):
 
 def _cap_loaded_openblas(threads):
     """openblas_set_num_threads(threads) on every OpenBLAS this process has loaded (Linux; the
-    names of plain and scipy-openblas builds); returns how many were capped."""
+    names of plain and scipy-openblas builds)."""
     try:
         maps = Path("/proc/self/maps").read_text()
     except OSError:
-        return 0
-    capped = 0
+        return
     for path in sorted({line.split()[-1] for line in maps.splitlines() if "openblas" in line.rsplit("/", 1)[-1]}):
         try:
             lib = ctypes.CDLL(path)
@@ -189,9 +188,7 @@ def _cap_loaded_openblas(threads):
         for name in ("openblas_set_num_threads", "scipy_openblas_set_num_threads", "scipy_openblas_set_num_threads64_"):
             if hasattr(lib, name):
                 getattr(lib, name)(ctypes.c_int(threads))
-                capped += 1
                 break
-    return capped
 
 
 def _watch_parent(parent):
