@@ -255,23 +255,32 @@ def _same_but_slip_ratio(start, scene, flow_factor):
 
 
 def _solve_warm_or_cold(scene, disc, start, t_start, law, flow_factor):
-    """The solve from ``start``, else from rest; with friction, with each linearization in turn until one converges."""
+    """The solve from ``start``, else from rest; with friction, with each linearization in turn until one converges.
+
+    An attempt that does not converge, raised or returned marked (``rolling.keep_unconverged``), hands over
+    to the next: the warm start to a cold one, the consistent linearization to the initial one.  When all
+    fail, the last one's error is raised, or its result returned marked.
+    """
     tangents = traction.FRICTION_TANGENTS if law.friction else traction.FRICTION_TANGENTS[:1]
-    for i, tangent in enumerate(tangents):
+    attempts = ([(start, tangents[0])] if start is not None else []) + [(None, t) for t in tangents]
+    for i, (begin, tangent) in enumerate(attempts):
+        last = i == len(attempts) - 1
         try:
-            if start is None or i > 0:
-                return _solve(scene, disc, None, t_start, law, flow_factor, tangent)
-            try:
-                return _solve(scene, disc, start, t_start, law, flow_factor, tangent)
-            except (NotConverged, ScopeError) as err:
-                log.warning("rolling: the warm start did not converge (%s); solving again from rest", err)
-                return _solve(scene, disc, None, t_start, law, flow_factor, tangent)
-        except NotConverged as err:
-            if i == len(tangents) - 1:
+            result = _solve(scene, disc, begin, t_start, law, flow_factor, tangent)
+        except (NotConverged, ScopeError) as err:
+            if last or (isinstance(err, ScopeError) and begin is None):
                 raise
+            reason = err
+        else:
+            if result["converged"] or last:
+                return result
+            reason = result["reason"]
+        if begin is not None:
+            log.warning("rolling: the warm start did not converge (%s); solving again from rest", reason)
+        else:
             log.warning(
                 "rolling: the friction stage did not converge with the %s linearization (%s); again with %s",
-                tangent, err, tangents[i + 1],
+                tangent, reason, attempts[i + 1][1],
             )  # fmt: skip
 
 

@@ -47,6 +47,28 @@ def test_a_failing_warm_start_falls_back_to_a_cold_solve(caplog):
     assert result["rolling"]["rolling_resistance_N"] == pytest.approx(cold["rolling"]["rolling_resistance_N"], rel=1e-9)
 
 
+def test_a_failing_warm_start_falls_back_to_a_cold_solve_when_results_are_kept(caplog, monkeypatch):
+    # rolling.keep_unconverged (the curves' setting) returns a failed solve marked instead of raising;
+    # the warm attempt's failure (here: one iteration allowed) must still hand over to the cold solve
+    import skroll.rolling as rolling
+
+    solve = rolling._solve
+
+    def starved(scene, disc, start, *args, **kwargs):
+        if start is not None:
+            scene = {**scene, "rolling": {**scene["rolling"], "max_iterations": 1}}
+        return solve(scene, disc, start, *args, **kwargs)
+
+    neighbour = solve_rolling(scene("operation.load=10000"))
+    monkeypatch.setattr(rolling, "_solve", starved)
+    with caplog.at_level(logging.WARNING, logger="skroll"):
+        result = solve_rolling(scene("rolling.keep_unconverged=true"), start=neighbour)
+    assert "warm start did not converge" in caplog.text
+    assert result["converged"]
+    cold = solve_rolling(scene())
+    assert result["rolling"]["rolling_resistance_N"] == pytest.approx(cold["rolling"]["rolling_resistance_N"], rel=1e-9)
+
+
 def test_warm_static_equals_cold():
     neighbour = solve_static(scene("operation.load=9000"))
     warm, cold = solve_static(scene(), start=neighbour), solve_static(scene())
