@@ -421,6 +421,9 @@ def _next_stage(state, stages, it):
     log.info("rolling %2d: stage mu = %g converged; mu = %g from here", it, state.mu, stages[0])
     state.mu = stages.pop(0)
     state.slip, state.sliding = friction.SlipState(), None
+    # the contact set decides afresh: a point with no consistent state under adhesion (a cornering
+    # edge's exit) has one under Coulomb, and a pinning kept from adhesion would hold it on the wrong side
+    state.pinning, state.history = ContactPinning(), SetHistory()
     return it
 
 

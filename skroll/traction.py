@@ -98,14 +98,23 @@ def stick_gap(ops, x, active, E, phi_rel):
     return np.stack([g2, active * ((E @ u3)[tread.line] + drift - u3)])
 
 
-def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None):
-    """The Coulomb march (``friction.march_slip``) at the state x with its pressure: (march, gap, new SlipState)."""
+def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None, entering=None):
+    """The Coulomb march (``friction.march_slip``) at the state x with its pressure: (march, gap, new SlipState).
+
+    ``entering``: the points let into contact at this iteration; they slide with no bound for it.
+    Their overlap at x, before the solve that lets them in, is no pressure: at a cornering tread
+    edge's exit it was 0.14 mm, a bound of 278 MPa that made them stick and the next solve
+    overshoot (docs/model.md §9.6).
+    """
     disc, scene = ops.disc, ops.scene
     tread = disc.tread
     shape = tread.phi.shape
     kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
     g = stick_gap(ops, x, active, E, phi_rel).reshape((2,) + shape)
-    p_n = (kn * np.maximum(overlap, 0.0) * active).reshape(shape)
+    p_n = kn * np.maximum(overlap, 0.0) * active
+    if entering is not None:
+        p_n = np.where(entering, 0.0, p_n)
+    p_n = p_n.reshape(shape)
     march, slip_state = friction.march_slip(g, p_n, state.mu, kt, active.reshape(shape), slip_state)
     return march, g, slip_state
 
@@ -123,7 +132,8 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
     tread = ops.disc.tread
     kt = ops.scene["contact"]["tangential_penalty"]
     w = tread.w
-    march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip)
+    entering = active & ~state.active if state.active.shape == active.shape else None
+    march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip, entering)
     if state.slip.cycled:
         log.warning("rolling: the stick/slip partition cycles; its flipping points are pinned from here")
     reversed_ = _reversed_slides(state, march) if state.tangent == "consistent" else np.zeros(march.sliding.shape, bool)
