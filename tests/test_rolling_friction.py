@@ -246,6 +246,16 @@ def test_braking_with_friction_converges_on_the_default_mesh():
 
 
 @pytest.mark.slow
+def test_cornering_with_friction_ends_on_a_consistent_contact_set():
+    # α = 6°, μ = 1: the adhesion stage pins points at the tread edge's exit that have no consistent
+    # state under adhesion; under Coulomb they have one, and the friction stage must reach it (before:
+    # a pinned point left on the wrong side by 4.6 % of the peak pressure; docs/model.md §9.6)
+    r = solve_rolling(coarse("contact.friction_coefficient=1.0", "operation.slip_angle=6", *FULL))
+    c = r["contact"]
+    assert r["converged"]
+    assert c["inconsistent_pressure_MPa"] <= 0.01 * c["peak_pressure_MPa"], r["quality"]["reasons"]
+
+
 def test_full_lateral_sliding_saturates_at_mu_times_load():
     # μ = 0.3 at α = 10° on the full model: the whole patch slides sideways, so F3 → μ F1 (each point
     # at its bound μ p_n, nearly all of it lateral); catches a wrong drift, bound or sign of F3
