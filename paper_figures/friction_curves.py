@@ -33,9 +33,9 @@ CAPTION = (
     "chains from free rolling outward. Open markers: points not converged or not trusted (the reason in "
     "the CSV). In adhesion a point just past the exit has no consistent contact state when the patch is "
     "driven, braked or steered hard (in, held by tension; out, pressed in), so those points are flagged; "
-    "with finite mu the exit slides and the longitudinal curves converge to 70 % sliding, while cornering "
-    "at 4 deg and beyond converges with pinned contact points on the wrong side at the tread edge (flagged) "
-    "on this mesh."
+    "with finite mu the exit slides and the longitudinal curves converge to 70 % sliding; cornering converges "
+    "with a consistent contact set at every angle, and at 4 deg (and 6 deg, mu = 1) is flagged by its energy "
+    "balance (10-12 %; 8 % and trusted on a finer mesh)."
 )
 
 
