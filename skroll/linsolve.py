@@ -199,10 +199,9 @@ def _pardiso_solver(pypardiso):
     (its cost: docs/numerics.md#the-auto-order); it skips the search when the
     environment variable ``PYPARDISO_MKL_RT`` names the library.  So the
     library is looked up once, first where the MKL wheel puts it
-    (``sys.prefix/lib``), else by pypardiso's own search, and the path is put
-    there for every later handle.
+    (``sys.prefix/lib``, named before pypardiso's import by ``_import``), else
+    by pypardiso's own search, and the path is put there for every later handle.
     """
-    _name_mkl_library()
     solver = pypardiso.PyPardisoSolver(mtype=2)
     os.environ.setdefault("PYPARDISO_MKL_RT", solver.libmkl._name)
     return solver

@@ -132,8 +132,7 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
     tread = ops.disc.tread
     kt = ops.scene["contact"]["tangential_penalty"]
     w = tread.w
-    entering = active & ~state.active if state.active.shape == active.shape else None
-    march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip, entering)
+    march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip, active & ~state.active)
     if state.slip.cycled:
         log.warning("rolling: the stick/slip partition cycles; its flipping points are pinned from here")
     reversed_ = _reversed_slides(state, march) if state.tangent == "consistent" else np.zeros(march.sliding.shape, bool)

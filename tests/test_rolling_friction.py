@@ -245,7 +245,6 @@ def test_braking_with_friction_converges_on_the_default_mesh():
     assert r["rolling"]["energy_balance_error"] < 0.01
 
 
-@pytest.mark.slow
 def test_cornering_with_friction_ends_on_a_consistent_contact_set():
     # α = 6°, μ = 1: the adhesion stage pins points at the tread edge's exit that have no consistent
     # state under adhesion; under Coulomb they have one, and the friction stage must reach it (before:
@@ -256,6 +255,7 @@ def test_cornering_with_friction_ends_on_a_consistent_contact_set():
     assert c["inconsistent_pressure_MPa"] <= 0.01 * c["peak_pressure_MPa"], r["quality"]["reasons"]
 
 
+@pytest.mark.slow
 def test_full_lateral_sliding_saturates_at_mu_times_load():
     # μ = 0.3 at α = 10° on the full model: the whole patch slides sideways, so F3 → μ F1 (each point
     # at its bound μ p_n, nearly all of it lateral); catches a wrong drift, bound or sign of F3

@@ -6,7 +6,7 @@ import logging
 import numpy as np
 import pytest
 
-from skroll import load_scene, solve_rolling, solve_static
+from skroll import load_scene, rolling, solve_rolling, solve_static
 from skroll.sweep import chains, run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "rolling.tolerance=1e-8"]
@@ -50,8 +50,6 @@ def test_a_failing_warm_start_falls_back_to_a_cold_solve(caplog):
 def test_a_failing_warm_start_falls_back_to_a_cold_solve_when_results_are_kept(caplog, monkeypatch):
     # rolling.keep_unconverged (the curves' setting) returns a failed solve marked instead of raising;
     # the warm attempt's failure (here: one iteration allowed) must still hand over to the cold solve
-    import skroll.rolling as rolling
-
     solve = rolling._solve
 
     def starved(scene, disc, start, *args, **kwargs):
