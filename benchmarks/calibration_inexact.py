@@ -3,7 +3,7 @@
     python benchmarks/calibration_inexact.py 1e-5     # rolling.tolerance of the columns
 
 Every point the optimiser asks for is solved to the scene's rolling.tolerance (10⁻⁶); every column
-of :func:`skroll.calibrate._sensitivities` (the forward differences of step 0.02 in ln p) to the
+of :func:`skroll.studies.calibrate._sensitivities` (the forward differences of step 0.02 in ln p) to the
 tolerance given.  Prints one JSON line: the fitted values, the wall time, the outer iterations and
 the ε0 of every evaluation.  The numbers of docs/numerics.md#cost-of-a-calibration: with 10⁻⁵ or
 10⁻⁴ the first Gauss–Newton step, and with it the fit, moves by 2–3·10⁻³, which is why the
@@ -14,7 +14,7 @@ import json
 import sys
 import time
 
-import skroll.calibrate as calibration
+import skroll.studies.calibrate as calibration
 from skroll.scene import as_scene
 
 _LOOSE = {"tolerance": None}  # the columns' tolerance while _sensitivities runs, else None

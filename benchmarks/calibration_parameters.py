@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from skroll.scene import load_scene
-from skroll.sweep import run_sweep
+from skroll.studies.sweep import run_sweep
 
 LOADS = (5000.0, 6000.0, 8500.0, 11500.0)
 COMPUTED_BAND = (0.015, 0.018)

@@ -7,7 +7,7 @@ Three ways to solve the same curve (the paper's scene, default mesh, κ from −
 machine's speed drifts by 1.5× within minutes:
 
 * ``cold``: every point a cold ``solve_rolling`` (one process, one after the other);
-* ``warm chains, jobs 1``: ``skroll.curves.run_curve`` in one process: the chains 0 → +max and
+* ``warm chains, jobs 1``: ``skroll.studies.curves.run_curve`` in one process: the chains 0 → +max and
   0 → −max, each point started from the one before (the point 0 solved twice, once per chain);
 * ``warm chains, jobs 2``: the same chains in two worker processes (the target: ≤ 30 s on 2 cores);
 * ``warm chains of the finite μ alone, jobs 2``: the chains of the --mu curves only (``2f``).
@@ -30,7 +30,7 @@ ROOT = HERE.parent
 
 _RUN = r"""
 import json, sys, time
-from skroll.curves import plan, run_curve
+from skroll.studies.curves import plan, run_curve
 how, kmax, points, mus = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4])
 t0 = time.perf_counter()
 tasks = plan(None, "longitudinal", kmax, points, mus)[0]
@@ -43,7 +43,7 @@ if how == "cold":
                      "converged": int(r["converged"]), "iterations": r["solver"]["iterations"]})
 elif how == "2f":  # the finite-μ curves alone, their chains on 2 workers
     import math
-    from skroll import curves
+    from skroll.studies import curves
     tasks, chains, var = plan(None, "longitudinal", kmax, points, mus)
     chains = [c for c in chains if math.isfinite(tasks[c[0]][0])]
     out = {}

@@ -1,4 +1,4 @@
-"""Validation of accuracy on request (skroll/accuracy.py, docs/numerics.md#accuracy-on-request).
+"""Validation of accuracy on request (skroll/studies/accuracy.py, docs/numerics.md#accuracy-on-request).
 
     python benchmarks/error_control.py                 # ten scenes, target 1 % (heavy: ~10-30 min on 2 cores)
     python benchmarks/error_control.py --target 0.02   # another target
@@ -31,10 +31,10 @@ sys.path.insert(0, str(HERE))
 from defaults_study import SCENES as DEFAULT_SCENES  # noqa: E402
 from rolling_studies import table  # noqa: E402
 
-from skroll.accuracy import rung_counts, sector_half_angle, solve_accurate, with_mesh  # noqa: E402
 from skroll.output import write_json, write_text_atomic  # noqa: E402
 from skroll.rolling import solve_rolling  # noqa: E402
 from skroll.scene import load_scene  # noqa: E402
+from skroll.studies.accuracy import rung_counts, sector_half_angle, solve_accurate, with_mesh  # noqa: E402
 
 SMALL_TIRE = [
     "tire.outer_radius=250",
@@ -97,7 +97,7 @@ def run_scene(key, overrides, target):
 
 
 def _used(q):
-    """ ", used 2" where the order of the extrapolation is not the observed one (skroll.accuracy.ORDER_CAP)."""
+    """ ", used 2" where the order of the extrapolation is not the observed one (skroll.studies.accuracy.ORDER_CAP)."""
     used = q.get("order_used")
     return f", used {used:.2g}" if q["method"] == "richardson" and used is not None and used != q["order"] else ""
 

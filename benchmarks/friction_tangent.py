@@ -15,7 +15,7 @@ import logging
 import time
 from pathlib import Path
 
-from skroll import traction
+from skroll.numerics import traction
 from skroll.rolling import RollingNotConverged, solve_rolling
 from skroll.scene import load_scene
 

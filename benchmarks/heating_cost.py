@@ -4,7 +4,7 @@ state ≤ 4× one rolling solve on the default mesh, a 30-minute warm-up ≤ 60 
     python benchmarks/heating_cost.py [--loads 6000,8500,11500] [--before REV] [--write]
 
 Per load, in one process on one discretization: the fastest of two cold rolling solves, then
-``steady_heating``; with ``--before REV`` also the coupling of ``skroll/heating.py`` at git revision
+``steady_heating``; with ``--before REV`` also the coupling of ``skroll/thermal/heating.py`` at git revision
 REV (its own default thermal.relaxation 0.5), the two alternating which goes first; and the
 reference fixed point (``thermal.tolerance`` = 0.001 K) to which both answers are compared.  At the
 last load ``warm_up`` over 30 minutes.  Writes ``benchmarks/results/heating_cost.md`` with ``--write``.
@@ -18,17 +18,17 @@ import time
 from pathlib import Path
 
 from skroll import load_scene, solve_rolling
-from skroll.discretize import discretize
-from skroll.heating import steady_heating, warm_up
+from skroll.numerics.discretize import discretize
+from skroll.thermal.heating import steady_heating, warm_up
 
 REPO = Path(__file__).resolve().parent.parent
 REFERENCE_TOLERANCE = 1e-3  # K
 
 
 def heating_at(rev):
-    """The module skroll/heating.py of git revision ``rev``, importable next to today's package."""
+    """The module skroll/thermal/heating.py of git revision ``rev``, importable next to today's package."""
     text = subprocess.run(
-        ["git", "show", f"{rev}:skroll/heating.py"], cwd=REPO, check=True, capture_output=True, text=True
+        ["git", "show", f"{rev}:skroll/thermal/heating.py"], cwd=REPO, check=True, capture_output=True, text=True
     ).stdout
     path = Path(tempfile.mkdtemp()) / "heating_before.py"
     path.write_text(text)

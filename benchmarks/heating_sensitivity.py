@@ -23,9 +23,9 @@ sys.path.insert(0, str(REPO / "tests"))
 from test_thermal import HEIGHT, R0, RI, annulus_exact, annulus_problem  # noqa: E402
 
 from skroll import load_scene  # noqa: E402
-from skroll.discretize import discretize  # noqa: E402
-from skroll.heating import steady_heating  # noqa: E402
-from skroll.thermal import Boundary, Conduction, annulus_section  # noqa: E402
+from skroll.numerics.discretize import discretize  # noqa: E402
+from skroll.thermal.conduction import Boundary, Conduction, annulus_section  # noqa: E402
+from skroll.thermal.heating import steady_heating  # noqa: E402
 
 log = logging.getLogger("heating_sensitivity")
 CALIBRATED = ["rubber.epsilon0=0.0032", "rubber.viscous_shear_modulus=4.85"]

@@ -1,4 +1,4 @@
-"""Benchmark of the linear solvers of skroll.linsolve on a tire-like mesh.
+"""Benchmark of the linear solvers of skroll.numerics.linsolve on a tire-like mesh.
 
 A ring sector of 8-node hexes (r in [272.8, 312.8] mm, phi in [-pi/3, pi/3],
 z in [0, 78] mm, the half width), rubber-like linear elasticity (K = 108 MPa,
@@ -29,7 +29,7 @@ import scipy.sparse as sp
 from skfem import Basis, ElementHex1, ElementVector, FacetBasis, LinearForm, MeshHex, asm
 from skfem.models.elasticity import linear_elasticity
 
-from skroll.linsolve import LinearSolveError, available_methods, linear_solver, rigid_body_modes
+from skroll.numerics.linsolve import LinearSolveError, available_methods, linear_solver, rigid_body_modes
 
 R_INNER, R_OUTER, HALF_WIDTH = 272.8, 312.8, 78.0
 BULK, SHEAR = 108.0, 3.9

@@ -24,8 +24,8 @@ sys.path.insert(0, str(HERE.parent))
 
 from static_ladder import RUNGS, run_rung  # noqa: E402
 
-from skroll.accuracy import richardson  # noqa: E402
 from skroll.output import write_json, write_text_atomic  # noqa: E402
+from skroll.studies.accuracy import richardson  # noqa: E402
 
 COMMAND = "python benchmarks/locking_ladder.py"
 

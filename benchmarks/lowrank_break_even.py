@@ -1,4 +1,4 @@
-"""Break-even rank of a Woodbury update (skroll.lowrank) against a PARDISO refactorization.
+"""Break-even rank of a Woodbury update (skroll.numerics.lowrank) against a PARDISO refactorization.
 
 After the contact set changes by k points, the rolling solve needs 2 + 2 L right-hand sides
 (the closure columns, L tread lines in contact) and then one per outer iteration, ~5 until
@@ -31,11 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from skroll.assembly import weighted_gram
-from skroll.discretize import discretize
-from skroll.linsolve import linear_solver, pardiso_threads
-from skroll.lowrank import UpdatedSolve, set_change
-from skroll.material import Rubber
+from skroll.numerics.assembly import weighted_gram
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import linear_solver, pardiso_threads
+from skroll.numerics.lowrank import UpdatedSolve, set_change
+from skroll.numerics.material import Rubber
 from skroll.rolling import SINGLE_THREAD_MAX_DOFS
 from skroll.scene import load_scene
 

@@ -12,8 +12,8 @@ run would take too long (AMG and SuperLU are slow, see docs/numerics.md#linear-s
 
 The fit, per (mode, method): peak = a + b · DOFs^k (least squares on the relative error), and for
 ``mesh.quadrature = 3`` an extra c per additional volume quadrature point (from the q = 3 runs).
-The coefficients go into ``skroll/size.py`` (``MEMORY_FIT``) by hand; the table then compares
-``skroll.size.estimate`` with every measurement, including the shape checks that are not fitted
+The coefficients go into ``skroll/checks/size.py`` (``MEMORY_FIT``) by hand; the table then compares
+``skroll.checks.size.estimate`` with every measurement, including the shape checks that are not fitted
 (full model, plane strain, full revolution, an elongated mesh, Gauss contact points).
 
 Writes benchmarks/results/memory_per_dof.json (raw) and memory_per_dof.md.
@@ -157,9 +157,9 @@ def fit_all(rows):
 
 
 def table(rows):
-    """The measured-vs-estimated Markdown table, the estimates from skroll.size as it now stands."""
+    """The measured-vs-estimated Markdown table, the estimates from skroll.checks.size as it now stands."""
+    from skroll.checks.size import estimate
     from skroll.scene import load_scene
-    from skroll.size import estimate
 
     lines = [
         "| mode | solver | mesh | extra | DOFs | wall (s) | measured peak (MB) | estimated (MB) | est / meas "
@@ -235,7 +235,7 @@ def main():
         md.append(
             f"| {key} | {f['a'] / 1e6:.0f} | {f['b']:.4g} | {f['k']:.3f} | {per} | {f['fitted_up_to_dofs']:,} | {c} |"
         )
-    md += ["", "Measured against `skroll.size.estimate` (the fitted coefficients as committed):", "", *lines, ""]
+    md += ["", "Measured against `skroll.checks.size.estimate` (the fitted coefficients as committed):", "", *lines, ""]
     md.append(
         "Range of estimated / measured over the fitted runs, per path: "
         + "; ".join(f"{k} {lo:.2f}–{hi:.2f}" for k, (lo, hi) in sorted(worst.items()))

@@ -28,10 +28,10 @@ import numpy as np
 import scipy.optimize as so
 
 from skroll import rolling
-from skroll.accelerate import Anderson
-from skroll.discretize import discretize
+from skroll.numerics.accelerate import Anderson
+from skroll.numerics.discretize import discretize
+from skroll.numerics.traction import TangentialLaw
 from skroll.scene import load_scene
-from skroll.traction import TangentialLaw
 
 HERE = Path(__file__).resolve().parent
 CASES = {"paper": [], "eps0 = 1e-4": ["rubber.epsilon0=1e-4"], "Rd = 400 mm": ["drum.radius=400"]}

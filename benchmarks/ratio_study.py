@@ -39,7 +39,7 @@ if str(REPO) not in sys.path:
 
 from skroll.output import write_json, write_text_atomic  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
-from skroll.sweep import run_sweep  # noqa: E402
+from skroll.studies.sweep import run_sweep  # noqa: E402
 
 COMMAND = "python benchmarks/ratio_study.py"
 LOAD = 11500.0

@@ -22,7 +22,7 @@ import subprocess
 import sys
 import time
 
-from skroll.accuracy import richardson as _richardson
+from skroll.studies.accuracy import richardson as _richardson
 
 DEFAULT_MESH = (48, 8, 6)
 COARSE_MESH = (24, 4, 3)
@@ -64,7 +64,7 @@ t0 = time.perf_counter()
 out = {"ok": False}
 try:
     from skroll.scene import load_scene
-    from skroll.linsolve import available_methods
+    from skroll.numerics.linsolve import available_methods
     available_methods()  # import the solver backends (pypardiso: ~0.14 s) before anything is timed
     scene = load_scene(overrides=overrides)
     if mode == "roll":

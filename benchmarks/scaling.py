@@ -75,7 +75,7 @@ from skroll.scene import load_scene
 out = {"ok": False}
 try:
     scene = load_scene(overrides=overrides)
-    from skroll.linsolve import available_methods
+    from skroll.numerics.linsolve import available_methods
     available_methods()  # import the solver backends (pypardiso: ~0.14 s) before anything is timed
     from skroll.rolling import solve_rolling
     t = time.perf_counter()
@@ -162,7 +162,7 @@ def exponents(dofs, values):
 def dofs_of(mesh, extra):
     """DOFs of a rung without solving (mesh only; cheap)."""
     code = (
-        "import sys; from skroll.scene import load_scene; from skroll.mesh import build_mesh; "
+        "import sys; from skroll.scene import load_scene; from skroll.numerics.mesh import build_mesh; "
         "print(build_mesh(load_scene(overrides=sys.argv[1:])).fixed.size)"
     )
     proc = subprocess.run(

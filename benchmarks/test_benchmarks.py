@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from skroll.assembly import stiffness
-from skroll.discretize import discretize
-from skroll.linsolve import available_methods, linear_solver
-from skroll.material import Rubber
-from skroll.mesh import build_mesh
+from skroll.numerics.assembly import stiffness
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import available_methods, linear_solver
+from skroll.numerics.material import Rubber
+from skroll.numerics.mesh import build_mesh
+from skroll.numerics.rows import march
 from skroll.rolling import solve_rolling
-from skroll.rows import march
 from skroll.scene import load_scene
 from skroll.static import solve_static
 

@@ -47,7 +47,7 @@ if sys.argv[2] == "unit":
     t = unit_cost(scene)
     print(json.dumps({"s": t["assembly_s"] + t["factorization_s"] + t["solve_s"]}))
 else:
-    from skroll.discretize import discretize
+    from skroll.numerics.discretize import discretize
     from skroll.rolling import solve_rolling
     disc = discretize(scene)  # the unit has no mesh build either
     t0 = time.perf_counter(); r = solve_rolling(scene, disc=disc); s = time.perf_counter() - t0
@@ -56,7 +56,7 @@ else:
 
 _SWEEP = r"""
 import json, sys, time
-from skroll.sweep import run_sweep
+from skroll.studies.sweep import run_sweep
 loads = json.loads(sys.argv[1])
 t0 = time.perf_counter()
 rows = run_sweep(None, {"operation.load": loads}, mode="roll", jobs=1, progress=False)

@@ -9,9 +9,9 @@ import time
 
 import scipy.sparse as sp
 
-from skroll.contact import initial_penetration
-from skroll.discretize import discretize
-from skroll.linsolve import linear_solver
+from skroll.numerics.contact import initial_penetration
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import linear_solver
 
 PATCH_APPROACH_MM = 2.4
 

@@ -11,7 +11,7 @@ prescribed simple shear
     e_{12} = \gamma / 2 \quad(\text{all other strain components zero}),
 
 repeated for several periods.  The small-strain Bergström–Boyce law of skroll
-(``skroll.material``, docs/model.md §3) splits the stress into an elastic
+(``skroll.numerics.material``, docs/model.md §3) splits the stress into an elastic
 equilibrium branch and a viscous branch,
 
 .. math::
@@ -58,12 +58,12 @@ the loss peak of a Maxwell element at :math:`\omega\tau = 1`; since
 side (the paper's :math:`\varepsilon_0` = 0.01) and 2.9 on the slow side
 (:math:`\varepsilon_0` = 1).
 
-Numerics.  The march is ``skroll.rows.march`` on a single point row: the
+Numerics.  The march is ``skroll.numerics.rows.march`` on a single point row: the
 strain is linear between the points and each step is one step of either the
 paper's classical RK4 or the default L-stable ESDIRK4 ("implicit").  The flow
 is stiff when :math:`\varepsilon_0` is small: at :math:`\varepsilon_0 = 10^{-4}`
 the step stiffness :math:`h\lambda` (λ the relaxation eigenvalue of the flow,
-``skroll.material.flow_stiffness``) exceeds RK4's real stability limit 2.785
+``skroll.numerics.material.flow_stiffness``) exceeds RK4's real stability limit 2.785
 at 100 steps per cycle.  There RK4 blows up.  At 200 steps per cycle the
 exact path would reach :math:`h\lambda \approx 3.2`, but the explicit
 overshoot lowers :math:`\sigma_v`, hence λ, so the RK4 path settles just
@@ -80,7 +80,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from skroll import material, rows
+from skroll.numerics import material, rows
 from skroll.scene import load_scene
 
 RUBBER = material.Rubber.from_scene(

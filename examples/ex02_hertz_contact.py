@@ -60,9 +60,9 @@ accuracy that no neighbouring k_n has.
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from skroll.contact import initial_penetration
-from skroll.discretize import discretize
-from skroll.linsolve import available_methods
+from skroll.numerics.contact import initial_penetration
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import available_methods
 from skroll.scene import load_scene
 from skroll.static import solve_static
 

@@ -58,7 +58,7 @@ itself becomes small beside the discretisation error of the drum drag.
 
 import numpy as np
 
-from skroll.linsolve import available_methods
+from skroll.numerics.linsolve import available_methods
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
 from skroll.static import solve_static

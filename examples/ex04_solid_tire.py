@@ -52,14 +52,14 @@ converges.
 
 import numpy as np
 
-from skroll.discretize import discretize
-from skroll.linsolve import available_methods
-from skroll.material import Rubber
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import available_methods
+from skroll.numerics.material import Rubber
+from skroll.numerics.rows import march
+from skroll.numerics.tensor import deviator, element_mean, to_cartesian, to_cylindrical
 from skroll.rolling import solve_rolling
-from skroll.rows import march
 from skroll.scene import load_scene
 from skroll.static import solve_static
-from skroll.tensor import deviator, element_mean, to_cartesian, to_cylindrical
 
 # The meshes of the examples are small (a few thousand dofs): there CHOLMOD's setup is
 # the cheapest; solver.linear = "auto" prefers PARDISO, which wins on large 3D meshes.

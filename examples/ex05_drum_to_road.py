@@ -50,7 +50,7 @@ it as the accuracy check of each solve.  The fine zone of the mesh,
 
 import numpy as np
 
-from skroll.linsolve import available_methods
+from skroll.numerics.linsolve import available_methods
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
 

@@ -10,7 +10,7 @@ same local coordinates in the elements of one (radial, axial) index pair, strung
 
 The contact.  Each circumferential line of tread points (one per axial node position, x3) meets
 the drum at its **entry angle** φ0_l, where the overlap g° − u_n first becomes positive
-(``skroll.closure.entry_points``, interpolated between two points).  Under full adhesion a tread
+(``skroll.numerics.closure.entry_points``, interpolated between two points).  Under full adhesion a tread
 point does not slip on the drum after it enters, so its circumferential displacement grows from
 its value at entry by the difference of the two surfaces' speeds:
 
@@ -23,7 +23,7 @@ c_l = u2(φ0_l) and d_l = u3(φ0_l).  These, with the approach u0 of the drum, a
 unknowns** z = (u0, s, c_l, d_l).  They are fixed by as many scalar conditions: the radial load F1,
 a zero axle torque (free rolling), and c_l, d_l equal to the displacement the line really has at
 its entry point.  For a given contact set and e^v the problem is linear in u and z, a bordered
-system solved with one factorization (``skroll.closure.bordered_solve``).
+system solved with one factorization (``skroll.numerics.closure.bordered_solve``).
 
 The fixed point.  But e^v depends on u (through the strain along the rows), and the contact set
 and the entry points depend on u too.  So the solve iterates: march e^v for the current u; find
@@ -51,9 +51,9 @@ import logging
 
 import numpy as np
 
-from skroll.closure import entry_points
-from skroll.discretize import discretize
-from skroll.linsolve import available_methods
+from skroll.numerics.closure import entry_points
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import available_methods
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
 

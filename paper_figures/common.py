@@ -18,9 +18,9 @@ if str(REPO) not in sys.path:  # run as a script: make skroll and paper_figures 
     sys.path.insert(0, str(REPO))
 
 from skroll.output import open_atomic  # noqa: E402
-from skroll.points import expand, point_dir_name, scene_hash  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
-from skroll.sweep import run_sweep  # noqa: E402
+from skroll.studies.points import expand, point_dir_name, scene_hash  # noqa: E402
+from skroll.studies.sweep import run_sweep  # noqa: E402
 
 DEFAULT_OUT = HERE / "output"
 #: the coarse mesh of the smoke modes (about 1 s per rolling solve)

@@ -3,7 +3,7 @@
 B/ω is held constant over speed, as in the paper (B ∝ ω): cold, F_R is speed-independent by
 assumption, so each load is solved once, at the scene's speed, and its rows at the other speeds
 follow from it (ω ∝ V, P = F_R·V: :func:`cold_rows`).  With self-heating
-(``skroll.heating.steady_heating``, docs/model.md §10) the steady temperature of the section rises
+(``skroll.thermal.heating.steady_heating``, docs/model.md §10) the steady temperature of the section rises
 with the speed and lowers the flow coefficient: the hot F_R at the largest load over the same
 speeds.  Writes fig4.png and fig4.csv.
 
@@ -18,10 +18,10 @@ try:
 except ImportError:  # run as a script
     import common
 
-from skroll.heating import steady_heating  # noqa: E402  (common put the repo on sys.path)
 from skroll.post import KMH  # noqa: E402
-from skroll.processes import process_pool  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
+from skroll.studies.processes import process_pool  # noqa: E402
+from skroll.thermal.heating import steady_heating  # noqa: E402  (common put the repo on sys.path)
 
 LOADS = [6000.0, 8000.0, 10000.0, 11500.0]
 SPEEDS = [30.0, 40.0, 50.0, 60.0, 70.0]

@@ -1,7 +1,7 @@
 """Characteristic curves of the paper's tire at 11.5 kN: F2(κ), F3(α) and M_z(α) for μ = inf, 1.0, 0.8.
 
 The longitudinal force against the slip ratio on the half model, the lateral force and the
-aligning moment against the slip angle on the full model (``skroll.curves``: warm chains from
+aligning moment against the slip angle on the full model (``skroll.studies.curves``: warm chains from
 free rolling outward).  Writes friction_curves.png, friction_curves_longitudinal.csv and
 friction_curves_lateral.csv.  Points that did not converge are kept in the CSV with their reason
 and drawn as open markers.
@@ -18,9 +18,9 @@ try:
 except ImportError:  # run as a script
     import common
 
-from skroll.curves import plot, read_csv, run_curve, write_csv
 from skroll.output import atomic_write
 from skroll.scene import as_scene
+from skroll.studies.curves import plot, read_csv, run_curve, write_csv
 
 MUS = [1.0, 0.8]
 #: (max, points) of the full run and of --fast (coarse mesh)

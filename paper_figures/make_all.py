@@ -41,10 +41,10 @@ except ImportError:  # run as a script
     import fig4
     import fig5
 
-from skroll.calibrate import calibrate, write_outputs  # noqa: E402  (common put the repo on sys.path)
 from skroll.output import write_json, write_text_atomic  # noqa: E402
-from skroll.processes import process_pool  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
+from skroll.studies.calibrate import calibrate, write_outputs  # noqa: E402  (common put the repo on sys.path)
+from skroll.studies.processes import process_pool  # noqa: E402
 
 COMMAND = "python paper_figures/make_all.py"
 CAL_LOADS = [6000.0, 8500.0, 11500.0]

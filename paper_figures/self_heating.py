@@ -24,10 +24,10 @@ except ImportError:  # run as a script
     import common
 
 from skroll import solve_rolling  # noqa: E402
-from skroll.discretize import for_scene  # noqa: E402
-from skroll.heating import steady_heating, warm_up  # noqa: E402
+from skroll.numerics.discretize import for_scene  # noqa: E402
 from skroll.output import atomic_write  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
+from skroll.thermal.heating import steady_heating, warm_up  # noqa: E402
 
 log = logging.getLogger(__name__)
 

@@ -10,13 +10,13 @@ The public API::
 The model is stated in docs/model.md, the numerical choices in docs/numerics.md.
 """
 
-from .active_set import ContactNotConverged, NotConverged
-from .linsolve import LinearSolveError
+from .checks.scope import ScopeError
+from .numerics.active_set import ContactNotConverged, NotConverged
+from .numerics.linsolve import LinearSolveError
 from .output import write_results
 from .post import Result
 from .rolling import RollingNotConverged, solve_rolling
 from .scene import SceneError, load_scene
-from .scope import ScopeError
 from .static import solve_static
 
 __all__ = [

@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import energy, friction, material
-from .contact import patch_extent
-from .quality import assess
-from .scope import check_scope
-from .tensor import element_mean, to_cartesian, to_tensor, trace
+from .checks.quality import assess
+from .checks.scope import check_scope
+from .numerics import energy, friction, material
+from .numerics.contact import patch_extent
+from .numerics.tensor import element_mean, to_cartesian, to_tensor, trace
 
 KMH = 1e6 / 3600.0  # mm/s per km/h
 

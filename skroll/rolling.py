@@ -36,9 +36,10 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from . import energy, friction, traction
-from .accelerate import Anderson, estimated_error, small_enough
-from .active_set import (
+from .checks.scope import ScopeError, check_approach, check_contact, check_penalties
+from .numerics import energy, friction, traction
+from .numerics.accelerate import Anderson, estimated_error, small_enough
+from .numerics.active_set import (
     ContactPinning,
     ContactSystem,
     NotConverged,
@@ -50,16 +51,15 @@ from .active_set import (
     stiffness_and_assembly,
     usable_start,
 )
-from .closure import bordered_solve, entry_points, rolling_conditions
-from .discretize import Discretization, for_scene
-from .linsolve import pardiso_threads
-from .material import Rubber
+from .numerics.closure import bordered_solve, entry_points, rolling_conditions
+from .numerics.discretize import Discretization, for_scene
+from .numerics.linsolve import pardiso_threads
+from .numerics.material import Rubber
+from .numerics.tensor import to_cartesian
+from .numerics.traction import TangentialLaw, final_march, friction_stages, friction_weights, tractions
+from .numerics.viscous import ViscousMarch
 from .post import Result, rolling_result
 from .scene import validate
-from .scope import ScopeError, check_approach, check_contact, check_penalties
-from .tensor import to_cartesian
-from .traction import TangentialLaw, final_march, friction_stages, friction_weights, tractions
-from .viscous import ViscousMarch
 
 log = logging.getLogger(__name__)
 
@@ -168,7 +168,7 @@ def solve_rolling(
     its displacement, approach, slip and contact set, its stiffness when the moduli are
     the same, and its factorization's symbolic analysis.  The answer is the cold
     solve's to the rolling tolerance; a warm start that fails is redone cold (logged).
-    ``force``: build a mesh the size guard (``skroll.size``) would refuse.  ``flow_factor``:
+    ``force``: build a mesh the size guard (``skroll.checks.size``) would refuse.  ``flow_factor``:
     (n_points,) factors of B/ω at the quadrature points, constant along each point row (the
     thermal coupling's 1/a_T(T) at the rows' (r, x3)); None: 1.
     """

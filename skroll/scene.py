@@ -224,7 +224,7 @@ SCHEMA = {
             "doc": "write results marked converged = false instead of stopping with an error",
         },
     },
-    # self-heating (docs/model.md §10): read only by ``skroll heat`` / skroll.heating; SI units here
+    # self-heating (docs/model.md §10): read only by ``skroll heat`` / skroll.thermal.heating; SI units here
     "thermal": {
         "ambient_temperature": {
             "default": 25.0,

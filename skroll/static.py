@@ -20,8 +20,9 @@ import time
 
 import numpy as np
 
-from . import material
-from .active_set import (
+from .checks.scope import ScopeError, check_contact, check_penalties, check_scope
+from .numerics import material
+from .numerics.active_set import (
     ContactNotConverged,
     ContactSystem,
     SetHistory,
@@ -33,12 +34,11 @@ from .active_set import (
     stiffness_and_assembly,
     usable_start,
 )
-from .closure import bordered_solve
-from .contact import normal_pressure
-from .discretize import Discretization, for_scene
+from .numerics.closure import bordered_solve
+from .numerics.contact import normal_pressure
+from .numerics.discretize import Discretization, for_scene
 from .post import Result, contact_summary, peak_memory_mb, stress_fields
 from .scene import validate
-from .scope import ScopeError, check_contact, check_penalties, check_scope
 
 log = logging.getLogger(__name__)
 
@@ -52,7 +52,7 @@ def solve_static(
     active-set iteration starts from its contact set, with its stiffness when the
     modulus is the same and its factorization's symbolic analysis (not under "stick",
     whose anchors depend on the load path).  ``force``: build a mesh the size guard
-    (``skroll.size``) would refuse.
+    (``skroll.checks.size``) would refuse.
     """
     t_start = time.perf_counter()
     scene = validate(scene)  # a scene edited after load_scene is checked again

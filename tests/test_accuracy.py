@@ -1,4 +1,4 @@
-"""Accuracy on request (skroll/accuracy.py): the extrapolation on manufactured sequences, the ladder on
+"""Accuracy on request (skroll/studies/accuracy.py): the extrapolation on manufactured sequences, the ladder on
 the coarse paper scene against one finer solve, the sector study, the fine zone, the rung transfer, the CLI."""
 
 import argparse
@@ -7,8 +7,13 @@ import math
 
 import pytest
 
-from skroll import accuracy
-from skroll.accuracy import (
+from skroll.cli import main as skroll
+from skroll.cli.solve import accuracy_value
+from skroll.numerics.discretize import discretize
+from skroll.rolling import solve_rolling
+from skroll.scene import load_scene
+from skroll.studies import accuracy
+from skroll.studies.accuracy import (
     coarse_counts,
     extrapolate,
     fine_zone_for,
@@ -19,13 +24,8 @@ from skroll.accuracy import (
     transfer,
     with_mesh,
 )
-from skroll.cli import main as skroll
-from skroll.cli.solve import accuracy_value
-from skroll.discretize import discretize
-from skroll.points import SweepError, read_csv
-from skroll.rolling import solve_rolling
-from skroll.scene import load_scene
-from skroll.sweep import run_sweep
+from skroll.studies.points import SweepError, read_csv
+from skroll.studies.sweep import run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 

@@ -5,7 +5,7 @@ import pytest
 import scipy.sparse as sp
 from skfem import MeshHex
 
-from skroll.assembly import (
+from skroll.numerics.assembly import (
     element_dofs,
     element_gradients,
     internal_force,
@@ -14,9 +14,9 @@ from skroll.assembly import (
     strain,
     weighted_gram,
 )
-from skroll.mesh import build_mesh
+from skroll.numerics.mesh import build_mesh
+from skroll.numerics.tensor import VOIGT, VOIGT_WEIGHT, to_tensor, to_voigt
 from skroll.scene import load_scene
-from skroll.tensor import VOIGT, VOIGT_WEIGHT, to_tensor, to_voigt
 
 
 @pytest.fixture(scope="module")

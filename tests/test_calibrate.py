@@ -6,12 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from skroll import calibrate
-from skroll.calibrate import fit_names
 from skroll.cli import main as skroll
 from skroll.scene import load_scene
-from skroll.sweep import run_sweep
-from skroll.targets import CalibrationError, residuals
+from skroll.studies import calibrate
+from skroll.studies.calibrate import fit_names
+from skroll.studies.sweep import run_sweep
+from skroll.studies.targets import CalibrationError, residuals
 
 TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
@@ -121,7 +121,7 @@ def test_two_parameter_fit_on_a_band(tmp_path):
 def test_interpolated_warm_state_is_linear_in_ln_p_along_a_short_line():
     """The predictor of a warm state: exact for unknowns linear in ln p between two solved points within
     LINEAR_SPAN; the nearest state as it is when the two are farther apart, or the values far outside."""
-    from skroll.calibrate import LINEAR_SPAN, _interpolated
+    from skroll.studies.calibrate import LINEAR_SPAN, _interpolated
 
     def state(eps):  # unknowns linear in ln ε0, a contact set that is the nearest's
         return (np.array([eps > 0.01]), np.array([1.0, 2.0]) + 3.0 * np.log(eps), None)

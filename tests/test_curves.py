@@ -1,4 +1,4 @@
-"""Characteristic curves (skroll.curves, ``skroll curve``) on a coarse mesh.
+"""Characteristic curves (skroll.studies.curves, ``skroll curve``) on a coarse mesh.
 
 Each test names the bug it catches; the references are independent solves or symmetries, never
 numbers copied from the curve's own output.
@@ -10,9 +10,9 @@ import math
 import pytest
 
 from skroll.cli import main
-from skroll.curves import CurveError, curve_values, plan, run_curve
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
+from skroll.studies.curves import CurveError, curve_values, plan, run_curve
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
 FULL = ["mesh.half_model=false"]
@@ -233,7 +233,7 @@ def test_longitudinal_force_saturates_at_mu_load():
 
 def test_csv_round_trip(tmp_path):
     # what write_csv writes, read_csv gives back (friction_curves --from-csv draws from it)
-    from skroll.curves import read_csv, write_csv
+    from skroll.studies.curves import read_csv, write_csv
 
     rows = [
         {"kappa": -0.05, "mu": math.inf, "F2_N": 6526.1, "F3_N": 0.0, "Mz_Nmm": None, "F1_N": 11500.0,
@@ -248,7 +248,7 @@ def test_a_chain_point_goes_on_from_its_neighbours_slip_ratio(monkeypatch):
     # the sweep chain hands the next point the whole result, so a slip-ratio solve continues from its
     # neighbour's κ and R_e; handed only result.start it re-solved free rolling and walked from κ = 0
     import skroll.rolling as rolling
-    from skroll.sweep import solve_chain
+    from skroll.studies.sweep import solve_chain
 
     seen = []
     original = rolling._same_but_slip_ratio

@@ -7,8 +7,8 @@ import math
 import pytest
 
 from skroll import SceneError, ScopeError, load_scene, solve_rolling, solve_static
-from skroll.discretize import discretize
-from skroll.quality import LIMITS
+from skroll.checks.quality import LIMITS
+from skroll.numerics.discretize import discretize
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 

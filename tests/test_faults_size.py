@@ -8,9 +8,9 @@ import time
 
 import pytest
 
-from skroll import size
-from skroll.discretize import discretize
-from skroll.mesh import graded_angles
+from skroll.checks import size
+from skroll.numerics.discretize import discretize
+from skroll.numerics.mesh import graded_angles
 from skroll.scene import SceneError, load_scene
 
 SMALL = ["mesh.n_fine=8", "mesh.n_radial=2", "mesh.n_axial=2"]
@@ -130,10 +130,10 @@ def test_cli_and_sweep_refuse_a_mesh_too_large_before_meshing(tmp_path):
     import time
 
     from skroll import solve_rolling
+    from skroll.checks.size import SizeError
     from skroll.cli import main
     from skroll.cli.common import EXIT_TOO_LARGE
-    from skroll.size import SizeError
-    from skroll.sweep import run_sweep
+    from skroll.studies.sweep import run_sweep
 
     t = time.perf_counter()
     assert main(["roll", "--set", "mesh.n_fine=100000", "--quiet", "--out", str(tmp_path / "o")]) == EXIT_TOO_LARGE

@@ -18,10 +18,10 @@ from pathlib import Path
 import pytest
 
 from skroll.cli import main as skroll
-from skroll.points import SweepError, read_csv
-from skroll.processes import LOCK_NAME
 from skroll.scene import load_scene
-from skroll.sweep import run_sweep
+from skroll.studies.points import SweepError, read_csv
+from skroll.studies.processes import LOCK_NAME
+from skroll.studies.sweep import run_sweep
 
 COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2"]
 SKROLL = [sys.executable, "-c", "import sys; from skroll.cli import main; sys.exit(main())"]
@@ -218,7 +218,7 @@ def _openblas_threads():
 def test_pool_workers_run_their_openblas_on_cores_over_jobs_threads():
     """numpy's and scipy's OpenBLAS are loaded before the worker's initializer runs, so the thread
     variables alone would leave them at all cores: two workers on two cores oversubscribed them."""
-    from skroll.processes import process_pool
+    from skroll.studies.processes import process_pool
 
     with process_pool(2) as pool:
         threads = pool.submit(_openblas_threads).result()

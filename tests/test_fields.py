@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from skfem import Basis, ElementHex1, ElementVector
 
-from skroll.discretize import discretize
+from skroll.numerics.discretize import discretize
 from skroll.scene import load_scene
 from skroll.static import solve_static
 

@@ -1,4 +1,5 @@
-"""Coulomb return mapping along the tread lines (skroll/friction.py, docs/model.md §9): closed forms and invariants.
+"""Coulomb return mapping along the tread lines (skroll/numerics/friction.py, docs/model.md §9):
+closed forms and invariants.
 
 Everything here is a line march on small arrays (no mesh, no solve): the whole file runs in well under a second.
 """
@@ -6,8 +7,8 @@ Everything here is a line march on small arrays (no mesh, no solve): the whole f
 import numpy as np
 import pytest
 
-from skroll.friction import CYCLE_REPEATS, SlipState, friction_power, march_slip, slip_zones, tangent_weights
-from skroll.traction import upstream_coupling
+from skroll.numerics.friction import CYCLE_REPEATS, SlipState, friction_power, march_slip, slip_zones, tangent_weights
+from skroll.numerics.traction import upstream_coupling
 
 KT = 2000.0  # MPa/mm, the default tangential penalty
 

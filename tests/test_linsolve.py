@@ -1,4 +1,4 @@
-"""Tests of skroll.linsolve on a small clamped elastic box with a stiff penalty."""
+"""Tests of skroll.numerics.linsolve on a small clamped elastic box with a stiff penalty."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ import scipy.sparse.linalg as spla
 from skfem import Basis, ElementHex1, ElementVector, MeshHex, asm
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-from skroll.linsolve import (
+from skroll.numerics.linsolve import (
     REFINEMENT_STEPS,
     LinearSolveError,
     _Solve,

@@ -1,14 +1,14 @@
-"""skroll.lowrank: Woodbury solves after a contact-set change, against fresh factorizations of A'."""
+"""skroll.numerics.lowrank: Woodbury solves after a contact-set change, against fresh factorizations of A'."""
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from skroll.assembly import weighted_gram
-from skroll.discretize import discretize
-from skroll.linsolve import LinearSolveError, available_methods, linear_solver
-from skroll.lowrank import LowRankError, UpdatedSolve, break_even_rank, set_change
-from skroll.material import Rubber
+from skroll.numerics.assembly import weighted_gram
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import LinearSolveError, available_methods, linear_solver
+from skroll.numerics.lowrank import LowRankError, UpdatedSolve, break_even_rank, set_change
+from skroll.numerics.material import Rubber
 from skroll.scene import load_scene
 
 # 1,305 DOFs, 145 tread points; the rigid approach below closes 43 of them
@@ -200,7 +200,7 @@ def test_break_even_rank_grows_with_the_mesh():
 
 def test_rolling_solve_with_updates_equals_the_refactorized_one(monkeypatch):
     """The rolling solve takes the update for its small set changes; the answer is the refactorized one."""
-    import skroll.active_set as active_set
+    import skroll.numerics.active_set as active_set
     from skroll import load_scene, solve_rolling
 
     scene = load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"])

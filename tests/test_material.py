@@ -5,9 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from skroll import material
-from skroll.material import Rubber
-from skroll.tensor import to_tensor
+from skroll.numerics import material
+from skroll.numerics.material import Rubber
+from skroll.numerics.tensor import to_tensor
 
 RUBBER = Rubber(
     bulk_modulus=108.0,

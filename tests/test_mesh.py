@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from skroll.assembly import quadrature_basis
-from skroll.mesh import build_mesh, graded_angles, point_rows, radial_nodes
+from skroll.numerics.assembly import quadrature_basis
+from skroll.numerics.mesh import build_mesh, graded_angles, point_rows, radial_nodes
 from skroll.scene import load_scene
 
 

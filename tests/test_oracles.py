@@ -12,9 +12,9 @@ from skfem import Basis, BilinearForm, ElementHex1, ElementVector, asm
 from skfem.helpers import ddot, div, eye, sym_grad
 from skfem.models.elasticity import linear_elasticity
 
-from skroll.assembly import quadrature_basis, stiffness
-from skroll.discretize import discretize
-from skroll.mesh import build_mesh
+from skroll.numerics.assembly import quadrature_basis, stiffness
+from skroll.numerics.discretize import discretize
+from skroll.numerics.mesh import build_mesh
 from skroll.post import central_line_values
 from skroll.scene import load_scene
 from skroll.static import solve_static

@@ -15,7 +15,7 @@ if str(ROOT) not in sys.path:
 
 from paper_figures import common, fig4, make_all  # noqa: E402
 from skroll.scene import load_scene  # noqa: E402
-from skroll.sweep import run_sweep  # noqa: E402
+from skroll.studies.sweep import run_sweep  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from skroll import energy, material
-from skroll.accelerate import Anderson, estimated_error, small_enough
-from skroll.active_set import ContactNotConverged, NotConverged, SetHistory, initial_active_set, load_row
-from skroll.closure import bordered_solve, entry_points
-from skroll.discretize import discretize
-from skroll.material import Rubber
+from skroll.checks.scope import ScopeError
+from skroll.numerics import energy, material
+from skroll.numerics.accelerate import Anderson, estimated_error, small_enough
+from skroll.numerics.active_set import ContactNotConverged, NotConverged, SetHistory, initial_active_set, load_row
+from skroll.numerics.closure import bordered_solve, entry_points
+from skroll.numerics.discretize import discretize
+from skroll.numerics.material import Rubber
+from skroll.numerics.tensor import element_mean
 from skroll.scene import load_scene
-from skroll.scope import ScopeError
-from skroll.tensor import element_mean
 
 # an asymmetric sector: the first and the last element differ in angle
 COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2", "mesh.phi_minus=-1.2", "mesh.phi_plus=0.9"]

@@ -191,7 +191,7 @@ def test_unconverged_solve_stops_or_is_marked():
 
 def test_set_history_names_the_members_of_a_cycle():
     # A, B, C, A: the points that differ among A, B, C are the cycle's; a point the same in all is not
-    from skroll.active_set import SetHistory
+    from skroll.numerics.active_set import SetHistory
 
     A = np.array([1, 1, 0, 0, 1], bool)
     B = np.array([1, 0, 1, 0, 1], bool)
@@ -206,7 +206,7 @@ def test_sink_check_counts_the_contact_set_solved_for():
     # too soft: check_scope measures the sink at the points in the set only (when it is given)
     from types import SimpleNamespace
 
-    from skroll.scope import ScopeError, check_scope
+    from skroll.checks.scope import ScopeError, check_scope
 
     scene = load_scene()
     n3, nphi = 3, 9

@@ -8,10 +8,10 @@ were applied to skroll/ by hand and each made its test fail.
 import numpy as np
 import pytest
 
-from skroll.discretize import discretize
-from skroll.material import Rubber
+from skroll.numerics.discretize import discretize
+from skroll.numerics.material import Rubber
+from skroll.numerics.rows import march
 from skroll.rolling import solve_rolling
-from skroll.rows import march
 from skroll.scene import load_scene
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]

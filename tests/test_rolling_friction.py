@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from skroll.checks.scope import ScopeError
 from skroll.rolling import RollingNotConverged, solve_rolling
 from skroll.scene import SceneError, load_scene
-from skroll.scope import ScopeError
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
 FULL = ["mesh.half_model=false"]

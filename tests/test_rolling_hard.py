@@ -15,10 +15,10 @@ import re
 import numpy as np
 import pytest
 
-from skroll.linsolve import LinearSolveError
+from skroll.checks.scope import ScopeError
+from skroll.numerics.linsolve import LinearSolveError
 from skroll.rolling import RollingNotConverged, solve_rolling
 from skroll.scene import load_scene
-from skroll.scope import ScopeError
 
 pytestmark = pytest.mark.slow
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from skroll import material, rows
-from skroll.material import Rubber
-from skroll.tensor import to_cartesian, to_cylindrical, to_tensor, to_voigt
+from skroll.numerics import material, rows
+from skroll.numerics.material import Rubber
+from skroll.numerics.tensor import to_cartesian, to_cylindrical, to_tensor, to_voigt
 
 RUBBER = Rubber(
     bulk_modulus=108.0,
@@ -380,7 +380,7 @@ if __name__ == "__main__":
 
 def test_periodic_start_gives_the_long_time_limit():
     """A closed ring marched from its own end state equals many revolutions marched from rest."""
-    from skroll.rows import march
+    from skroll.numerics.rows import march
 
     rubber = replace(RUBBER, epsilon0=0.1)
     n = 120

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from skroll.discretize import discretize
-from skroll.linsolve import available_methods
-from skroll.mesh import sector_mesh
+from skroll.numerics.discretize import discretize
+from skroll.numerics.linsolve import available_methods
+from skroll.numerics.mesh import sector_mesh
 from skroll.scene import load_scene
 from skroll.static import solve_static
 

@@ -8,9 +8,9 @@ import sys
 import pytest
 
 from skroll.cli import main as skroll
-from skroll.points import CSV_COLUMNS, SweepError, parse_range, parse_vary, point_name, read_csv, scene_hash
 from skroll.scene import load_scene
-from skroll.sweep import _reuse, run_sweep
+from skroll.studies.points import CSV_COLUMNS, SweepError, parse_range, parse_vary, point_name, read_csv, scene_hash
+from skroll.studies.sweep import _reuse, run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 
@@ -179,7 +179,7 @@ def synthetic(tmp_path_factory):
 
 
 def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
-    from skroll import calibrate
+    from skroll.studies import calibrate
 
     path, F = synthetic
     out = tmp_path / "cal"
@@ -227,7 +227,7 @@ def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
 
 
 def test_calibrate_measured_csv_parsing(tmp_path):
-    from skroll.targets import CalibrationError, read_measured
+    from skroll.studies.targets import CalibrationError, read_measured
 
     p = tmp_path / "m.csv"
     p.write_text("F_R,F1\n150,9000\n100,6000\n")
@@ -241,7 +241,7 @@ def test_calibrate_measured_csv_parsing(tmp_path):
 
 def test_remote_worker_files_written_locally(coarse, tmp_path):
     """A Dask worker without our file system: the client writes results.json from the row, and resume works."""
-    from skroll.sweep import _ensure_local_files, solve_point
+    from skroll.studies.sweep import _ensure_local_files, solve_point
 
     scene = load_scene(None, COARSE + ["operation.load=6000"])
     row = solve_point(scene, "static")  # as a worker returns it, no files written

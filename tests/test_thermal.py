@@ -8,9 +8,9 @@ import pytest
 
 from skroll import load_scene
 from skroll.cli import main
-from skroll.heating import FrozenSource, HeatingNotConverged, mcadams_h, model_step, steady_heating, warm_up
 from skroll.scene import SceneError
-from skroll.thermal import Boundary, Conduction, annulus_section, log_shift, shift_factor
+from skroll.thermal.conduction import Boundary, Conduction, annulus_section, log_shift, shift_factor
+from skroll.thermal.heating import FrozenSource, HeatingNotConverged, mcadams_h, model_step, steady_heating, warm_up
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 # the calibrated rubber of the paper figures (README, "Reproduce the paper")

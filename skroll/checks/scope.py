@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .scene import SceneError
+from ..scene import SceneError
 
 SMALL_STRAIN_LIMIT = 0.15  # largest approach u0 accepted, as a fraction of the rubber thickness
 # penalties at least this multiple of the rubber layer's stiffness 3 (G + G*) / thickness: below it

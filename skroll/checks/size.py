@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linsolve import AUTO_PARDISO_MIN_DOFS
-from .mesh import graded_angles
-from .scene import SCHEMA, SceneError
+from ..numerics.linsolve import AUTO_PARDISO_MIN_DOFS
+from ..numerics.mesh import graded_angles
+from ..scene import SCHEMA, SceneError
 
 #: peak = a + b · DOFs^k bytes per "mode/method" (+ c_point bytes per extra volume point at q = 3);
 #: measured: docs/numerics.md#size-guard (benchmarks/memory_per_dof.py)

@@ -9,7 +9,7 @@ Command line::
                      [--tolerance T] [--write-anyway]
 
 ``--fit-b-over-omega`` is ``--fit ...,b_over_omega``.  Writes what
-:func:`skroll.calibrate.write_outputs` writes (the fitted scene ``DIR/calibrated.toml`` or
+:func:`skroll.studies.calibrate.write_outputs` writes (the fitted scene ``DIR/calibrated.toml`` or
 ``--write``, ``DIR/calibration.json``, ``DIR/calibration.csv``; DIR, default ``calibrate``, also
 caches the evaluations) and prints the report.  A fit that misses its target by more than the
 tolerance writes ``"success": false`` and the reason in calibration.json and no fitted scene
@@ -20,7 +20,8 @@ or a failed evaluation, 3 the fit ran but did not meet its target, 4 an output c
 import math
 from pathlib import Path
 
-from ..calibrate import (
+from ..scene import load_scene, parse_value
+from ..studies.calibrate import (
     B_OMEGA,
     DEFAULT_BOUNDS,
     DEFAULT_LOADS,
@@ -30,8 +31,7 @@ from ..calibrate import (
     fit_names,
     write_outputs,
 )
-from ..scene import load_scene, parse_value
-from ..targets import CalibrationError, read_measured
+from ..studies.targets import CalibrationError, read_measured
 from .common import add_scene_arguments, fail, guarded
 
 PROG = "skroll calibrate"
@@ -237,7 +237,7 @@ def _calibrate(args):
 
 
 def summary_lines(report):
-    """The printed report of :func:`skroll.calibrate.calibrate` (forces in N, residuals in ln)."""
+    """The printed report of :func:`skroll.studies.calibrate.calibrate` (forces in N, residuals in ln)."""
     fitted = ", ".join(f"{k} = {v:.5g} (start {report['initial'][k]:.4g})" for k, v in report["fitted"].items())
     t = report["target"]
     what = {

@@ -41,7 +41,7 @@ def fail(prog, err, code):
 def guarded(prog, action, usage_errors):
     """action() -> its exit code; an error of usage_errors (bad input) exits 2, a write error
     (:class:`OutputError`) 4, another OSError (an input file) 1."""
-    from ..size import SizeError
+    from ..checks.size import SizeError
 
     try:
         return action()
@@ -58,8 +58,8 @@ def guarded(prog, action, usage_errors):
 def solved(prog, action):
     """(action(), None), or (None, exit code) after the one-line error of a failed solve: too large 7,
     bad input 2, a failed solve or missing file 1 (with the last iterations of its history)."""
+    from ..checks.size import SizeError
     from ..scene import SceneError
-    from ..size import SizeError
 
     try:
         return action(), None

@@ -5,16 +5,16 @@ Command line::
     skroll curve longitudinal|lateral [SCENE.toml] --max X [--points N] [--mu 1.0 --mu 0.8 ...]
                  [--one-sided] [--jobs J] [--out DIR] [--set section.key=value ...] [--quiet]
 
-Writes ``DIR/<kind>.csv`` and ``DIR/<kind>.png`` (:mod:`skroll.curves`; DIR default ``curve``)
+Writes ``DIR/<kind>.csv`` and ``DIR/<kind>.png`` (:mod:`skroll.studies.curves`; DIR default ``curve``)
 and prints one line per μ.  Exit codes: 0 every point converged and trusted, 1 a point failed
 without a result or an input file is missing, 2 a bad option or scene (the option or scene field
 and its range named), 3 written but a point not converged, 4 an output cannot be written,
 6 converged but a point not trusted (--accept-untrusted: 0), 7 the mesh is too large.
 """
 
-from ..curves import KINDS, MAX_CURVE_POINTS, CurveError, plan, run_curve, write_curve
 from ..output import prepare_out_dir
 from ..scene import SceneError, load_scene
+from ..studies.curves import KINDS, MAX_CURVE_POINTS, CurveError, plan, run_curve, write_curve
 from .common import EXIT_FAILED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_UNTRUSTED, add_scene_arguments, guarded
 
 PROG = "skroll curve"

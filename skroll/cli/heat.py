@@ -40,7 +40,7 @@ def add_arguments(parser):
 
 
 def run(args, parser):
-    from ..heating import steady_heating, warm_up, write_heating
+    from ..thermal.heating import steady_heating, warm_up, write_heating
 
     if args.transient and not args.minutes > 0:
         return fail(PROG, f"--minutes {args.minutes:g}: must be > 0", EXIT_USAGE)

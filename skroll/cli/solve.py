@@ -77,7 +77,7 @@ def _log_to_stderr(quiet):
 
 def _solve(mode, scene, force):
     if mode == "roll" and scene["accuracy"]["target"] > 0:
-        from ..accuracy import solve_accurate
+        from ..studies.accuracy import solve_accurate
 
         return solve_accurate(scene, force=force)
     if mode == "static":
@@ -141,7 +141,7 @@ def summary_lines(result):
             f"power {r['dissipated_power_W']:.4g} W ({r['integrator']})",
         ]
         if "error_estimate" in s:
-            from ..accuracy import estimate_line
+            from ..studies.accuracy import estimate_line
 
             e = s["error_estimate"]
             mesh = " x ".join(map(str, e["rungs"][-1]))

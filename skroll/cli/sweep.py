@@ -7,7 +7,7 @@ Command line::
                  [--mode roll|static] [--jobs N] [--out DIR] [--scheduler ADDRESS] [--no-fields]
                  [--max-points N] [--accuracy TARGET]
 
-Writes what :func:`skroll.sweep.run_sweep` writes into DIR (default ``sweep``) and prints a
+Writes what :func:`skroll.studies.sweep.run_sweep` writes into DIR (default ``sweep``) and prints a
 one-line account and the failed points.  Exit codes: 0 every point ok, 1 a point failed or an input
 file is missing, 2 a bad specification or scene, more points than --max-points, or DIR in use by
 another sweep, 4 an output cannot be written.
@@ -16,9 +16,9 @@ another sweep, 4 an output cannot be written.
 import time
 from pathlib import Path
 
-from ..points import MAX_POINTS, SweepError, parse_range, parse_vary
 from ..scene import SceneError, load_scene
-from ..sweep import MODES, run_sweep
+from ..studies.points import MAX_POINTS, SweepError, parse_range, parse_vary
+from ..studies.sweep import MODES, run_sweep
 from .common import add_scene_arguments, guarded
 from .solve import accuracy_value
 

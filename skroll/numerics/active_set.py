@@ -17,11 +17,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..checks.quality import LIMITS
 from .assembly import weighted_gram
 from .discretize import GEOMETRY
 from .linsolve import linear_solver
 from .lowrank import DIRECT_METHODS, LowRankError, UpdatedSolve, break_even_rank, set_change
-from .quality import LIMITS
 
 log = logging.getLogger(__name__)
 

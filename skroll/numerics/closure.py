@@ -19,9 +19,9 @@ block.
 import numpy as np
 import scipy.sparse as sp
 
+from ..checks.scope import ScopeError
 from .active_set import load_row
 from .energy import deformed_tread
-from .scope import ScopeError
 
 
 def entry_points(overlap, phi):

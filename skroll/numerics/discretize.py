@@ -15,11 +15,11 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from ..scene import SceneError
 from .assembly import element_dofs, element_gradients, internal_force, quadrature_basis, stiffness, strain
 from .contact import initial_penetration, normal_operator
 from .linsolve import rigid_body_modes
 from .mesh import SectorMesh, build_mesh, point_rows
-from .scene import SceneError
 from .surface import TreadSurface, tread_surface
 
 log = logging.getLogger(__name__)
@@ -156,7 +156,7 @@ def for_scene(scene, disc=None, mode="roll", force=False):
     """The discretization of a validated scene: ``disc`` if it was built for the same geometry, else a new one
     (after the size guard: ``size.check_size(scene, force, mode)`` refuses a mesh too large for this machine)."""
     if disc is None:
-        from .size import check_size
+        from ..checks.size import check_size
 
         check_size(scene, force=force, mode=mode)
         return discretize(scene)

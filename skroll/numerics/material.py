@@ -1,7 +1,7 @@
 """Small-strain Bergström–Boyce rubber: a frozen parameter object and pure functions.
 
 Arrays are quadrature-point arrays, symmetric tensors (6, ...) Voigt vectors
-(``skroll.tensor``).  Stresses and moduli in MPa, strains dimensionless, angles
+(``skroll.numerics.tensor``).  Stresses and moduli in MPa, strains dimensionless, angles
 in rad.  With the flow written per radian of rotation (docs/model.md §3, steady
 rolling: ė^v = ω de^v/dφ)
 

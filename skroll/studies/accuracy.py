@@ -33,9 +33,9 @@ import time
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from .active_set import Start
-from .closure import entry_points
-from .scene import validate
+from ..numerics.active_set import Start
+from ..numerics.closure import entry_points
+from ..scene import validate
 
 log = logging.getLogger(__name__)
 
@@ -291,7 +291,7 @@ class _Solver:
         self.solves = []
 
     def roll(self, scene, start=None, label=""):
-        from .rolling import solve_rolling
+        from ..rolling import solve_rolling
 
         t = time.perf_counter()
         res = solve_rolling(scene, start=start, force=self.force)
@@ -313,7 +313,7 @@ class _Solver:
         return res
 
     def static(self, scene):
-        from .static import solve_static
+        from ..static import solve_static
 
         t = time.perf_counter()
         try:
@@ -512,7 +512,7 @@ def solve_accurate(scene, force=False, target=None):
 
 
 def _disc(scene, force):
-    from .discretize import for_scene
+    from ..numerics.discretize import for_scene
 
     return for_scene(scene, None, "roll", force)
 

@@ -3,7 +3,7 @@
 Fitted parameters p (short or full names, default ε0 alone): the keys of :data:`DEFAULT_BOUNDS`
 (epsilon0, b_over_omega, viscous_shear_modulus G*, shear_modulus G, flow_exponent_m,
 flow_exponent_n), each within its bounds.  The target (a band of F_R/F1, the default, a
-coefficient, or measured F_R) and its ln residuals r_i: :mod:`skroll.targets`.
+coefficient, or measured F_R) and its ln residuals r_i: :mod:`skroll.studies.targets`.
 
 ``scipy.optimize.least_squares`` minimises Σ r_i² over ln p within the bounds, with a
 forward-difference Jacobian (step ``DIFF_STEP`` in ln p).  An evaluation is one rolling solve per
@@ -41,12 +41,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .active_set import Start
-from .discretize import GEOMETRY
-from .output import open_atomic, write_json, write_text_atomic
+from ..numerics.active_set import Start
+from ..numerics.discretize import GEOMETRY
+from ..output import open_atomic, write_json, write_text_atomic
+from ..scene import as_scene, scene_to_toml
 from .points import point_dir_name, scene_hash
 from .processes import output_lock, process_pool
-from .scene import as_scene, scene_to_toml
 from .targets import COMPUTED_BAND, MEASURED_BAND, CalibrationError, make_target, residuals, target_F_R
 
 DEFAULT_LOADS = (6000.0, 8500.0, 11500.0)  # N
@@ -258,7 +258,7 @@ def solve_task(task, kept=None):
     this process's own (kept, default the worker's), so only the state travels.  Returns a row
     with F_R (N), iterations, wall_time_s and the new state, or an error.
     """
-    from .rolling import solve_rolling
+    from ..rolling import solve_rolling
 
     scene, state = task
     kept = _KEPT if kept is None else kept
@@ -321,7 +321,7 @@ def calibrate(
         first (the others at their start) and start from the best.
     jobs : local worker processes for the solves (default: one per load, at least one per core; 1
         solves in this process).  scheduler : a Dask scheduler to run them on instead, as for
-        :func:`skroll.sweep.run_sweep`.  executor : an open ``concurrent.futures`` executor of
+        :func:`skroll.studies.sweep.run_sweep`.  executor : an open ``concurrent.futures`` executor of
         worker processes to run them on instead (e.g. one pool for a calibration and the sweeps
         after it: ``paper_figures/make_all.py``); jobs is then ignored.
     work_dir : cache of the evaluations (work_dir/evaluations); None keeps them in memory.

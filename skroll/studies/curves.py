@@ -15,7 +15,7 @@ middle, so that the curve's oddness about free rolling is visible) or from 0 to 
 curve μ = inf is always solved (the reference of every finite μ), then the μ given, in order.
 
 Every μ is two warm chains from free rolling outward, 0 → +max and 0 → −max, each point started
-from its neighbour (:func:`skroll.sweep.solve_chain`; a slip-ratio solve started from a point of
+from its neighbour (:func:`skroll.studies.sweep.solve_chain`; a slip-ratio solve started from a point of
 the same curve goes on from its κ and R_e, docs/model.md §9.7); the chains run in parallel processes
 (``jobs``) and depend on the values only, never on ``jobs``, so the results are the same whatever
 ``jobs``. The − chain solves the point 0 again as its own start (the same cold solve); the row of
@@ -34,8 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .output import atomic_write, open_atomic, prepare_out_dir
-from .scene import as_scene
+from ..output import atomic_write, open_atomic, prepare_out_dir
+from ..scene import as_scene
 from .sweep import _check_sizes, _run_locally
 
 #: most values of one curve per μ
@@ -168,7 +168,7 @@ def run_curve(base_scene, kind, max_value, points=11, mus=(), symmetric=True, jo
     mus : finite friction coefficients (> 0) besides the adhesion curve μ = inf.
     jobs : local worker processes for the chains (default: all cores; 1: this process).
     progress : one line per finished point on stderr (False: silent; or a stream).
-    force : do not refuse a mesh the size guard (``skroll.size``) finds too large for this
+    force : do not refuse a mesh the size guard (``skroll.checks.size``) finds too large for this
         machine's memory shared by the jobs (SizeError, before anything runs).
     """
     tasks, chains, var = plan(base_scene, kind, max_value, points, mus, symmetric)

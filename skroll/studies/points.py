@@ -10,8 +10,8 @@ import itertools
 import json
 import math
 
-from .output import jsonable, write_text_atomic
-from .scene import SCHEMA, parse_value
+from ..output import jsonable, write_text_atomic
+from ..scene import SCHEMA, parse_value
 
 #: columns of sweep.csv after the varied fields
 CSV_COLUMNS = [

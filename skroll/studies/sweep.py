@@ -2,11 +2,11 @@
 
 Every point gets its own directory ``out/<point>/`` (named by its varied values and a short hash of
 its resolved scene and mode, e.g. ``operation.load=6000__drum.radius=inf__3f2a9c01de``, see
-:func:`skroll.points.point_dir_name`: two sweeps of different base scenes into one ``out`` never
+:func:`skroll.studies.points.point_dir_name`: two sweeps of different base scenes into one ``out`` never
 share a point directory) with ``results.json``, ``scene.toml`` (the resolved scene:
 ``skroll roll out/<point>/scene.toml`` reproduces the point) and, with keep_fields, ``fields.vtu``
 (its SHA-256 recorded in results.json under ``files``).  ``out/sweep.csv`` has one row per finished
-point (see :data:`skroll.points.CSV_COLUMNS`); it is rewritten atomically after every point, so a
+point (see :data:`skroll.studies.points.CSV_COLUMNS`); it is rewritten atomically after every point, so a
 killed sweep leaves a whole table of what is done.
 
 - One sweep at a time per output directory: ``out/.skroll-sweep.lock`` (pid, host name, start
@@ -18,7 +18,7 @@ killed sweep leaves a whole table of what is done.
   ``skroll[dask]``).  A local worker dies with its parent (a watchdog thread on the parent pid):
   a killed sweep leaves no worker behind.
 - Resumable: a point whose directory holds a whole, parseable ``results.json`` of the identical
-  resolved scene and mode (compared through :func:`skroll.points.scene_hash`), converged, and (with
+  resolved scene and mode (compared through :func:`skroll.studies.points.scene_hash`), converged, and (with
   keep_fields) a ``fields.vtu`` of the recorded checksum is read back, not solved again; the row's
   ``solved`` column is 0 for it.  Anything else (missing, truncated or foreign files, a result kept
   unconverged) is solved again.
@@ -26,7 +26,7 @@ killed sweep leaves a whole table of what is done.
   converge, anything) is recorded with status ``failed``, its error in the CSV and in
   ``out/<point>/error.txt``; the other points go on.  A failed point is tried again by the
   next run.
-- Bounded: more than ``max_points`` points (default :data:`skroll.points.MAX_POINTS`) are refused
+- Bounded: more than ``max_points`` points (default :data:`skroll.studies.points.MAX_POINTS`) are refused
   before anything runs.
 - Progress: one line per finished point on a stream (stderr by default): done, failed, remaining,
   elapsed, ETA.
@@ -48,13 +48,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .active_set import extrapolated
-from .discretize import GEOMETRY
-from .output import jsonable, write_results, write_text_atomic
+from ..checks.size import available_memory_bytes, check_size
+from ..numerics.active_set import extrapolated
+from ..numerics.discretize import GEOMETRY
+from ..output import jsonable, write_results, write_text_atomic
+from ..scene import as_scene, scene_to_toml
 from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash, write_csv
 from .processes import output_lock, process_pool
-from .scene import as_scene, scene_to_toml
-from .size import available_memory_bytes, check_size
 
 MODES = ("roll", "static")
 #: most points per warm-started chain: a sweep's chains run in parallel, each point of a chain starts
@@ -97,7 +97,7 @@ def _error_values(e):
 
 
 def _accurate(scene, mode):
-    """Whether the point is solved on the ladder of skroll.accuracy (roll with accuracy.target > 0)."""
+    """Whether the point is solved on the ladder of skroll.studies.accuracy (roll with accuracy.target > 0)."""
     return mode == "roll" and scene["accuracy"]["target"] > 0
 
 
@@ -238,11 +238,11 @@ def _solve_point(scene, mode, point_dir=None, keep_fields=False, start=None):
 
             result = solve_accurate(scene)
         elif mode == "roll":
-            from .rolling import solve_rolling
+            from ..rolling import solve_rolling
 
             result = solve_rolling(scene, start=start)
         elif mode == "static":
-            from .static import solve_static
+            from ..static import solve_static
 
             result = solve_static(scene, start=start)
         else:
@@ -437,10 +437,10 @@ def run_sweep(
     executor : an open ``concurrent.futures.Executor`` to run the points on (reused across
         sweeps, e.g. by the calibration; see ``processes.process_pool``) instead of a new pool.
     max_points : refuse (SweepError, before anything runs) a sweep of more points; None: no cap.
-    force : do not refuse points whose mesh the size guard (``skroll.size``) finds too large for
+    force : do not refuse points whose mesh the size guard (``skroll.checks.size``) finds too large for
         this machine's memory shared by the jobs (SizeError, before anything runs).
     accuracy : relative error of F_R wanted at every point (sets accuracy.target of the base
-        scene; mode "roll" only): each point is solved on the ladder of :mod:`skroll.accuracy`
+        scene; mode "roll" only): each point is solved on the ladder of :mod:`skroll.studies.accuracy`
         (not warm-started from its chain predecessor) and its row gets the error columns
         (``F_R_error_estimate``, ``F_R_extrapolated``, ``error_method``, ...).  None: the scene's
         own accuracy.target (0 by default: one solve per point, the error columns empty).
@@ -449,7 +449,7 @@ def run_sweep(
 
     Returns one row dict per point, in point order: the varied values (keys = field names),
     ``point`` (directory name, with the scene hash), ``status`` ("ok"/"failed"), ``error``, ``solved`` (1 if solved
-    in this call, 0 if read back from a previous run), the numbers of :data:`skroll.points.CSV_COLUMNS`,
+    in this call, 0 if read back from a previous run), the numbers of :data:`skroll.studies.points.CSV_COLUMNS`,
     ``scene`` (resolved) and ``summary`` (the results.json content, None for a failed point).
     """
     if mode not in MODES:

@@ -64,7 +64,7 @@ def read_measured(path):
 
 
 def make_target(loads, target=None, band=None, measured=None):
-    """(loads, target, description) from the options of :func:`skroll.calibrate.calibrate`.
+    """(loads, target, description) from the options of :func:`skroll.studies.calibrate.calibrate`.
 
     loads : loads F1 (N), replaced by the measured ones if measured is given.
     target : coefficient F_R/F1; band : (lo, hi) of F_R/F1; measured : (loads, F_R) lists or a CSV path.

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from skfem import Basis, BilinearForm, ElementQuad1, FacetBasis, LinearForm, MeshQuad
 
-from .scene import SceneError
+from ..scene import SceneError
 
 MM = 1e-3  # m per mm
 KELVIN = 273.15

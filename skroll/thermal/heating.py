@@ -12,7 +12,7 @@ temperature back into the rubber (docs/model.md §10).
 - ``warm_up``: the implicit transient from ambient, the source refreshed by a rolling solve when
   the temperature has moved by more than ``thermal.refresh`` since the last one.
 
-Units: the rolling side mm, N, MPa, s; the heat side SI (W, W/m³, m) and °C (``skroll.thermal``).
+Units: the rolling side mm, N, MPa, s; the heat side SI (W, W/m³, m) and °C (``skroll.thermal.conduction``).
 """
 
 import logging
@@ -23,14 +23,14 @@ from functools import cached_property
 
 import numpy as np
 
-from . import material
-from .discretize import for_scene
-from .post import KMH
-from .rolling import rubber_of, solve_rolling
-from .scene import validate
-from .tensor import trace
-from .thermal import Boundary, Conduction, section_mesh, shift_of_scene
-from .viscous import ViscousMarch
+from ..numerics import material
+from ..numerics.discretize import for_scene
+from ..numerics.tensor import trace
+from ..numerics.viscous import ViscousMarch
+from ..post import KMH
+from ..rolling import rubber_of, solve_rolling
+from ..scene import validate
+from .conduction import Boundary, Conduction, section_mesh, shift_of_scene
 
 log = logging.getLogger(__name__)
 
@@ -486,7 +486,7 @@ def write_heating(heating, out_dir):
 
     import meshio
 
-    from .output import atomic_write, open_atomic, write_results
+    from ..output import atomic_write, open_atomic, write_results
 
     out = Path(out_dir)
     (out / "thermal.vtu").unlink(missing_ok=True)

@@ -1,0 +1,1 @@
+"""Self-heating: conduction in the section (``conduction``) and its coupling to the rolling solve (``heating``)."""
