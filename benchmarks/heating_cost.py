@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from skroll import load_scene, solve_rolling
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 from skroll.thermal.heating import steady_heating, warm_up
 
@@ -72,7 +73,7 @@ def main():
     loads = [float(v) for v in args.loads.split(",")]
     for i, load in enumerate(loads):
         scene = load_scene(overrides=[f"operation.load={load}"])
-        disc = discretize(scene)
+        disc = discretize(resolve(scene).geometry)
         one = [timed(solve_rolling, scene, disc=disc)[1:] for _ in range(2)]
         wall, cpu = min(t[0] for t in one), min(t[1] for t in one)
         runs = {}

@@ -23,6 +23,7 @@ sys.path.insert(0, str(REPO / "tests"))
 from test_thermal import HEIGHT, R0, RI, annulus_exact, annulus_problem  # noqa: E402
 
 from skroll import load_scene  # noqa: E402
+from skroll.model import resolve  # noqa: E402
 from skroll.numerics.discretize import discretize  # noqa: E402
 from skroll.thermal.conduction import Boundary, Conduction, annulus_section  # noqa: E402
 from skroll.thermal.heating import steady_heating  # noqa: E402
@@ -126,7 +127,7 @@ def main():
     mesh = COARSE if args.coarse else []
     base = CALIBRATED + mesh
     command = "python benchmarks/heating_sensitivity.py" + (" --coarse" if args.coarse else "") + " --write"
-    disc = discretize(load_scene(overrides=base))
+    disc = discretize(resolve(load_scene(overrides=base)).geometry)
     lines = [
         "# Self-heating: the hot state, its accuracy and what it depends on",
         "",

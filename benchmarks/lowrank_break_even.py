@@ -31,11 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+from skroll.model import resolve
 from skroll.numerics.assembly import weighted_gram
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import linear_solver, pardiso_threads
 from skroll.numerics.lowrank import UpdatedSolve, set_change
-from skroll.numerics.material import Rubber
 from skroll.rolling import SINGLE_THREAD_MAX_DOFS
 from skroll.scene import load_scene
 
@@ -51,8 +51,8 @@ ITERATIONS = 5  # single right-hand sides after the closure columns
 
 def problem(overrides):
     scene = load_scene(overrides=overrides)
-    disc = discretize(scene)
-    rubber = Rubber.from_scene(scene)
+    disc = discretize(resolve(scene).geometry)
+    rubber = resolve(scene).rubber
     K = disc.stiffness(rubber.shear_modulus + rubber.viscous_shear_modulus, rubber.bulk_modulus)
     tread = disc.tread
     ops = [disc.normal, tread.T2, tread.T3]

@@ -2,7 +2,7 @@
 
     python benchmarks/newton_krylov.py [--write]
 
-The outer iteration x → G(x) (one march of e^v and one frozen-set solve, ``rolling._iterate``)
+The outer iteration x → G(x) (one march of e^v and one frozen-set solve, ``skroll.rolling.step.iterate``)
 is run as the solver runs it until the contact set has stopped changing (its first iterate with
 no set change and a relative change below 10⁻²). From there the set is frozen and the march is
 implicit, and two methods go on from the same x:
@@ -27,10 +27,12 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize as so
 
-from skroll import rolling
+from skroll.model import resolve
 from skroll.numerics.accelerate import Anderson
 from skroll.numerics.discretize import discretize
 from skroll.numerics.traction import TangentialLaw
+from skroll.rolling import iteration, policies, solve_rolling, step
+from skroll.rolling.state import setup
 from skroll.scene import load_scene
 
 HERE = Path(__file__).resolve().parent
@@ -41,15 +43,16 @@ MAX_EVALUATIONS = 40
 
 def frozen_map(scene):
     """(G, x): the map with the contact set frozen where it stopped changing, implicit march, and that iterate."""
-    disc = discretize(scene)
-    ops, state = rolling._setup(scene, disc, None, TangentialLaw.from_scene(scene))
-    opts = scene["rolling"]
-    anderson, x, rel, it = Anderson(opts["anderson_depth"]), None, 1.0, 0
+    model = resolve(scene)
+    disc = discretize(model.geometry)
+    ops, state = setup(model, disc, None, TangentialLaw.of(model.operation, model.contact))
+    opts = model.rolling
+    anderson, x, rel, it = Anderson(opts.anderson_depth), None, 1.0, 0
     while True:
         it += 1
-        rolling._choose_integrator(state.march, rel, opts)
-        out = rolling._iterate(ops, state, x)
-        rel = rolling._relative_change(out.u, x, disc.n_dofs)
+        policies.choose_integrator(state.march, rel, opts)
+        out = step.iterate(ops, state, x)
+        rel = iteration.relative_change(out.u, x, disc.n_dofs)
         if x is not None and out.changes == 0 and rel < 1e-2:
             break
         if out.changes or x is None:  # the map changed: restart the acceleration, as the solver does
@@ -61,7 +64,7 @@ def frozen_map(scene):
     state.march.next_integrator, state.march.rk4_allowed = "implicit", False
 
     def G(x):
-        return rolling._iterate(ops, state, x).x
+        return step.iterate(ops, state, x).x
 
     return G, out.x, disc.n_dofs, it
 
@@ -121,7 +124,7 @@ def main():
     for name, extra in CASES.items():
         t = time.perf_counter()
         scene = load_scene(overrides=extra)
-        u_ref = rolling.solve_rolling(load_scene(overrides=extra + ["rolling.tolerance=1e-10"])).start.x
+        u_ref = solve_rolling(load_scene(overrides=extra + ["rolling.tolerance=1e-10"])).start.x
         G, x, n, it = frozen_map(scene)
         u_ref = u_ref[:n]
         a = run_anderson(G, x, scene["rolling"]["anderson_depth"], u_ref, n)

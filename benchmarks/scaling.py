@@ -11,7 +11,7 @@ DOFs upward.  Each rung is one fresh subprocess, run one at a time, which does
 
 1. the rolling solve of the paper's scene on that mesh (``solve_rolling``; its own wall time, its
    time split and the process's peak memory at its end), then
-2. the linear baseline on the same mesh: ``discretize(scene).stiffness(G + G*)`` (one stiffness
+2. the linear baseline on the same mesh: ``discretize(resolve(scene).geometry).stiffness(G + G*)`` (one stiffness
    assembly), plus the contact penalty over the converged patch (normal and tangential, as the
    rolling matrix has), one ``linear_solver(A)`` (one factorization) and one solve.
 
@@ -72,6 +72,7 @@ logging.getLogger("skroll").propagate = False
 overrides = sys.argv[1:]
 from skroll.post import peak_memory_mb
 from skroll.scene import load_scene
+from skroll.model import resolve
 out = {"ok": False}
 try:
     scene = load_scene(overrides=overrides)
@@ -163,7 +164,7 @@ def dofs_of(mesh, extra):
     """DOFs of a rung without solving (mesh only; cheap)."""
     code = (
         "import sys; from skroll.scene import load_scene; from skroll.numerics.mesh import build_mesh; "
-        "print(build_mesh(load_scene(overrides=sys.argv[1:])).fixed.size)"
+        "print(build_mesh(resolve(load_scene(overrides=sys.argv[1:])).geometry).fixed.size)"
     )
     proc = subprocess.run(
         env=WORKER_ENV, args=[sys.executable, "-c", code, *mesh_overrides(mesh), *extra], capture_output=True, text=True

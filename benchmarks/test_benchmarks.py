@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from skroll.model import resolve
 from skroll.numerics.assembly import stiffness
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import available_methods, linear_solver
-from skroll.numerics.material import Rubber
 from skroll.numerics.mesh import build_mesh
 from skroll.numerics.rows import march
 from skroll.rolling import solve_rolling
@@ -29,7 +29,7 @@ def scene(request):
 
 @pytest.fixture(scope="module")
 def disc(scene):
-    return discretize(scene)
+    return discretize(resolve(scene).geometry)
 
 
 def test_mesh_build(benchmark, scene):
@@ -54,7 +54,7 @@ def _contact_matrix(disc):
     w = disc.surface.weight.ravel()
     closed = np.abs(disc.surface.x[1].ravel()) < 30.0
     W = 2000.0 * w * closed
-    A = (disc.stiffness(7.1) + disc.normal.T @ sp.diags(W) @ disc.normal).tocsr()
+    A = (disc.stiffness(7.1, 108.0) + disc.normal.T @ sp.diags(W) @ disc.normal).tocsr()
     return A, disc.normal.T @ W
 
 
@@ -75,7 +75,7 @@ def test_row_integration(benchmark, disc, scene, integrator):
     phi = disc.points.phi[disc.points.rows]
     amplitude = np.array([0.01, -0.02, 0.01, 0.0, 0.005, 0.02])[:, None, None]
     e = amplitude * np.exp(-((phi / 0.15) ** 2))[None]
-    benchmark(march, e, phi, Rubber.from_scene(scene), integrator)
+    benchmark(march, e, phi, resolve(scene).rubber, integrator)
 
 
 def test_static_solve(benchmark, scene):

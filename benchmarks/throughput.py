@@ -49,7 +49,7 @@ if sys.argv[2] == "unit":
 else:
     from skroll.numerics.discretize import discretize
     from skroll.rolling import solve_rolling
-    disc = discretize(scene)  # the unit has no mesh build either
+    disc = discretize(resolve(scene).geometry)  # the unit has no mesh build either
     t0 = time.perf_counter(); r = solve_rolling(scene, disc=disc); s = time.perf_counter() - t0
     print(json.dumps({"s": s, "F_R": r["rolling"]["rolling_resistance_N"], "iterations": r["solver"]["iterations"]}))
 """
@@ -57,6 +57,7 @@ else:
 _SWEEP = r"""
 import json, sys, time
 from skroll.studies.sweep import run_sweep
+from skroll.model import resolve
 loads = json.loads(sys.argv[1])
 t0 = time.perf_counter()
 rows = run_sweep(None, {"operation.load": loads}, mode="roll", jobs=1, progress=False)

@@ -9,6 +9,7 @@ import time
 
 import scipy.sparse as sp
 
+from skroll.model import resolve
 from skroll.numerics.contact import initial_penetration
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import linear_solver
@@ -19,11 +20,11 @@ PATCH_APPROACH_MM = 2.4
 def unit_cost(scene):
     """Times (s) of discretization, assembly, factorization and one solve, and the method used."""
     t = time.perf_counter()
-    disc = discretize(scene)
+    disc = discretize(resolve(scene).geometry)
     t_disc = time.perf_counter() - t
     rub, con = scene["rubber"], scene["contact"]
     t = time.perf_counter()
-    K = disc.stiffness(rub["shear_modulus"] + rub["viscous_shear_modulus"])
+    K = disc.stiffness(rub["shear_modulus"] + rub["viscous_shear_modulus"], rub["bulk_modulus"])
     t_asm = time.perf_counter() - t
     g = initial_penetration(
         disc.surface.x[1].ravel(), PATCH_APPROACH_MM, scene["tire"]["outer_radius"], scene["drum"]["radius"]

@@ -80,12 +80,11 @@ from dataclasses import replace
 
 import numpy as np
 
+from skroll.model import resolve
 from skroll.numerics import material, rows
 from skroll.scene import load_scene
 
-RUBBER = material.Rubber.from_scene(
-    load_scene()
-)  # the paper's rubber: K, G, G*, m = n = 1, B/omega = 0.147, eps0 = 0.01
+RUBBER = resolve(load_scene()).rubber  # the paper's rubber: K, G, G*, m = n = 1, B/omega = 0.147, eps0 = 0.01
 
 
 def shear_cycles(

@@ -60,6 +60,7 @@ accuracy that no neighbouring k_n has.
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from skroll.model import resolve
 from skroll.numerics.contact import initial_penetration
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import available_methods
@@ -112,13 +113,15 @@ def scene(kn, n_fine=64, n_radial=24, quadrature="nodal", linear=None):
 
 def condition_number(sc, result):
     """κ = λmax/λmin of the matrix of the last active-set iteration, on the free dofs."""
-    disc = discretize(sc)
+    disc = discretize(resolve(sc).geometry)
     kn = sc["contact"]["normal_penalty"]
     u = result.point_data["displacement"].ravel()
     g = initial_penetration(disc.surface.x[1].ravel(), result["approach_mm"], R, np.inf)
     active = g - disc.normal @ u > 0
     C = disc.normal
-    A = disc.stiffness(G) + C.T @ (C.multiply((kn * disc.surface.weight.ravel() * active)[:, None]))
+    A = disc.stiffness(G, sc["rubber"]["bulk_modulus"]) + C.T @ (
+        C.multiply((kn * disc.surface.weight.ravel() * active)[:, None])
+    )
     free = np.flatnonzero(~disc.sector.fixed)
     A = A.tocsr()[free][:, free].tocsc()
     lmax = spla.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0]

@@ -52,9 +52,9 @@ converges.
 
 import numpy as np
 
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import available_methods
-from skroll.numerics.material import Rubber
 from skroll.numerics.rows import march
 from skroll.numerics.tensor import deviator, element_mean, to_cartesian, to_cylindrical
 from skroll.rolling import solve_rolling
@@ -86,13 +86,13 @@ def central_row(scene, result):
     and the largest difference between the element means of the recomputed
     e^v and the solver's cell field ``viscous_strain`` on that element row.
     """
-    disc = discretize(scene)
+    disc = discretize(resolve(scene).geometry)
     sector = disc.sector
     u = result.point_data["displacement"].ravel()
     phi, rows = disc.points.phi, disc.points.rows
     e = to_cylindrical(deviator(disc.strain(u)), phi)
     nq = disc.basis.dx.shape[1]
-    ev, info = march(e[:, rows], phi[rows], Rubber.from_scene(scene), scene["rolling"]["integrator"])
+    ev, info = march(e[:, rows], phi[rows], resolve(scene).rubber, scene["rolling"]["integrator"])
     # the element row under the tread at the mid-plane: radial index nr - 1, axial index 0
     n_radial = sector.shape[0]
     element_row = n_radial - 1
@@ -150,7 +150,7 @@ def main(fast=False, results=None):
     drum, static_flat, static_drum, rolling = res["scene"], res["static_flat"], res["static_drum"], res["rolling"]
     phi, e, ev, diff = central_row(drum, rolling)
     # total heat: element heat (W/m³) × volume (mm³ → m³), both halves
-    disc_dx = discretize(drum).basis.dx.sum(1)
+    disc_dx = discretize(resolve(drum).geometry).basis.dx.sum(1)
     heat_W = 2.0 * float(rolling.cell_data["heat_source_W_m3"] @ disc_dx) * 1e-9
     ro = rolling["rolling"]
     out = {

@@ -51,6 +51,7 @@ import logging
 
 import numpy as np
 
+from skroll.model import resolve
 from skroll.numerics.closure import entry_points
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import available_methods
@@ -96,7 +97,7 @@ def closure_unknowns(scene, result):
     (u, u0, s, c, d)); φ0_l is recomputed from the converged displacement with the solver's own
     ``entry_points``, and u2 at φ0_l interpolated with its rows E.
     """
-    disc = discretize(scene)
+    disc = discretize(resolve(scene).geometry)
     n = disc.n_dofs
     x = np.asarray(result.start.x)
     u, u0, s = x[:n], float(x[n]), float(x[n + 1])

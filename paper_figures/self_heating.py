@@ -24,7 +24,8 @@ except ImportError:  # run as a script
     import common
 
 from skroll import solve_rolling  # noqa: E402
-from skroll.numerics.discretize import for_scene  # noqa: E402
+from skroll.checks.size import discretization  # noqa: E402
+from skroll.model import resolve  # noqa: E402
 from skroll.output import atomic_write  # noqa: E402
 from skroll.scene import as_scene  # noqa: E402
 from skroll.thermal.heating import steady_heating, warm_up  # noqa: E402
@@ -63,7 +64,7 @@ def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, minutes=30.0):
         previous = None
         for speed in [MAP_SPEED] + [v for v in speeds if v != MAP_SPEED]:
             sc = as_scene(base, {"operation.load": load, "operation.speed_kmh": speed})
-            disc = for_scene(sc, disc)
+            disc = discretization(resolve(sc), disc)
             cold = solve_rolling(sc, disc, start=previous) if chain else None
             previous = cold
             if speed == MAP_SPEED:

@@ -14,7 +14,7 @@ from .checks.scope import ScopeError
 from .numerics.active_set import ContactNotConverged, NotConverged
 from .numerics.linsolve import LinearSolveError
 from .output import write_results
-from .post import Result
+from .result import Result, RollingResult, StaticResult
 from .rolling import RollingNotConverged, solve_rolling
 from .scene import SceneError, load_scene
 from .static import solve_static
@@ -25,6 +25,8 @@ __all__ = [
     "solve_rolling",
     "write_results",
     "Result",
+    "RollingResult",
+    "StaticResult",
     "SceneError",
     "ScopeError",
     "NotConverged",

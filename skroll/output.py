@@ -22,7 +22,7 @@ import numpy as np
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from .post import Result
+    from .result import Result
 
 #: the files of one solve in its output directory (results.json is written last: its presence
 #: means the fields.vtu beside it is of the same solve)

@@ -11,7 +11,6 @@ p(0) = (p1 δ2² − p2 δ1²)/(δ2² − δ1²).
 import math
 import resource
 import sys
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,47 +19,31 @@ from .checks.scope import check_scope
 from .numerics import energy, friction, material
 from .numerics.contact import patch_extent
 from .numerics.tensor import element_mean, to_cartesian, to_tensor, trace
+from .result import RollingResult, StaticResult, from_summary
 
 KMH = 1e6 / 3600.0  # mm/s per km/h
 
 
-@dataclass
-class Result:
-    """A solve's outcome: ``summary`` (the content of results.json) and VTU fields."""
-
-    summary: dict
-    sector: object
-    point_data: dict
-    cell_data: dict
-    start: object = None  # what a later solve on the same geometry can start from (active_set.Start)
-
-    def __getitem__(self, key):
-        return self.summary[key]
-
-    @classmethod
-    def of(cls, scene, disc, summary, u, pressure, cell_data, point_data=None):
-        mesh = disc.sector.mesh
-        head = {
-            "mode": summary.pop("mode"),
-            "converged": summary.pop("converged"),
-            "scene": scene,
-            "mesh": {
-                "elements": int(mesh.nelements),
-                "nodes": int(mesh.p.shape[1]),
-                "dofs": int(u.size),
-                "free_dofs": int((~disc.sector.fixed).sum()),
-                "tread_points": int(disc.surface.n_points),
-                "half_model": disc.mirror == 2.0,
-            },
-        }
-        point_data = {
-            "displacement": u.reshape(-1, 3),
-            "contact_pressure": nodal_pressure(disc, pressure),
-            **(point_data or {}),
-        }
-        summary = {**head, **summary}
-        summary["quality"] = assess(summary, scene)
-        return cls(summary, disc.sector, point_data, cell_data)
+def finished(model, disc, summary, u, pressure, cell_data, point_data=None):
+    """The ``StaticResult`` or ``RollingResult`` (by summary["mode"]) of a solve: its summary with the mesh
+    size and the quality gate, and its fields (u and the contact pressure at the nodes, and the given)."""
+    mesh = disc.sector.mesh
+    summary["mesh"] = {
+        "elements": int(mesh.nelements),
+        "nodes": int(mesh.p.shape[1]),
+        "dofs": int(u.size),
+        "free_dofs": int((~disc.sector.fixed).sum()),
+        "tread_points": int(disc.surface.n_points),
+        "half_model": disc.mirror == 2.0,
+    }
+    point_data = {
+        "displacement": u.reshape(-1, 3),
+        "contact_pressure": nodal_pressure(disc, pressure),
+        **(point_data or {}),
+    }
+    summary["quality"] = assess(summary, model)
+    cls = RollingResult if summary["mode"] == "rolling" else StaticResult
+    return from_summary(cls, summary, model=model, sector=disc.sector, point_data=point_data, cell_data=cell_data)
 
 
 def nodal_pressure(disc, pressure):
@@ -89,10 +72,10 @@ def central_line_values(disc, values):
     return disc.surface.x[1][order[0]], (v1 * d2**2 - v2 * d1**2) / (d2**2 - d1**2)
 
 
-def contact_summary(scene, disc, overlap, pressure):
+def contact_summary(model, disc, overlap, pressure):
     """Contact patch measures and the central profile (mm, mm², MPa)."""
-    R0, H0 = scene["tire"]["outer_radius"], scene["tire"]["tread_width"]
-    kn = scene["contact"]["normal_penalty"]
+    R0, H0 = model.tire.outer_radius, model.tire.tread_width
+    kn = model.contact.normal_penalty
     phi = disc.sector.phi
     x2, d0 = central_line_values(disc, overlap)
     start, end = patch_extent(x2, d0, R0 * math.sin(phi[0]), R0 * math.sin(phi[-1]))
@@ -137,35 +120,35 @@ def stress_fields(disc, sigma):
 
 
 def rolling_result(ops, state, out, converged, reason, history, iterations):
-    """The ``Result`` of a rolling solve from its operators, final state and last iterate."""
-    scene, disc, rubber = ops.scene, ops.disc, ops.rubber
+    """The ``RollingResult`` of a rolling solve from its operators, final state and last iterate."""
+    model, disc, rubber = ops.model, ops.disc, ops.rubber
     tread, mirror = disc.tread, disc.mirror
-    R0, Rd = scene["tire"]["outer_radius"], scene["drum"]["radius"]
+    R0, Rd = model.tire.outer_radius, model.drum.radius
     u, approach, slip = out.u, float(out.z[0]), float(out.z[1])
-    speed = scene["operation"]["speed_kmh"] * KMH
+    speed = model.operation.speed_kmh * KMH
     law = ops.law
     travel = law.travel(R0, slip)  # mm of drum surface per radian of tire rotation
     omega = speed / travel
     overlap = tread.gap_shape + approach - disc.normal @ u
-    check_scope(scene, approach, overlap, disc, out.active)
+    check_scope(model, approach, overlap, disc, out.active)
     eps = disc.strain(u)
     theta = trace(eps)
     F_R = out.rolling_resistance
     forces = energy.contact_forces(disc, out.p_n, out.p_t2, u)
     E_out = energy.stored_energy_out(disc, rubber, theta, out.e, out.ev) / travel
-    contact, profile = contact_summary(scene, disc, overlap, out.p_n)
+    contact, profile = contact_summary(model, disc, overlap, out.p_n)
     wrong_side = (overlap > 0) != out.active
     pinned = state.pinning.pinned
     contact["active_set_frozen"] = pinned is not None
     contact["pinned_points"] = 0 if pinned is None else int(pinned.sum())
     contact["inconsistent_points"] = int(wrong_side.sum())
     contact["inconsistent_pressure_MPa"] = (
-        float(scene["contact"]["normal_penalty"] * np.abs(overlap[wrong_side]).max()) if wrong_side.any() else 0.0
+        float(model.contact.normal_penalty * np.abs(overlap[wrong_side]).max()) if wrong_side.any() else 0.0
     )
     contact["entry_x2_mm"] = contact["x2_start_mm"]
     contact["exit_x2_mm"] = contact["x2_end_mm"]
     profile["shear_MPa"] = central_line_values(disc, out.p_t2)[1].tolist()
-    info, rk4 = out.info, scene["rolling"]["integrator"] == "rk4"
+    info, rk4 = out.info, model.rolling.integrator == "rk4"
     traction, extra_fields = _traction(ops, out, forces, travel, omega, profile)
     drum = traction.pop("drum_force")
     dissipated = F_R + traction["friction_force_N"]
@@ -178,14 +161,14 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         "energy_out_N": E_out,
         # over the largest power flow: driven or braked, the axle's power dwarfs the dissipation
         "energy_balance_error": abs(supplied - drum) / scale if scale > 0 else float("nan"),
-        "coefficient": F_R / scene["operation"]["load"],
+        "coefficient": F_R / model.operation.load,
         "omega_rad_s": omega,
         "omega_drum_rad_s": speed / Rd,
         "slip_mm_per_rad": slip,
         "axle_torque_Nmm": out.torque,
         "axle_force_x2_N": forces["axle_force_x2"],
         "dissipated_power_W": F_R * speed * 1e-3,
-        "integrator": scene["rolling"]["integrator"],
+        "integrator": model.rolling.integrator,
         "rk4_stability_exceeded": rk4 and bool(info.get("rk4_stability_exceeded", False)),
         "max_step_stiffness": float(info.get("max_step_stiffness", float("nan"))),
         "full_revolution": disc.sector.periodic,
@@ -212,7 +195,7 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         "solver": stats,
     }
     cells = _rolling_cell_fields(disc, rubber, eps, out.e, out.ev, omega)
-    return Result.of(scene, disc, summary, u, out.p_n, cells, extra_fields)
+    return finished(model, disc, summary, u, out.p_n, cells, extra_fields)
 
 
 def _traction(ops, out, forces, travel, omega, profile):
@@ -223,9 +206,9 @@ def _traction(ops, out, forces, travel, omega, profile):
     F3 = ∫ p_t3 dA; M_z = ∫ (y2 t3 − y3 t2) dA about x1; the axle torque M_t > 0 brakes.
     The dict's "drum_force" (popped by the caller) is F_R,drum = ∫ (p_t2 cos α + p_t3 sin α) dA.
     """
-    scene, disc, law = ops.scene, ops.disc, ops.law
+    model, disc, law = ops.model, ops.disc, ops.law
     tread, mirror = disc.tread, disc.mirror
-    speed = scene["operation"]["speed_kmh"] * KMH
+    speed = model.operation.speed_kmh * KMH
     half = mirror == 2.0
     p_t3 = np.zeros_like(out.p_t2) if out.p_t3 is None else out.p_t3
     y = (disc.interpolation @ out.u).reshape(3, -1)
@@ -237,14 +220,14 @@ def _traction(ops, out, forces, travel, omega, profile):
         drum = (F2 + law.tan_alpha * F3) / math.sqrt(1.0 + law.tan_alpha**2)
     free = law.slip is None and law.torque == 0.0
     axle = 0.0 if free else float(out.torque)
-    drive = scene["operation"]["drive"]
-    kappa = scene["operation"]["slip_ratio"] if drive == "slip_ratio" else float("nan")
+    drive = model.operation.drive
+    kappa = model.operation.slip_ratio if drive == "slip_ratio" else float("nan")
     load = mirror * float(tread.w @ out.p_n)
     traction = {
         "drum_force": drum,
         "friction_coefficient": law.mu,
         "drive": drive,
-        "slip_angle_deg": scene["operation"]["slip_angle"],
+        "slip_angle_deg": model.operation.slip_angle,
         "slip_ratio": kappa,
         "axle_torque_Nmm": float(out.torque),
         "axle_torque_target_Nmm": float("nan") if law.slip is not None else law.torque,
@@ -294,7 +277,7 @@ def _traction(ops, out, forces, travel, omega, profile):
 
 def _zones_table(disc, zones):
     """Per tread line in contact: x3 and the entry, stick→slip transition and exit x2 (mm), sliding fraction."""
-    R0 = disc.scene["tire"]["outer_radius"]
+    R0 = disc.geometry.tire.outer_radius
     x3 = disc.surface.x[2][:, 0]
     rows = []
     for k in np.flatnonzero(np.isfinite(zones.entry)):

@@ -21,6 +21,8 @@ import time
 import numpy as np
 
 from .checks.scope import ScopeError, check_contact, check_penalties, check_scope
+from .checks.size import discretization
+from .model import Model, resolve
 from .numerics import material
 from .numerics.active_set import (
     ContactNotConverged,
@@ -36,17 +38,20 @@ from .numerics.active_set import (
 )
 from .numerics.closure import bordered_solve
 from .numerics.contact import normal_pressure
-from .numerics.discretize import Discretization, for_scene
-from .post import Result, contact_summary, peak_memory_mb, stress_fields
-from .scene import validate
+from .numerics.discretize import Discretization
+from .post import contact_summary, finished, peak_memory_mb, stress_fields
+from .result import StaticResult
 
 log = logging.getLogger(__name__)
 
 
 def solve_static(
-    scene: dict, disc: Discretization | None = None, start: Result | Start | None = None, force: bool = False
-) -> Result:
-    """Static footprint of a validated scene; returns a ``Result``.
+    scene: dict | Model,
+    disc: Discretization | None = None,
+    start: StaticResult | Start | None = None,
+    force: bool = False,
+) -> StaticResult:
+    """Static footprint of a scene (a dict, validated here, or a ``skroll.model.Model``); a ``StaticResult``.
 
     ``start``: an earlier static result (or its ``.start``) on the same geometry: the
     active-set iteration starts from its contact set, with its stiffness when the
@@ -55,33 +60,33 @@ def solve_static(
     (``skroll.checks.size``) would refuse.
     """
     t_start = time.perf_counter()
-    scene = validate(scene)  # a scene edited after load_scene is checked again
-    check_penalties(scene)
-    stick = scene["contact"]["static_tangential"] == "stick"
-    start = None if stick else usable_start(start, scene, "static")
-    disc = for_scene(scene, start.disc if start is not None and disc is None else disc, "static", force)
-    rubber = material.Rubber.from_scene(scene)
-    instantaneous = scene["static"]["modulus"] == "instantaneous"
-    G = rubber.shear_modulus + (rubber.viscous_shear_modulus if instantaneous else 0.0)
+    model = resolve(scene)  # a scene edited after load_scene is checked again
+    check_penalties(model)
+    stick = model.contact.static_tangential == "stick"
+    start = None if stick else usable_start(start, model.geometry, "static")
+    disc = discretization(model, start.disc if start is not None and disc is None else disc, "static", force)
+    rubber = model.rubber
+    instantaneous = model.static.modulus == "instantaneous"
+    G = material.instantaneous_shear_modulus(rubber) if instantaneous else rubber.shear_modulus
     if G <= 0.0:
         raise ScopeError(
             f"rubber.shear_modulus = {rubber.shear_modulus:g}: the relaxed static footprint needs G > 0 "
             '(or static.modulus = "instantaneous")'
         )
-    steps = scene["static"]["load_steps"] if stick else 1
-    target = scene["operation"]["load"]
+    steps = model.static.load_steps if stick else 1
+    target = model.operation.load
     n = disc.surface.n_points
     anchor = np.full((2, n), np.nan)  # tangential displacement (u2, u3) at first touch
     u, approach = np.zeros(disc.n_dofs), 0.0
     tangential = [disc.tread.T2, disc.tread.T3] if stick else []
     K, assemble = stiffness_and_assembly(disc, rubber.bulk_modulus, G, tangential, start)
-    system = ContactSystem(disc, scene, None if start is None else start.system)
+    system = ContactSystem(disc, model.solver, None if start is None else start.system)
     first = initial_active_set(disc) if start is None else start.active  # each load step starts here
     history, reason = [], None
     for step in range(1, steps + 1):
         u_prev = u
         u, approach, active, reason = _active_set_loop(
-            scene, disc, assemble, system, tangential, target * step / steps, anchor, history, first
+            model, disc, assemble, system, tangential, target * step / steps, anchor, history, first
         )
         if stick:
             touched = active & np.isnan(anchor[0])
@@ -89,13 +94,11 @@ def solve_static(
             anchor[:, touched] = moved[:, touched]
             anchor[:, ~active] = np.nan
         if reason is not None:
-            not_converged(
-                ContactNotConverged, f"static solve failed: {reason}", history, scene["static"]["keep_unconverged"]
-            )
+            not_converged(ContactNotConverged, f"static solve failed: {reason}", history, model.static.keep_unconverged)
             break
     overlap = disc.tread.gap_shape + approach - disc.normal @ u
-    pressure = normal_pressure(overlap, scene["contact"]["normal_penalty"])
-    check_scope(scene, approach, overlap, disc)
+    pressure = normal_pressure(overlap, model.contact.normal_penalty)
+    check_scope(model, approach, overlap, disc)
     stats = {
         "iterations": len(history),
         **system.stats,
@@ -104,7 +107,7 @@ def solve_static(
         "wall_time_s": time.perf_counter() - t_start,
         "peak_memory_mb": peak_memory_mb(),
     }
-    contact_measures, profile = contact_summary(scene, disc, overlap, pressure)
+    contact_measures, profile = contact_summary(model, disc, overlap, pressure)
     summary = {
         "mode": "static",
         "converged": reason is None,
@@ -117,22 +120,21 @@ def solve_static(
     }
     eps = disc.strain(u)
     relaxed = material.deviator(eps) if not instantaneous else np.zeros_like(eps)  # e^v = e, or e^v = 0
-    result = Result.of(scene, disc, summary, u, pressure, stress_fields(disc, material.stress(eps, relaxed, rubber)))
+    result = finished(model, disc, summary, u, pressure, stress_fields(disc, material.stress(eps, relaxed, rubber)))
     operators = (rubber_key((rubber.bulk_modulus, G)), K, assemble) if not stick else ()
-    result.start = Start("static", disc, operators, system.handover(), active, np.append(u, approach))
-    return result
+    return result.but(start=Start("static", disc, operators, system.handover(), active, np.append(u, approach)))
 
 
-def _active_set_loop(scene, disc, assemble, system, tangential, target, anchor, history, active):
+def _active_set_loop(model, disc, assemble, system, tangential, target, anchor, history, active):
     """Active-set iteration at one load; ``tangential`` = [T2, T3] under "stick", else [].
 
     Returns (u, u0, active set, None) or, when the set does not settle, the last
     iterate and the reason.
     """
-    kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
+    kn, kt = model.contact.normal_penalty, model.contact.tangential_penalty
     tread, C = disc.tread, disc.normal
     sets = SetHistory()
-    max_iterations = scene["solver"]["max_iterations"]
+    max_iterations = model.solver.max_iterations
     for it in range(1, max_iterations + 1):
         check_contact(disc, active)
         Wn = kn * tread.w * active

@@ -9,6 +9,7 @@ import pytest
 
 from skroll.cli import main as skroll
 from skroll.cli.solve import accuracy_value
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
@@ -165,7 +166,7 @@ def test_transfer_warm_starts_the_finer_rung_to_the_cold_answer():
     coarse = solve_rolling(load_scene(overrides=COARSE))
     fine_scene = load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"])
     cold = solve_rolling(fine_scene)
-    start = transfer(coarse, discretize(fine_scene))
+    start = transfer(coarse, discretize(resolve(fine_scene).geometry))
     n = start.disc.n_dofs
     assert start.x[n] == pytest.approx(coarse.start.x[coarse.start.disc.n_dofs])  # u0 taken over
     warm = solve_rolling(fine_scene, start=start)

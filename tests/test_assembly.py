@@ -5,6 +5,7 @@ import pytest
 import scipy.sparse as sp
 from skfem import MeshHex
 
+from skroll.model import resolve
 from skroll.numerics.assembly import (
     element_dofs,
     element_gradients,
@@ -23,7 +24,7 @@ from skroll.scene import load_scene
 def distorted():
     """A coarse half-model sector whose interior nodes are moved at random."""
     sc = load_scene(overrides=["mesh.n_fine=6", "mesh.n_radial=3", "mesh.n_axial=3", "mesh.growth=1.5"])
-    sm = build_mesh(sc)
+    sm = build_mesh(resolve(sc).geometry)
     p = sm.mesh.p.copy()
     rng = np.random.default_rng(1)
     h = 3.0  # well below the smallest element size (≈ 13 mm)

@@ -247,7 +247,7 @@ def test_csv_round_trip(tmp_path):
 def test_a_chain_point_goes_on_from_its_neighbours_slip_ratio(monkeypatch):
     # the sweep chain hands the next point the whole result, so a slip-ratio solve continues from its
     # neighbour's κ and R_e; handed only result.start it re-solved free rolling and walked from κ = 0
-    import skroll.rolling as rolling
+    import skroll.rolling.driver as rolling
     from skroll.studies.sweep import solve_chain
 
     seen = []

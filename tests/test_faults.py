@@ -8,6 +8,7 @@ import pytest
 
 from skroll import SceneError, ScopeError, load_scene, solve_rolling, solve_static
 from skroll.checks.quality import LIMITS
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
@@ -109,7 +110,7 @@ def test_a_scene_without_a_section_says_which():
 
 
 def test_a_discretization_of_another_geometry_is_refused():
-    disc = discretize(coarse())
+    disc = discretize(resolve(coarse()).geometry)
     with pytest.raises(SceneError, match=r"\[tire\]"):
         solve_static(coarse("tire.tread_width=120"), disc=disc)
     # the same geometry with another load or rubber may reuse it

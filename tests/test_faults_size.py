@@ -9,6 +9,7 @@ import time
 import pytest
 
 from skroll.checks import size
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 from skroll.numerics.mesh import graded_angles
 from skroll.scene import SceneError, load_scene
@@ -30,7 +31,7 @@ SCENES = {
 @pytest.mark.parametrize("extra", SCENES.values(), ids=SCENES.keys())
 def test_estimate_counts_the_dofs_and_elements_of_discretize_exactly(extra):
     scene = load_scene(overrides=SMALL + extra)
-    disc = discretize(scene)
+    disc = discretize(resolve(scene).geometry)
     for mode in ("static", "roll"):
         est = size.estimate(scene, mode)
         assert est.dofs == disc.n_dofs
@@ -47,7 +48,8 @@ def test_analytic_angle_count_matches_graded_angles(n_fine, growth):
         + 1
         + sum(size._steps(length, 2.0 * mesh["fine_half_angle"] / n_fine, growth) for length in (1.1 - 0.3, 0.9 - 0.3))
     )
-    assert analytic == len(graded_angles(-1.1, 0.9, 0.3, n_fine, growth)) == size.n_angles(mesh)
+    spec = resolve(dict(load_scene(), mesh=mesh)).mesh
+    assert analytic == len(graded_angles(-1.1, 0.9, 0.3, n_fine, growth)) == size.n_angles(spec)
 
 
 def test_huge_mesh_is_refused_fast_and_names_the_fields():

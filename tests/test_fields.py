@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from skfem import Basis, ElementHex1, ElementVector
 
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 from skroll.scene import load_scene
 from skroll.static import solve_static
@@ -37,15 +38,14 @@ def solved(*overrides):
     """(scene, discretization, result), one solve per set of overrides in this module."""
     if overrides not in _SOLVES:
         sc = coarse(*overrides)
-        disc = discretize(sc)
+        disc = discretize(resolve(sc).geometry)
         _SOLVES[overrides] = sc, disc, solve_static(sc, disc)
     return _SOLVES[overrides]
 
 
 def displacement_gradient(disc, u_nodes):
     """∇u (3, 3, ne, nq) at the quadrature points, by scikit-fem's interpolation of the vector field."""
-    sc = disc.scene
-    vb = Basis(disc.sector.mesh, ElementVector(ElementHex1()), intorder=INTORDER[sc["mesh"]["quadrature"]])
+    vb = Basis(disc.sector.mesh, ElementVector(ElementHex1()), intorder=INTORDER[disc.geometry.mesh.quadrature])
     assert np.allclose(vb.dx, disc.basis.dx, rtol=1e-14)  # the same points and weights
     field = np.zeros(vb.N)
     field[vb.nodal_dofs] = u_nodes.T  # nodal_dofs[c, node] ↔ u[node, c]
@@ -58,7 +58,7 @@ def reference_stress(disc, u_nodes, bulk, shear):
     eps = 0.5 * (grad + grad.transpose(1, 0, 2, 3))
     tr = np.einsum("iieq->eq", eps)
     dev = eps - np.eye(3)[:, :, None, None] * tr / 3.0
-    if disc.scene["mesh"]["volumetric"] == "bbar":
+    if disc.geometry.mesh.volumetric == "bbar":
         tr = np.broadcast_to(((tr * dx).sum(1) / dx.sum(1))[:, None], tr.shape)
     sigma = bulk * tr * np.eye(3)[:, :, None, None] + 2.0 * shear * dev
     return ((sigma * dx).sum(-1) / dx.sum(-1)).transpose(2, 0, 1)
@@ -117,7 +117,7 @@ def test_hydrostatic_pressure_and_mises_from_their_definitions():
 def tread_nodes(disc):
     """Nodes on the tread cylinder r = R0."""
     p = disc.sector.mesh.p
-    return np.abs(np.hypot(p[0], p[1]) - disc.scene["tire"]["outer_radius"]) < 1e-6
+    return np.abs(np.hypot(p[0], p[1]) - disc.geometry.tire.outer_radius) < 1e-6
 
 
 @pytest.mark.parametrize("rule", ["nodal", "gauss"])

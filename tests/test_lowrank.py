@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from skroll.model import resolve
 from skroll.numerics.assembly import weighted_gram
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import LinearSolveError, available_methods, linear_solver
 from skroll.numerics.lowrank import LowRankError, UpdatedSolve, break_even_rank, set_change
-from skroll.numerics.material import Rubber
 from skroll.scene import load_scene
 
 # 1,305 DOFs, 145 tread points; the rigid approach below closes 43 of them
@@ -20,8 +20,8 @@ DIRECT = [m for m in available_methods() if m in ("pardiso", "cholmod", "superlu
 @pytest.fixture(scope="module")
 def tire():
     scene = load_scene(overrides=COARSE)
-    disc = discretize(scene)
-    rubber = Rubber.from_scene(scene)
+    disc = discretize(resolve(scene).geometry)
+    rubber = resolve(scene).rubber
     K = disc.stiffness(rubber.shear_modulus + rubber.viscous_shear_modulus, rubber.bulk_modulus)
     tread = disc.tread
     ops = [disc.normal, tread.T2, tread.T3]

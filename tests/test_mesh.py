@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from skroll.model import resolve
 from skroll.numerics.assembly import quadrature_basis
 from skroll.numerics.mesh import build_mesh, graded_angles, point_rows, radial_nodes
 from skroll.scene import load_scene
@@ -34,7 +35,7 @@ def test_radial_nodes_grade_toward_tread():
 
 def test_trapezoid_cross_section_and_constraints():
     sc = small_scene("mesh.half_model=false")
-    sm = build_mesh(sc)
+    sm = build_mesh(resolve(sc).geometry)
     p = sm.mesh.p
     r = np.hypot(p[0], p[1])
     outer, inner = np.isclose(r, 312.8), np.isclose(r, 272.8)
@@ -46,16 +47,16 @@ def test_trapezoid_cross_section_and_constraints():
 
 
 def test_half_model_and_plane_strain_constraints():
-    sm = build_mesh(small_scene())
+    sm = build_mesh(resolve(small_scene()).geometry)
     fixed = sm.fixed.reshape(-1, 3)
     on_plane = np.isclose(sm.mesh.p[2], 0.0)
     assert fixed[on_plane, 2].all() and sm.mesh.p[2].min() == 0.0
-    ps = build_mesh(small_scene("mesh.half_model=false", "mesh.plane_strain=true"))
+    ps = build_mesh(resolve(small_scene("mesh.half_model=false", "mesh.plane_strain=true")).geometry)
     assert ps.shape[2] == 1 and ps.fixed.reshape(-1, 3)[:, 2].all()
 
 
 def test_element_index_matches_geometry():
-    sm = build_mesh(small_scene("mesh.half_model=false"))
+    sm = build_mesh(resolve(small_scene("mesh.half_model=false")).geometry)
     ir, iphi, iz = sm.element_index
     centre = sm.mesh.p[:, sm.mesh.t].mean(axis=1)
     phi_mid = 0.5 * (sm.phi[iphi] + sm.phi[iphi + 1])
@@ -69,13 +70,15 @@ def test_element_index_matches_geometry():
 def test_point_rows_hold_same_name_points():
     """Along a point row on a uniform φ mesh, (r, x3) are equal and φ steps by Δφ."""
     sm = build_mesh(
-        small_scene(
-            "mesh.growth=1.0",
-            "mesh.fine_half_angle=0.5",
-            "mesh.phi_minus=-0.5",
-            "mesh.phi_plus=0.5",
-            "mesh.fine_half_angle=0.4",
-        )
+        resolve(
+            small_scene(
+                "mesh.growth=1.0",
+                "mesh.fine_half_angle=0.5",
+                "mesh.phi_minus=-0.5",
+                "mesh.phi_plus=0.5",
+                "mesh.fine_half_angle=0.4",
+            )
+        ).geometry
     )
     basis = quadrature_basis(sm.mesh, 2)
     x = basis.mapping.F(basis.X).reshape(3, -1)
@@ -92,7 +95,7 @@ def test_point_rows_hold_same_name_points():
 
 
 def test_full_revolution_closes_the_ring():
-    sm = build_mesh(small_scene("mesh.full_revolution=true"))
+    sm = build_mesh(resolve(small_scene("mesh.full_revolution=true")).geometry)
     nr, nphi, nz = sm.shape
     assert sm.phi[0] == pytest.approx(-np.pi) and sm.phi[-1] == pytest.approx(np.pi)
     used = np.unique(sm.mesh.t)

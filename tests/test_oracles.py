@@ -12,6 +12,7 @@ from skfem import Basis, BilinearForm, ElementHex1, ElementVector, asm
 from skfem.helpers import ddot, div, eye, sym_grad
 from skfem.models.elasticity import linear_elasticity
 
+from skroll.model import resolve
 from skroll.numerics.assembly import quadrature_basis, stiffness
 from skroll.numerics.discretize import discretize
 from skroll.numerics.mesh import build_mesh
@@ -40,7 +41,9 @@ def coarse(*overrides):
 def sector_mesh():
     """A small half-model sector: curved, tapered (non-affine) hexahedra."""
     return build_mesh(
-        coarse("mesh.n_fine=4", "mesh.phi_minus=-0.3", "mesh.phi_plus=0.3", "mesh.fine_half_angle=0.2")
+        resolve(
+            coarse("mesh.n_fine=4", "mesh.phi_minus=-0.3", "mesh.phi_plus=0.3", "mesh.fine_half_angle=0.2")
+        ).geometry
     ).mesh
 
 
@@ -148,7 +151,7 @@ def even_profile(x2, x3):
 
 @pytest.mark.parametrize("half_model", ["true", "false"])
 def test_gauss_rule_extrapolates_even_profiles_exactly_to_the_central_plane(half_model):
-    disc = discretize(coarse('contact.quadrature="gauss"', f"mesh.half_model={half_model}"))
+    disc = discretize(resolve(coarse('contact.quadrature="gauss"', f"mesh.half_model={half_model}")).geometry)
     x = disc.surface.x  # (3, n_lines, n_along)
     assert np.abs(x[2]).min() > 1.0  # no point line on x3 = 0: extrapolation is needed
     values, a = even_profile(x[1], x[2])
@@ -164,7 +167,7 @@ def test_gauss_rule_extrapolates_even_profiles_exactly_to_the_central_plane(half
 
 
 def test_nodal_rule_returns_the_central_line_as_is():
-    disc = discretize(coarse('contact.quadrature="nodal"'))
+    disc = discretize(resolve(coarse('contact.quadrature="nodal"')).geometry)
     x = disc.surface.x
     line = np.flatnonzero(np.abs(x[2][:, 0]) < 1e-9)
     assert line.size == 1

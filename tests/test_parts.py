@@ -14,6 +14,7 @@ import pytest
 import scipy.sparse as sp
 
 from skroll.checks.scope import ScopeError
+from skroll.model import resolve
 from skroll.numerics import energy, material
 from skroll.numerics.accelerate import Anderson, estimated_error, small_enough
 from skroll.numerics.active_set import ContactNotConverged, NotConverged, SetHistory, initial_active_set, load_row
@@ -50,7 +51,7 @@ def traceless(v):
 
 @pytest.fixture(scope="module")
 def disc():
-    return discretize(load_scene(overrides=COARSE))
+    return discretize(resolve(load_scene(overrides=COARSE)).geometry)
 
 
 # ---------------------------------------------------------------- closure
@@ -207,7 +208,7 @@ def prescribed(phi):
 def test_stored_energy_out_by_hand(disc):
     pts = disc.points
     theta, e, ev = prescribed(pts.phi)
-    rb = Rubber.from_scene(disc.scene)
+    rb = resolve(load_scene(overrides=COARSE)).rubber
     W = (
         0.5 * rb.bulk_modulus * theta**2
         + rb.shear_modulus * ddot(e, e)
@@ -223,7 +224,7 @@ def test_stored_energy_out_by_hand(disc):
 
 
 def test_stored_energy_out_is_zero_on_a_ring():
-    ring = discretize(load_scene(overrides=COARSE[:3] + ["mesh.full_revolution=true"]))
+    ring = discretize(resolve(load_scene(overrides=COARSE[:3] + ["mesh.full_revolution=true"])).geometry)
     theta, e, ev = prescribed(ring.points.phi)
     assert energy.stored_energy_out(ring, RUBBER, theta, e, ev) == 0.0
 
@@ -285,7 +286,7 @@ def test_contact_forces_by_hand(disc):
     rng = np.random.default_rng(6)
     p_n, p_t2 = rng.uniform(0, 2, t.w.size), rng.uniform(-0.3, 0.3, t.w.size)
     u = 0.5 * rng.standard_normal(disc.n_dofs)
-    Rd = disc.scene["drum"]["radius"]
+    Rd = disc.geometry.drum.radius
     y = (disc.interpolation @ u).reshape(3, -1)
     y1, y2 = t.x1 + y[0], t.x2 + y[1]
     out = energy.contact_forces(disc, p_n, p_t2, u)
@@ -300,11 +301,11 @@ def test_contact_forces_by_hand(disc):
 
 
 def test_initial_active_set_by_hand(disc):
-    t, sc = disc.tread, disc.scene
-    R0, Rd = sc["tire"]["outer_radius"], sc["drum"]["radius"]
+    t, tire = disc.tread, disc.geometry.tire
+    R0, Rd = tire.outer_radius, disc.geometry.drum.radius
     assert np.all(t.x1 > 0)  # a sector: no far-side points
     g = -(t.x2**2) / (2 * R0) - t.x2**2 / (2 * Rd)
-    expected = g + 0.01 * (R0 - sc["tire"]["inner_radius"]) > 0
+    expected = g + 0.01 * (R0 - tire.inner_radius) > 0
     assert 0 < expected.sum() < expected.size
     np.testing.assert_array_equal(initial_active_set(disc), expected)
 
@@ -322,8 +323,7 @@ def test_set_history_repeats():
 def test_load_row_is_the_load_condition(disc):
     rng = np.random.default_rng(7)
     t = disc.tread
-    sc = disc.scene
-    R0, Rd = sc["tire"]["outer_radius"], sc["drum"]["radius"]
+    R0, Rd = disc.geometry.tire.outer_radius, disc.geometry.drum.radius
     g = -(t.x2**2) / (2 * R0) - t.x2**2 / (2 * Rd)
     Wn = 2000.0 * t.w * (rng.uniform(size=t.w.size) > 0.4)
     target = 11500.0
@@ -369,10 +369,10 @@ def test_rubber_from_scene():
         "b_over_omega": 0.2,
         "epsilon0": 0.03,
     }
-    rb = Rubber.from_scene(load_scene(overrides={f"rubber.{k}": v for k, v in values.items()}))
+    rb = resolve(load_scene(overrides={f"rubber.{k}": v for k, v in values.items()})).rubber
     for k, v in values.items():
         assert getattr(rb, k) == v
-    default = Rubber.from_scene(load_scene())
+    default = resolve(load_scene()).rubber
     assert (default.bulk_modulus, default.shear_modulus, default.viscous_shear_modulus) == (108.0, 3.9, 3.2)
     with pytest.raises(dataclasses.FrozenInstanceError):
         rb.shear_modulus = 1.0  # frozen

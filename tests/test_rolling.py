@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from skroll.model import resolve
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
 from skroll.static import solve_static
@@ -218,6 +219,6 @@ def test_sink_check_counts_the_contact_set_solved_for():
     overlap[13] = 1.0  # pinned out, pressed in by 1 mm
     active = overlap > 0
     active[13] = False
-    check_scope(scene, 2.5, overlap, disc, active)  # no error
+    check_scope(resolve(scene), 2.5, overlap, disc, active)  # no error
     with pytest.raises(ScopeError, match="normal_penalty"):
-        check_scope(scene, 2.5, overlap, disc)
+        check_scope(resolve(scene), 2.5, overlap, disc)

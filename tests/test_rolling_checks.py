@@ -8,8 +8,8 @@ were applied to skroll/ by hand and each made its test fail.
 import numpy as np
 import pytest
 
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
-from skroll.numerics.material import Rubber
 from skroll.numerics.rows import march
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
@@ -22,7 +22,7 @@ VOIGT = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # A:B of [11, 22, 33, 23, 13, 
 
 def _rubber(scene):
     """What rows.march takes as its material argument."""
-    return Rubber.from_scene(scene)
+    return resolve(scene).rubber
 
 
 def _scene(*overrides):
@@ -76,7 +76,7 @@ def _energy_out_reference(scene, result):
     the result's viscous strain (its variation inside an element is the ~1.3 % error of this
     reference); the last layer and its Δφ from the node coordinates.
     """
-    disc = discretize(scene)
+    disc = discretize(resolve(scene).geometry)
     ne, nq = disc.basis.dx.shape
     eps = disc.strain(result.point_data["displacement"].ravel()).reshape(6, ne, nq)
     theta = eps[:3].sum(0)
@@ -197,7 +197,7 @@ def test_rolling_resistance_is_the_heat_power_over_the_drum_speed(paper_phi72):
     divided by the drum surface speed V; the route needs no R0 + s.  Measured equal to rounding; with
     F_R = P/R0 instead of P/(R0 + s) the two differ by s/R0 = 1.8 %."""
     scene, r = paper_phi72
-    disc = discretize(scene)
+    disc = discretize(resolve(scene).geometry)
     volume = disc.basis.dx.sum(1)  # mm³ per element
     heat = r.cell_data["heat_source_W_m3"] * 1e-6  # N·mm/(mm³·s)
     speed = scene["operation"]["speed_kmh"] * 1e6 / 3600.0  # mm/s

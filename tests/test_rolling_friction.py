@@ -270,19 +270,19 @@ def test_full_lateral_sliding_saturates_at_mu_times_load():
 def test_a_last_slip_ratio_step_that_fails_is_retried_in_smaller_steps(monkeypatch):
     # catches: the step onto κ itself accepted unconverged (rolling.keep_unconverged) without trying
     # smaller ones, as three braking points of the friction curves were
-    from skroll import rolling
+    from skroll.rolling import iteration
 
-    tried, real = [], rolling._solve
+    tried, real = [], iteration.outer_iteration
 
-    def first_fails(scene, *args, **kwargs):
-        out = real(scene, *args, **kwargs)
+    def first_fails(model, *args, **kwargs):
+        out = real(model, *args, **kwargs)
         if args[3].slip is not None:
-            tried.append(scene["operation"]["slip_ratio"])
+            tried.append(model.operation.slip_ratio)
             if len(tried) == 1:
-                out.summary["converged"], out.summary["reason"] = False, "made to fail"
+                out = out.but(converged=False, reason="made to fail")
         return out
 
-    monkeypatch.setattr(rolling, "_solve", first_fails)
+    monkeypatch.setattr(iteration, "outer_iteration", first_fails)
     r = solve_rolling(
         coarse(
             "contact.friction_coefficient=1.0",

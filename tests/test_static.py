@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import available_methods
 from skroll.numerics.mesh import sector_mesh
@@ -42,10 +43,10 @@ def test_plane_strain_equals_wide_slab_with_u3_fixed():
     """Plane strain (one layer) is the same problem as a slab of 4 layers with u3 = 0."""
     sc = coarse("mesh.half_model=false", "mesh.plane_strain=true", "operation.load=3000.0")
     thin = solve_static(sc)
-    disc = discretize(sc)
+    disc = discretize(resolve(sc).geometry)
     s = disc.sector
-    slab = sector_mesh(s.r, s.phi, np.linspace(-1, 1, 5), sc["tire"], plane_strain=True)
-    wide = solve_static(sc, discretize(sc, slab))
+    slab = sector_mesh(s.r, s.phi, np.linspace(-1, 1, 5), resolve(sc).tire, plane_strain=True)
+    wide = solve_static(sc, discretize(resolve(sc).geometry, slab))
     assert wide["approach_mm"] == pytest.approx(thin["approach_mm"], rel=1e-7)
     assert wide["contact"]["peak_pressure_MPa"] == pytest.approx(thin["contact"]["peak_pressure_MPa"], rel=1e-6)
 

@@ -2,11 +2,13 @@
 their points deterministically, whatever the number of jobs."""
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from skroll import load_scene, rolling, solve_rolling, solve_static
+from skroll import load_scene, solve_rolling, solve_static
+from skroll.rolling import iteration
 from skroll.studies.sweep import MAX_EXTRAPOLATION, _predicted_start, _step_ratio, chains, run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "rolling.tolerance=1e-8"]
@@ -85,15 +87,15 @@ def test_a_failing_warm_start_falls_back_to_a_cold_solve(caplog):
 def test_a_failing_warm_start_falls_back_to_a_cold_solve_when_results_are_kept(caplog, monkeypatch):
     # rolling.keep_unconverged (the curves' setting) returns a failed solve marked instead of raising;
     # the warm attempt's failure (here: one iteration allowed) must still hand over to the cold solve
-    solve = rolling._solve
+    solve = iteration.outer_iteration
 
-    def starved(scene, disc, start, *args, **kwargs):
+    def starved(model, disc, start, *args, **kwargs):
         if start is not None:
-            scene = {**scene, "rolling": {**scene["rolling"], "max_iterations": 1}}
-        return solve(scene, disc, start, *args, **kwargs)
+            model = replace(model, rolling=replace(model.rolling, max_iterations=1))
+        return solve(model, disc, start, *args, **kwargs)
 
     neighbour = solve_rolling(scene("operation.load=10000"))
-    monkeypatch.setattr(rolling, "_solve", starved)
+    monkeypatch.setattr(iteration, "outer_iteration", starved)
     with caplog.at_level(logging.WARNING, logger="skroll"):
         result = solve_rolling(scene("rolling.keep_unconverged=true"), start=neighbour)
     assert "warm start did not converge" in caplog.text

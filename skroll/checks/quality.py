@@ -32,8 +32,9 @@ LIMITS = {
 }
 
 
-def assess(summary, scene):
-    """The ``quality`` object of a static or rolling summary: {"trusted", "checks", "reasons"}."""
+def assess(summary, model):
+    """The ``quality`` object of a static or rolling summary of ``model`` (skroll.model.Model):
+    {"trusted", "checks", "reasons"}."""
     checks = [
         _check(
             "converged",
@@ -43,9 +44,9 @@ def assess(summary, scene):
             f"the solve did not converge: {summary.get('reason', '')}",
         )
     ]
-    checks += _contact_checks(summary, scene)
+    checks += _contact_checks(summary, model)
     if "rolling" in summary:
-        checks += _rolling_checks(summary, scene)
+        checks += _rolling_checks(summary, model)
     reasons = [c["reason"] for c in checks if not c["passed"]]
     return {
         "trusted": not reasons,
@@ -58,13 +59,13 @@ def _check(name, value, limit, passed, reason):
     return {"name": name, "value": value, "limit": limit, "passed": bool(passed), "reason": reason}
 
 
-def _contact_checks(summary, scene):
-    c, target = summary["contact"], scene["operation"]["load"]
-    m = scene["mesh"]
+def _contact_checks(summary, model):
+    c, target = summary["contact"], model.operation.load
+    m = model.mesh
     n = c["points_per_contact_line"]
-    spacing = 2.0 * m["fine_half_angle"] * scene["tire"]["outer_radius"] / m["n_fine"]
+    spacing = 2.0 * m.fine_half_angle * model.tire.outer_radius / m.n_fine
     load_error = abs(summary["load_N"] - target) / target
-    thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
+    thickness = model.tire.outer_radius - model.tire.inner_radius
     checks = [
         _check(
             "load_met",
@@ -80,16 +81,16 @@ def _contact_checks(summary, scene):
             n >= LIMITS["points_per_contact_line"],
             f"the contact patch ({c['length_mm']:.3g} mm long) spans {n} tread point(s) per line, fewer than "
             f"{LIMITS['points_per_contact_line']}, the points {spacing:.3g} mm apart: refine mesh.n_fine = "
-            f"{m['n_fine']} (or narrow mesh.fine_half_angle = {m['fine_half_angle']:g} rad), or raise "
+            f"{m.n_fine} (or narrow mesh.fine_half_angle = {m.fine_half_angle:g} rad), or raise "
             f"operation.load = {target:g} N if the patch is meant to be this small",
         ),
         _check(
             "patch_in_fine_zone",
             c["patch_half_angle_rad"],
-            m["fine_half_angle"],
-            c["patch_half_angle_rad"] <= m["fine_half_angle"],
+            m.fine_half_angle,
+            c["patch_half_angle_rad"] <= m.fine_half_angle,
             f"the contact patch reaches {c['patch_half_angle_rad']:.3g} rad, outside the uniformly fine zone "
-            f"mesh.fine_half_angle = {m['fine_half_angle']:g} rad: widen it",
+            f"mesh.fine_half_angle = {m.fine_half_angle:g} rad: widen it",
         ),
         _check(
             "small_strain",
@@ -113,7 +114,7 @@ def _contact_checks(summary, scene):
     return checks
 
 
-def _rolling_checks(summary, scene):
+def _rolling_checks(summary, model):
     r = summary["rolling"]
     F_R, drum = r["rolling_resistance_N"], r["rolling_resistance_drum_N"]
     residual = r["energy_balance_error"]
@@ -121,7 +122,7 @@ def _rolling_checks(summary, scene):
     target = tr.get("axle_torque_target_Nmm", 0.0)
     prescribed_slip = not math.isfinite(target)  # a slip ratio: the torque is an output
     torque = 0.0 if prescribed_slip else abs(r["axle_torque_Nmm"] - target)
-    torque /= scene["operation"]["load"] * scene["tire"]["outer_radius"]
+    torque /= model.operation.load * model.tire.outer_radius
     balanced = math.isfinite(residual) and residual <= LIMITS["energy_balance"]
     free = not prescribed_slip and target == 0.0
     friction_part = tr.get("friction_force_N", 0.0)
@@ -140,7 +141,7 @@ def _rolling_checks(summary, scene):
             balanced,
             f"the energy balance {terms} misses by {100 * residual:.3g} % (F_R {F_R:.4g} N by "
             f"dissipation, {drum:.4g} N by drum torque): refine the mesh (mesh.n_fine, mesh.n_radial, "
-            f"mesh.n_axial) or check operation.load = {scene['operation']['load']:g} N",
+            f"mesh.n_axial) or check operation.load = {model.operation.load:g} N",
         ),
         _check(
             "rolling_resistance_sign",
@@ -196,8 +197,8 @@ def _rolling_checks(summary, scene):
             _check(
                 "periodic",
                 err,
-                scene["rolling"]["tolerance"],
-                err < scene["rolling"]["tolerance"],
+                model.rolling.tolerance,
+                err < model.rolling.tolerance,
                 f"the ring's viscous strain is periodic to {err:.2g} only",
             )
         )

@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from ..numerics.material import instantaneous_shear_modulus
 from ..scene import SceneError
 
 SMALL_STRAIN_LIMIT = 0.15  # largest approach u0 accepted, as a fraction of the rubber thickness
@@ -16,16 +17,12 @@ class ScopeError(SceneError):
     """The scene solved, but lies outside what the model can represent."""
 
 
-def check_penalties(scene):
-    """Refuse penalties too soft to keep the tire out of the drum, before any solve."""
-    tire, rubber = scene["tire"], scene["rubber"]
-    layer = (
-        3.0
-        * (rubber["shear_modulus"] + rubber["viscous_shear_modulus"])
-        / (tire["outer_radius"] - tire["inner_radius"])
-    )
+def check_penalties(model):
+    """Refuse penalties too soft to keep the tire out of the drum, before any solve (``model``: skroll.model.Model)."""
+    tire = model.tire
+    layer = 3.0 * instantaneous_shear_modulus(model.rubber) / (tire.outer_radius - tire.inner_radius)
     for key in ("normal_penalty", "tangential_penalty"):
-        k = scene["contact"][key]
+        k = getattr(model.contact, key)
         if k < PENALTY_OVER_LAYER * layer:
             raise ScopeError(
                 f"contact.{key} = {k:g} MPa/mm: too soft, the tire would sink into the drum instead of deforming "
@@ -34,12 +31,12 @@ def check_penalties(scene):
             )
 
 
-def check_approach(scene, approach):
+def check_approach(model, approach):
     """Refuse an approach u0 (mm) beyond the small-strain range: the load bottoms the tire out."""
-    thickness = scene["tire"]["outer_radius"] - scene["tire"]["inner_radius"]
+    thickness = model.tire.outer_radius - model.tire.inner_radius
     if approach > SMALL_STRAIN_LIMIT * thickness:
         raise ScopeError(
-            f"operation.load = {scene['operation']['load']:g} N compresses the rubber by u0 = {approach:.3g} mm, "
+            f"operation.load = {model.operation.load:g} N compresses the rubber by u0 = {approach:.3g} mm, "
             f"{100 * approach / thickness:.1f} % of its thickness {thickness:g} mm: beyond the small-strain "
             f"range of the model ({100 * SMALL_STRAIN_LIMIT:.0f} %); lower the load or use a thicker tire"
         )
@@ -48,15 +45,15 @@ def check_approach(scene, approach):
 def check_contact(disc, active):
     """Refuse a contact set without a single tread point: the mesh is too coarse to carry the patch."""
     if not np.any(active):
-        m, R0 = disc.scene["mesh"], disc.scene["tire"]["outer_radius"]
+        m, R0 = disc.geometry.mesh, disc.geometry.tire.outer_radius
         raise ScopeError(
-            f"no tread point is in contact: they are {2 * m['fine_half_angle'] * R0 / m['n_fine']:.3g} mm apart in "
-            f"the fine zone (mesh.n_fine = {m['n_fine']} over mesh.fine_half_angle = {m['fine_half_angle']:g} rad), "
+            f"no tread point is in contact: they are {2 * m.fine_half_angle * R0 / m.n_fine:.3g} mm apart in "
+            f"the fine zone (mesh.n_fine = {m.n_fine} over mesh.fine_half_angle = {m.fine_half_angle:g} rad), "
             "more than the contact patch is long; refine mesh.n_fine"
         )
 
 
-def check_scope(scene, approach, overlap, disc, active=None):
+def check_scope(model, approach, overlap, disc, active=None):
     """Refuse results outside the model: a patch too long for the drum's paraboloid gap, a
     penalty that lets the tread sink in, the small-strain range, a patch cut by the sector edge.
 
@@ -65,7 +62,7 @@ def check_scope(scene, approach, overlap, disc, active=None):
     of a cycling set that sinks in is the quality gate's to report (contact_set_consistent).
     """
     closed_x2 = np.abs(disc.tread.x2[overlap > 0])
-    Rd = scene["drum"]["radius"]
+    Rd = model.drum.radius
     if closed_x2.size and closed_x2.max() > DRUM_PATCH_FRACTION * Rd:
         raise ScopeError(
             f"drum.radius = {Rd:g} mm: the contact patch reaches x2 = {closed_x2.max():.3g} mm, more than "
@@ -73,16 +70,16 @@ def check_scope(scene, approach, overlap, disc, active=None):
         )
     sink = float(np.max(overlap if active is None else overlap[active], initial=0.0))
     if sink > 0.1 * approach:
-        kn = scene["contact"]["normal_penalty"]
+        kn = model.contact.normal_penalty
         raise ScopeError(
             f"contact.normal_penalty = {kn:g} MPa/mm: the tread sinks {sink:.3g} mm into the drum, more than a "
             f"tenth of the approach u0 = {approach:.3g} mm; raise contact.normal_penalty"
         )
-    check_approach(scene, approach)
+    check_approach(model, approach)
     closed = (overlap > 0).reshape(disc.surface.weight.shape).any(axis=0)
-    q = scene["mesh"]["quadrature"]
+    q = model.mesh.quadrature
     if closed[:q].any() or closed[-q:].any():
         raise ScopeError(
-            f"the contact patch reaches the sector edge (mesh.phi_minus = {scene['mesh']['phi_minus']:g}, "
-            f"mesh.phi_plus = {scene['mesh']['phi_plus']:g} rad): widen the sector"
+            f"the contact patch reaches the sector edge (mesh.phi_minus = {model.mesh.phi_minus:g}, "
+            f"mesh.phi_plus = {model.mesh.phi_plus:g} rad): widen the sector"
         )

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model import resolve
+from ..numerics.discretize import GeometryMismatch, for_geometry
 from ..numerics.linsolve import AUTO_PARDISO_MIN_DOFS
 from ..numerics.mesh import graded_angles
 from ..scene import SCHEMA, SceneError
@@ -73,18 +75,18 @@ def _steps(length, h, growth):
 
 
 def n_angles(mesh):
-    """Number of node angles of ``build_mesh`` for the [mesh] section of a validated scene."""
-    phi_minus, phi_plus = (-np.pi, np.pi) if mesh["full_revolution"] else (mesh["phi_minus"], mesh["phi_plus"])
-    a, n, g = mesh["fine_half_angle"], mesh["n_fine"], mesh["growth"]
+    """Number of node angles of ``build_mesh`` for a ``skroll.model.MeshSpec``."""
+    phi_minus, phi_plus = (-np.pi, np.pi) if mesh.full_revolution else (mesh.phi_minus, mesh.phi_plus)
+    a, n, g = mesh.fine_half_angle, mesh.n_fine, mesh.growth
     if n <= ANGLES_BUILD_MAX:
         return len(graded_angles(phi_minus, phi_plus, a, n, g))
     h = 2.0 * a / n
     return n + 1 + _steps(-phi_minus - a, h, g) + _steps(phi_plus - a, h, g)
 
 
-def _method(scene, dofs):
+def _method(solver, dofs):
     """The linear method ``linsolve.linear_solver`` will take ("auto" resolved as it does)."""
-    method = scene["solver"]["linear"]
+    method = solver.linear
     if method != "auto":
         return method
     order = ("pardiso", "cholmod") if dofs >= AUTO_PARDISO_MIN_DOFS else ("cholmod", "pardiso")
@@ -100,21 +102,23 @@ def _fit(mode, method):
     raise KeyError(mode)
 
 
-def estimate(scene, mode="roll"):
-    """The ``SizeEstimate`` of a ``mode`` ("roll" or "static") solve of a validated scene; pure and fast."""
+def estimate(model, mode="roll"):
+    """The ``SizeEstimate`` of a ``mode`` ("roll" or "static") solve of a scene or ``skroll.model.Model``;
+    pure and fast."""
     if mode not in ("roll", "static"):
         raise ValueError(f"mode {mode!r}: must be 'roll' or 'static'")
-    m = scene["mesh"]
+    model = resolve(model)
+    m = model.mesh
     n_phi = n_angles(m)
-    n_r = m["n_radial"] + 1
-    n_z = 2 if m["plane_strain"] else (m["n_axial"] + 1 if m["half_model"] else 2 * m["n_axial"] + 1)
+    n_r = m.n_radial + 1
+    n_z = 2 if m.plane_strain else (m.n_axial + 1 if m.half_model else 2 * m.n_axial + 1)
     nodes = n_phi * n_r * n_z
     elements = (n_phi - 1) * (n_r - 1) * (n_z - 1)
     dofs = 3 * nodes
-    method = _method(scene, dofs)
+    method = _method(model.solver, dofs)
     f = _fit(mode, method)
     peak = f["a"] + f["b"] * float(dofs) ** f["k"]
-    extra_points = elements * (m["quadrature"] ** 3 - 8)
+    extra_points = elements * (m.quadrature**3 - 8)
     if extra_points:
         peak += extra_points * (f.get("c_point") or _fit(mode, "pardiso").get("c_point", 0.0))
     return SizeEstimate(dofs, elements, nodes, peak, f"{mode}/{method}")
@@ -165,23 +169,37 @@ def _fields(mesh):
     """The mesh fields that set the size: n_fine, n_radial, n_axial, and the others where not default."""
     keys = ["n_fine", "n_radial", "n_axial"]
     others = ["full_revolution", "half_model", "plane_strain", "quadrature", "fine_half_angle", "growth"]
-    if not mesh["full_revolution"]:
+    if not mesh.full_revolution:
         others += ["phi_minus", "phi_plus"]
-    keys += [k for k in others if mesh[k] != SCHEMA["mesh"][k]["default"]]
+    keys += [k for k in others if getattr(mesh, k) != SCHEMA["mesh"][k]["default"]]
 
     def fmt(v):
         return ("true" if v else "false") if isinstance(v, bool) else f"{v:g}"
 
-    return ", ".join(f"mesh.{k} = {fmt(mesh[k])}" for k in keys)
+    return ", ".join(f"mesh.{k} = {fmt(getattr(mesh, k))}" for k in keys)
 
 
-def check_size(scene, force=False, mode="roll", available=None):
-    """The scene's ``SizeEstimate``; raises ``SizeError`` if it exceeds ``SAFETY`` × the available memory.
+def discretization(model, disc=None, mode="roll", force=False):
+    """The discretization of a ``skroll.model.Model``: ``disc`` if it was built for the same geometry, else a
+    new one after the size guard (``check_size``: ``force`` builds a mesh it would refuse).  A ``disc`` of
+    another geometry is a ``SceneError`` naming the sections that differ."""
+    if disc is None:
+        check_size(model, force=force, mode=mode)
+    try:
+        return for_geometry(model.geometry, disc)
+    except GeometryMismatch as err:
+        raise SceneError(str(err)) from err
+
+
+def check_size(model, force=False, mode="roll", available=None):
+    """The ``SizeEstimate`` of a scene or ``skroll.model.Model``; raises ``SizeError`` if it exceeds ``SAFETY`` ×
+    the available memory.
 
     ``force`` skips the refusal (the estimate is still returned); ``available`` (bytes) overrides
     :func:`available_memory_bytes` (None there: nothing is refused).
     """
-    est = estimate(scene, mode)
+    model = resolve(model)
+    est = estimate(model, mode)
     available = available_memory_bytes() if available is None else available
     if force or available is None or est.peak_memory_bytes <= SAFETY * available:
         return est
@@ -189,10 +207,19 @@ def check_size(scene, force=False, mode="roll", available=None):
     solve = "rolling" if mode == "roll" else "static"
     dofs = f"{est.dofs:.1e}".replace("e+0", "e")
     raise SizeError(
-        f"{_fields(scene['mesh'])}: about {dofs} DOFs and {_gb(est.peak_memory_bytes)} peak memory "
+        f"{_fields(model.mesh)}: about {dofs} DOFs and {_gb(est.peak_memory_bytes)} peak memory "
         f"({solve} solve, {method}), more than the {_gb(available)} available "
         f"(the estimate may use {SAFETY:.0%} of it); coarsen the mesh or pass --force"
     )
 
 
-__all__ = ["SizeError", "SizeEstimate", "estimate", "check_size", "available_memory_bytes", "n_angles", "MEMORY_FIT"]
+__all__ = [
+    "SizeError",
+    "SizeEstimate",
+    "estimate",
+    "check_size",
+    "discretization",
+    "available_memory_bytes",
+    "n_angles",
+    "MEMORY_FIT",
+]

@@ -47,8 +47,8 @@ def not_converged(error, reason, history, keep):
 
 def initial_active_set(disc):
     """The tread points that a rigid approach of 1 % of the rubber thickness would close."""
-    tire = disc.scene["tire"]
-    return disc.tread.gap_shape + 0.01 * (tire["outer_radius"] - tire["inner_radius"]) > 0
+    tire = disc.geometry.tire
+    return disc.tread.gap_shape + 0.01 * (tire.outer_radius - tire.inner_radius) > 0
 
 
 class SetHistory:
@@ -177,12 +177,13 @@ def extrapolated(before, last, ratio):
     return replace(last, x=last.x + ratio * (last.x - before.x), ev_last=ev_last)
 
 
-def usable_start(start, scene, mode):
-    """The ``Start`` of ``start`` (a Result, a Start or None) if it fits the scene's geometry and mode, else None."""
+def usable_start(start, geometry, mode):
+    """The ``Start`` of ``start`` (a Result, a Start or None) if it fits the geometry's tire, drum and mesh
+    (``skroll.model.Geometry``) and the mode, else None."""
     start = getattr(start, "start", start)
     if start is None:
         return None
-    if start.mode != mode or any(start.disc.scene[s] != scene[s] for s in GEOMETRY):
+    if start.mode != mode or any(getattr(start.disc.geometry, s) != getattr(geometry, s) for s in GEOMETRY):
         log.info("warm start ignored: it was solved for another geometry or mode; starting from rest")
         return None
     return start
@@ -212,16 +213,15 @@ class ContactSystem:
     few points, by a low-rank (Woodbury) update of the kept factorization (``lowrank``,
     up to its measured break-even rank), else by a refactorization (on the same sparsity
     pattern PARDISO redoes only the numerical phase).  Calling the object solves for one
-    or more right-hand sides, with the options of ``scene``'s [solver].  ``previous``:
+    or more right-hand sides, with the ``SolverOptions`` ``opts``.  ``previous``:
     what an earlier solve's ``handover`` gave, whose symbolic analysis is kept.
     ``stats`` has linear_solves, factorizations, lowrank_updates, cg_iterations and
     linear_method; ``setup_s`` and ``solve_s`` the time spent (s).
     """
 
-    def __init__(self, disc, scene, previous=None):
-        opts = scene["solver"]
+    def __init__(self, disc, opts, previous=None):
         self._options = dict(
-            method=opts["linear"], rtol=opts["rtol"], maxiter=opts["max_cg_iterations"], near_nullspace=disc.rigid_modes
+            method=opts.linear, rtol=opts.rtol, maxiter=opts.max_cg_iterations, near_nullspace=disc.rigid_modes
         )
         self._solver = None if previous is None else previous.pop("solver", None)
         self._A = self._weights = None  # the matrix solved for, and its penalty weights

@@ -95,14 +95,14 @@ def rolling_conditions(
     b_load[0] = b_u0
     # torque: Σ [kn a w (g + u0 − C u) lever_n + kt a w (s φ_rel + c − T2 u) y1] = 0
     y1, y2 = deformed_tread(disc, u)
-    tn, tt = Wn * (y2 * (y1 / disc.scene["drum"]["radius"] + 1.0)), Wt * y1  # deformed arms, n_d at y2
+    tn, tt = Wn * (y2 * (y1 / disc.geometry.drum.radius + 1.0)), Wt * y1  # deformed arms, n_d at y2
     n = tread.w.size
     tt3 = np.zeros(n)
     if coupling is not None:  # y1 · (Q g)_2 = (Q_22ᵀ y1) · g2 + (Q_23ᵀ y1) · g3
         lever = coupling[:n].T @ y1
         tt, tt3 = tt + lever[:n], lever[n:] if axial else tt3
     b_torque = np.zeros(nz)
-    R0 = disc.scene["tire"]["outer_radius"]
+    R0 = disc.geometry.tire.outer_radius
     b_torque[:2] = tn.sum(), tt @ phi_rel + drift * (tt3 @ phi_rel)  # g3 = d_l + (R0 + s) tan α φ_rel − u3
     for j, k in enumerate(lines):
         b_torque[2 + j] = tt[tread.line == k].sum()

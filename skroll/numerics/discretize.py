@@ -15,7 +15,6 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from ..scene import SceneError
 from .assembly import element_dofs, element_gradients, internal_force, quadrature_basis, stiffness, strain
 from .contact import initial_penetration, normal_operator
 from .linsolve import rigid_body_modes
@@ -65,13 +64,13 @@ class TreadLines:
 
 @dataclass(frozen=True)
 class Discretization:
-    """Mesh, quadrature and constrained operators of one scene.
+    """Mesh, quadrature and constrained operators of one geometry (``skroll.model.Geometry``).
 
     ``mirror`` multiplies integrals over the model to the whole tire (2 for
     the half model); ``normal`` maps u to u_n at the tread points.
     """
 
-    scene: dict
+    geometry: object  # skroll.model.Geometry: the tire, drum and mesh records it was built from
     sector: SectorMesh
     basis: object
     surface: TreadSurface
@@ -84,12 +83,10 @@ class Discretization:
     def n_dofs(self):
         return self.sector.fixed.size
 
-    def stiffness(self, shear_modulus, bulk_modulus=None):
-        """Constrained stiffness of σ = K Θ I + 2 G e for the given G and K (MPa; K: the scene's if None)."""
+    def stiffness(self, shear_modulus, bulk_modulus):
+        """Constrained stiffness of σ = K Θ I + 2 G e for the given G and K (MPa)."""
         t = time.perf_counter()
-        m = self.scene["mesh"]
-        K = self.scene["rubber"]["bulk_modulus"] if bulk_modulus is None else bulk_modulus
-        K = stiffness(self.basis, K, shear_modulus, m["volumetric"])
+        K = stiffness(self.basis, bulk_modulus, shear_modulus, self.geometry.mesh.volumetric)
         K = constrain(K, self.sector.fixed)
         log.debug("stiffness assembled in %.2f s (%d nonzeros)", time.perf_counter() - t, K.nnz)
         return K
@@ -101,7 +98,7 @@ class Discretization:
 
     def strain(self, u):
         """Strain (6, n_points) at the quadrature points from u, constrained dofs taken as 0."""
-        return strain(*self._points, np.where(self.sector.fixed, 0.0, u), self.scene["mesh"]["volumetric"])
+        return strain(*self._points, np.where(self.sector.fixed, 0.0, u), self.geometry.mesh.volumetric)
 
     @cached_property
     def points(self):
@@ -121,7 +118,7 @@ class Discretization:
     @cached_property
     def tread(self):
         """The ``TreadLines`` of the tread points."""
-        surf, n, tire = self.surface, self.surface.n_points, self.scene["tire"]
+        surf, n, tire = self.surface, self.surface.n_points, self.geometry.tire
         shape = surf.weight.shape
         x1, x2 = surf.x[0].ravel(), surf.x[1].ravel()
         return TreadLines(
@@ -130,14 +127,14 @@ class Discretization:
             w=surf.weight.ravel(),
             phi=np.arctan2(surf.x[1], surf.x[0]),
             line=np.repeat(np.arange(shape[0]), shape[1]),
-            gap_shape=initial_penetration(x2, 0.0, tire["outer_radius"], self.scene["drum"]["radius"], x1),
+            gap_shape=initial_penetration(x2, 0.0, tire.outer_radius, self.geometry.drum.radius, x1),
             T2=self.interpolation[n : 2 * n],
             T3=self.interpolation[2 * n :],
         )
 
     def internal_force(self, stress):
         """Constrained nodal forces ∫ Bᵀ σ dV (N) of a stress (6, n_points) at the points (MPa)."""
-        f = internal_force(*self._points, stress, self.n_dofs, self.scene["mesh"]["volumetric"])
+        f = internal_force(*self._points, stress, self.n_dofs, self.geometry.mesh.volumetric)
         f[self.sector.fixed] = 0.0
         return f
 
@@ -148,40 +145,43 @@ def constrain(A, fixed):
     return (free @ A @ free + sp.diags(fixed.astype(float))).tocsr()
 
 
-#: the scene fields a discretization depends on: the geometry, its mesh and the drum's gap
+#: the scene sections a discretization depends on (with contact.quadrature, the ``Geometry``'s tread_quadrature)
 GEOMETRY = ("tire", "drum", "mesh")
 
 
-def for_scene(scene, disc=None, mode="roll", force=False):
-    """The discretization of a validated scene: ``disc`` if it was built for the same geometry, else a new one
-    (after the size guard: ``size.check_size(scene, force, mode)`` refuses a mesh too large for this machine)."""
-    if disc is None:
-        from ..checks.size import check_size
+def for_geometry(geometry, disc=None):
+    """``disc`` if it was built for ``geometry`` (a ``skroll.model.Geometry``), else a new discretization.
 
-        check_size(scene, force=force, mode=mode)
-        return discretize(scene)
-    same = all(disc.scene[s] == scene[s] for s in GEOMETRY)
-    if not same or disc.scene["contact"]["quadrature"] != scene["contact"]["quadrature"]:
-        changed = [f"[{s}]" for s in GEOMETRY if disc.scene[s] != scene[s]]
-        raise SceneError(
-            f"the discretization passed was built for another geometry ({', '.join(changed) or 'contact.quadrature'} "
-            "differ): pass disc=None or discretize(scene)"
+    Raises ``GeometryMismatch`` naming the sections that differ if ``disc`` was built for another geometry.
+    """
+    if disc is None:
+        return discretize(geometry)
+    changed = [s for s in (*GEOMETRY, "tread_quadrature") if getattr(disc.geometry, s) != getattr(geometry, s)]
+    if changed:
+        names = ", ".join("contact.quadrature" if s == "tread_quadrature" else f"[{s}]" for s in changed)
+        raise GeometryMismatch(
+            f"the discretization passed was built for another geometry ({names} differ): "
+            "pass disc=None or discretize(model.geometry)"
         )
     return disc
 
 
-def discretize(scene, sector=None):
-    """Build the mesh (unless given), bases and contact operators of a validated scene."""
+class GeometryMismatch(ValueError):
+    """A discretization passed for a geometry it was not built for."""
+
+
+def discretize(geometry, sector=None):
+    """Build the mesh (unless given), bases and contact operators of a ``skroll.model.Geometry``."""
     t = time.perf_counter()
-    sector = sector or build_mesh(scene)
-    m = scene["mesh"]
-    basis = quadrature_basis(sector.mesh, m["quadrature"])
-    surface = tread_surface(sector, m["quadrature"], scene["contact"]["quadrature"])
+    m = geometry.mesh
+    sector = sector or build_mesh(geometry)
+    basis = quadrature_basis(sector.mesh, m.quadrature)
+    surface = tread_surface(sector, m.quadrature, geometry.tread_quadrature)
     free = sp.diags((~sector.fixed).astype(float))
     interpolation = (surface.interpolation @ free).tocsr()
-    normal = normal_operator(interpolation, surface.x[1], scene["drum"]["radius"]).tocsr()
+    normal = normal_operator(interpolation, surface.x[1], geometry.drum.radius).tocsr()
     modes = rigid_body_modes(sector.mesh.p.T, sector.fixed)
-    mirror = 2.0 if m["half_model"] and not m["plane_strain"] else 1.0
+    mirror = 2.0 if m.half_model and not m.plane_strain else 1.0
     log.info(
         "mesh: %d elements, %d nodes, %d dofs (%d free), %d tread points [%.2f s]",
         sector.mesh.nelements,
@@ -191,4 +191,4 @@ def discretize(scene, sector=None):
         surface.n_points,
         time.perf_counter() - t,
     )
-    return Discretization(scene, sector, basis, surface, interpolation, normal, modes, mirror)
+    return Discretization(geometry, sector, basis, surface, interpolation, normal, modes, mirror)

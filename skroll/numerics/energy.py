@@ -54,7 +54,7 @@ def contact_forces(disc, p_n, p_t2, u):
     p_n, p_t2: normal and circumferential tractions at the tread points (MPa);
     u: the displacement, whose tread values give the deformed lever arms.
     """
-    tread, mirror, Rd = disc.tread, disc.mirror, disc.scene["drum"]["radius"]
+    tread, mirror, Rd = disc.tread, disc.mirror, disc.geometry.drum.radius
     y1, y2 = deformed_tread(disc, u)
     return {
         "load": mirror * (tread.w @ p_n),

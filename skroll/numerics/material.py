@@ -23,7 +23,7 @@ from .tensor import deviator, double_dot, identity, trace
 
 @dataclass(frozen=True)
 class Rubber:
-    """The parameters of the law, as the scene's ``[rubber]`` table names them.
+    """The parameters of the law, as the scene's ``[rubber]`` table names them (``skroll.model.resolve(scene).rubber``).
 
     bulk_modulus K, shear_modulus G, viscous_shear_modulus G* (MPa);
     flow_exponent_m m, flow_exponent_n n (1); b_over_omega B/ω (MPa^-(m+1));
@@ -38,15 +38,22 @@ class Rubber:
     b_over_omega: float
     epsilon0: float
 
-    @classmethod
-    def from_scene(cls, scene):
-        """The rubber of a validated scene."""
-        return cls(**scene["rubber"])
-
 
 def viscous_stress(e, ev, rubber):
     """S^v = 2 G* (e − e^v) (MPa), the deviatoric stress of the viscous branch."""
     return 2.0 * rubber.viscous_shear_modulus * (e - ev)
+
+
+def instantaneous_shear_modulus(rubber):
+    """G + G* (MPa): the shear modulus of both branches while e^v holds still (the rolling solve's K, the
+    instantaneous immovable tire)."""
+    return rubber.shear_modulus + rubber.viscous_shear_modulus
+
+
+def frozen_viscous_stress(ev, rubber):
+    """2 G* e^v (MPa): what a frozen viscous strain adds to the right-hand side of the elastic solve with G + G*
+    (σ = K Θ I + 2 (G + G*) e − 2 G* e^v)."""
+    return 2.0 * rubber.viscous_shear_modulus * ev
 
 
 def deviatoric_stress(e, ev, rubber):

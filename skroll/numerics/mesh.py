@@ -118,21 +118,20 @@ def radial_nodes(inner_radius, outer_radius, n_radial, radial_ratio):
     return inner_radius + (outer_radius - inner_radius) * np.concatenate([[0.0], steps.cumsum()]) / steps.sum()
 
 
-def build_mesh(scene):
-    """The sector mesh of a validated scene (see ``skroll.scene``)."""
-    tire, m = scene["tire"], scene["mesh"]
-    R0, Ri = tire["outer_radius"], tire["inner_radius"]
-    r = radial_nodes(Ri, R0, m["n_radial"], m["radial_ratio"])
-    periodic = m["full_revolution"]
-    phi_minus, phi_plus = (-np.pi, np.pi) if periodic else (m["phi_minus"], m["phi_plus"])
-    phi = graded_angles(phi_minus, phi_plus, m["fine_half_angle"], m["n_fine"], m["growth"])
-    if m["plane_strain"]:
+def build_mesh(geometry):
+    """The sector mesh of a ``skroll.model.Geometry``: its tire's section by its mesh specification."""
+    tire, m = geometry.tire, geometry.mesh
+    r = radial_nodes(tire.inner_radius, tire.outer_radius, m.n_radial, m.radial_ratio)
+    periodic = m.full_revolution
+    phi_minus, phi_plus = (-np.pi, np.pi) if periodic else (m.phi_minus, m.phi_plus)
+    phi = graded_angles(phi_minus, phi_plus, m.fine_half_angle, m.n_fine, m.growth)
+    if m.plane_strain:
         xi = np.array([-1.0, 1.0])
-    elif m["half_model"]:
-        xi = np.linspace(0.0, 1.0, m["n_axial"] + 1)
+    elif m.half_model:
+        xi = np.linspace(0.0, 1.0, m.n_axial + 1)
     else:
-        xi = np.linspace(-1.0, 1.0, 2 * m["n_axial"] + 1)
-    return sector_mesh(r, phi, xi, tire, half_model=m["half_model"], plane_strain=m["plane_strain"], periodic=periodic)
+        xi = np.linspace(-1.0, 1.0, 2 * m.n_axial + 1)
+    return sector_mesh(r, phi, xi, tire, half_model=m.half_model, plane_strain=m.plane_strain, periodic=periodic)
 
 
 def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic=False):
@@ -145,8 +144,8 @@ def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic
     stay in the node array unused and constrained (so the node numbering keeps
     its tensor structure).
     """
-    R0, Ri = tire["outer_radius"], tire["inner_radius"]
-    H0, Hi = tire["tread_width"], tire["base_width"]
+    R0, Ri = tire.outer_radius, tire.inner_radius
+    H0, Hi = tire.tread_width, tire.base_width
 
     def x3(p):
         if plane_strain:

@@ -42,12 +42,12 @@ class TangentialLaw:
         return math.isfinite(self.mu)
 
     @classmethod
-    def from_scene(cls, scene, slip=None):
-        op = scene["operation"]
+    def of(cls, operation, contact, slip=None):
+        """The law of an operating point and contact law (``skroll.model.Operation``, ``ContactLaw``)."""
         return cls(
-            mu=scene["contact"]["friction_coefficient"],
-            tan_alpha=math.tan(math.radians(op["slip_angle"])),
-            torque=op["axle_torque"] if op["drive"] == "axle_torque" else 0.0,
+            mu=contact.friction_coefficient,
+            tan_alpha=math.tan(math.radians(operation.slip_angle)),
+            torque=operation.axle_torque if operation.drive == "axle_torque" else 0.0,
             slip=slip,
         )
 
@@ -64,7 +64,7 @@ def friction_stages(mu):
 def tractions(ops, W2, W3, P2, P3, z, phi_rel, c_of, lines, u, Q=None):
     """(p_t2, p_t3) (MPa) of the linearised law w p_t = W g + Q g + P at the new (u, z); P None: adhesion."""
     tread, law = ops.disc.tread, ops.law
-    R0 = ops.scene["tire"]["outer_radius"]
+    R0 = ops.model.tire.outer_radius
     w = np.maximum(tread.w, 1e-300)
     g2 = z[1] * phi_rel + c_of[tread.line] - tread.T2 @ u
     if not ops.axial_closure:
@@ -94,7 +94,7 @@ def stick_gap(ops, x, active, E, phi_rel):
     if not ops.axial_closure:
         return np.stack([g2, np.zeros_like(g2)])
     u3 = tread.T3 @ u
-    drift = (ops.scene["tire"]["outer_radius"] + s) * law.tan_alpha * phi_rel
+    drift = (ops.model.tire.outer_radius + s) * law.tan_alpha * phi_rel
     return np.stack([g2, active * ((E @ u3)[tread.line] + drift - u3)])
 
 
@@ -106,10 +106,10 @@ def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None, enteri
     edge's exit it was 0.14 mm, a bound of 278 MPa that made them stick and the next solve
     overshoot (docs/model.md §9.6).
     """
-    disc, scene = ops.disc, ops.scene
+    disc, contact = ops.disc, ops.model.contact
     tread = disc.tread
     shape = tread.phi.shape
-    kn, kt = scene["contact"]["normal_penalty"], scene["contact"]["tangential_penalty"]
+    kn, kt = contact.normal_penalty, contact.tangential_penalty
     g = stick_gap(ops, x, active, E, phi_rel).reshape((2,) + shape)
     p_n = kn * np.maximum(overlap, 0.0) * active
     if entering is not None:
@@ -130,7 +130,7 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
     coupling's Woodbury factors with them); the offsets follow every march.
     """
     tread = ops.disc.tread
-    kt = ops.scene["contact"]["tangential_penalty"]
+    kt = ops.model.contact.tangential_penalty
     w = tread.w
     march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip, active & ~state.active)
     if state.slip.cycled:

@@ -512,9 +512,10 @@ def solve_accurate(scene, force=False, target=None):
 
 
 def _disc(scene, force):
-    from ..numerics.discretize import for_scene
+    from ..checks.size import discretization
+    from ..model import resolve
 
-    return for_scene(scene, None, "roll", force)
+    return discretization(resolve(scene), None, "roll", force)
 
 
 def _estimates(rungs, results, fine_half_angle):

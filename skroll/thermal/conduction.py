@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from skfem import Basis, BilinearForm, ElementQuad1, FacetBasis, LinearForm, MeshQuad
 
+from ..model import Tire
 from ..scene import SceneError
 
 MM = 1e-3  # m per mm
@@ -118,8 +119,8 @@ def section_mesh(r, xi, tire, half_model=True, plane_strain=False, refine=1):
     x3 = ξ w(r)/2 with w(r) the trapezoid's width (plane strain: H0); ``refine`` splits each
     tensor cell into refine × refine quads (the 3D element row index ``cell`` is kept).
     """
-    R0, Ri = tire["outer_radius"], tire["inner_radius"]
-    H0, Hi = tire["tread_width"], tire["base_width"]
+    R0, Ri = tire.outer_radius, tire.inner_radius
+    H0, Hi = tire.tread_width, tire.base_width
     r, xi = np.asarray(r, float), np.asarray(xi, float)
     rr, xx = _refined(r, refine), _refined(xi, refine)
     base = MeshQuad.init_tensor(rr, xx)
@@ -151,7 +152,7 @@ def section_mesh(r, xi, tire, half_model=True, plane_strain=False, refine=1):
 def annulus_section(Ri, R0, height, n_r, n_z, refine=1):
     """A rectangle Ri ≤ r ≤ R0 (mm), 0 ≤ x3 ≤ height (mm) as a section (for the closed-form tests):
     "rim" r = Ri, "tread" r = R0, "side" x3 = height and "symmetry" x3 = 0; mirror 1."""
-    tire = {"outer_radius": R0, "inner_radius": Ri, "tread_width": 2 * height, "base_width": 2 * height}
+    tire = Tire(outer_radius=R0, inner_radius=Ri, tread_width=2 * height, base_width=2 * height)
     s = section_mesh(np.linspace(Ri, R0, n_r + 1), np.linspace(0, 1, n_z + 1), tire, refine=refine)
     return Section(s.mesh, s.basis, s.cell, 1.0, s.boundaries)
 

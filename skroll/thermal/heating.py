@@ -23,12 +23,13 @@ from functools import cached_property
 
 import numpy as np
 
+from ..checks.size import discretization
+from ..model import resolve
 from ..numerics import material
-from ..numerics.discretize import for_scene
 from ..numerics.tensor import trace
 from ..numerics.viscous import ViscousMarch
 from ..post import KMH
-from ..rolling import rubber_of, solve_rolling
+from ..rolling import rubber_at_points, solve_rolling
 from ..scene import validate
 from .conduction import Boundary, Conduction, section_mesh, shift_of_scene
 
@@ -92,7 +93,7 @@ def boundary_of(scene):
 def section_of(disc, refine=1):
     """The section matched to the 3D mesh's radial and axial nodes."""
     s = disc.sector
-    return section_mesh(s.r, s.xi, disc.scene["tire"], s.half_model, s.plane_strain, refine)
+    return section_mesh(s.r, s.xi, disc.geometry.tire, s.half_model, s.plane_strain, refine)
 
 
 @dataclass
@@ -109,7 +110,7 @@ class Coupling:
     @classmethod
     def of(cls, scene, disc=None, force=False):
         scene = validate(scene)
-        disc = for_scene(scene, disc, "roll", force)
+        disc = discretization(resolve(scene), disc, "roll", force)
         th = scene["thermal"]
         section = section_of(disc, th["refine"])
         conduction = Conduction(section, th["conductivity"], th["heat_capacity"], boundary_of(scene))
@@ -179,9 +180,7 @@ class Coupling:
         scene = self.scene
         if tolerance is not None and tolerance > scene["rolling"]["tolerance"]:
             scene = {**scene, "rolling": {**scene["rolling"], "tolerance": tolerance}}
-        result = solve_rolling(scene, self.disc, start=start, flow_factor=f)
-        result.flow_factor = f
-        return result
+        return solve_rolling(scene, self.disc, start=start, flow_factor=f).but(flow_factor=f)
 
     def source(self, result):
         """(q̄ per section cell (W/m³), energy figures (W), the ``FrozenSource`` of the result)."""
@@ -251,7 +250,7 @@ def _march_shares(c, u, ev_last, f_rows):
     element (N·mm/rad; 0 on a closed ring): the shapes ``FrozenSource`` scales."""
     disc, scene = c.disc, c.scene
     pts = disc.points
-    rubber = rubber_of(scene, disc, None if f_rows is None else c.points(f_rows))
+    rubber = rubber_at_points(resolve(scene).rubber, disc, None if f_rows is None else c.points(f_rows))
     march = ViscousMarch(disc, rubber, scene["rolling"]["integrator"])
     march.next_integrator, march.ev_last = scene["rolling"]["integrator"], ev_last  # the solve's own march
     e, ev, info = march(u)
