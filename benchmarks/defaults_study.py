@@ -227,7 +227,7 @@ def reference(runs, ladder):
     return ref
 
 
-def main():
+def parse_args():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--quick",
@@ -253,335 +253,321 @@ def main():
         help="directory of the .md, .json and the cache (default "
         "benchmarks/results, or the temporary directory with --quick)",
     )
-    args = parser.parse_args()
+    return parser.parse_args()
 
-    quick = args.quick
-    outdir = Path(args.out or (Path(tempfile.gettempdir()) / "skroll-benchmarks" if quick else HERE / "results"))
-    stem = "defaults_study_quick" if quick else "defaults_study"
-    head, dirty = git_state()
-    cache = Cache(outdir / stem, args.extra, args.fresh, head + ("+dirty" if dirty else ""))
-    scenes = [s for s in SCENES if (s[0] in QUICK_SCENES if quick else True) and (not args.only or s[0] in args.only)]
-    ladder, candidates, sector_meshes = plan(quick)
-    started = time.perf_counter()
-    machine_before = machine_note()
 
-    # every (mesh, sector) a scene needs, cheapest first; the loop runs level by level across the
-    # scenes, so that an early failure of any scene shows at once
-    needed = sorted(
+def needed_settings(ladder, candidates, sector_meshes):
+    """Every (mesh, sector) a scene needs, cheapest first."""
+    return sorted(
         {(m, DEFAULT_SECTOR) for m in ladder} | set(candidates) | {(m, FULL) for m in sector_meshes},
         key=lambda ms: (ms[0][0], [DEFAULT_SECTOR, CANDIDATE_SECTOR, FULL].index(ms[1])),
     )
+
+
+def solve_scenes(cache, scenes, needed):
+    """{scene: {(mesh, sector): result}}, from the cache or solved now."""
+    # level by level across the scenes, so that an early failure of any scene shows at once
     runs = {name: {} for name, _, _ in scenes}
     for mesh, sector in needed:
         for name, _, ov in scenes:
             runs[name][(mesh, sector)] = cache.get(name, ov, mesh, sector)
+    return runs
 
-    refs = {name: reference(runs[name], ladder) for name, _, _ in scenes}
 
-    # --- errors of every candidate in every scene ---------------------------------------------
-    def judged(name, mesh, sector):
-        """(primary error, what it is against, error vs the total reference, truncation vs full revolution)."""
-        r, ref = runs[name][(mesh, sector)], refs[name]
-        f = f_r(r)
-        full = runs[name].get((mesh, FULL))
-        trunc = relerr(f, f_r(full)) if full is not None else None
-        total = relerr(f, ref["total_ref"])
-        if sector == DEFAULT_SECTOR:
-            return relerr(f, ref["mesh_ref"]), "mesh reference", total, trunc
-        return trunc, f"full revolution {mesh_name(mesh)}", total, trunc
+def judged(runs, ref, mesh, sector):
+    """(primary error, what it is against, error vs the total reference, truncation vs full revolution)."""
+    f = f_r(runs[(mesh, sector)])
+    full = runs.get((mesh, FULL))
+    trunc = relerr(f, f_r(full)) if full is not None else None
+    total = relerr(f, ref["total_ref"])
+    if sector == DEFAULT_SECTOR:
+        return relerr(f, ref["mesh_ref"]), "mesh reference", total, trunc
+    return trunc, f"full revolution {mesh_name(mesh)}", total, trunc
 
-    lines = []  # the report, printed and written at the end
-    out = lines.append
+
+def report_header(quick, head, dirty, machine_before):
     command = " ".join(["python benchmarks/defaults_study.py"] + sys.argv[1:])
-    out(f"# Defaults study: mesh and sector over a family of scenes{' (quick)' if quick else ''}\n")
-    out(
+    return [
+        f"# Defaults study: mesh and sector over a family of scenes{' (quick)' if quick else ''}\n",
         f"<!-- Output of `{command}`; skroll at {head}{' (skroll/ modified)' if dirty else ''}. "
-        f"Machine: {machine_before}. -->\n"
-    )
-    out(
+        f"Machine: {machine_before}. -->\n",
         "Every solve in a fresh subprocess, one at a time (benchmarks/rolling_studies.py's worker). Wall = the "
         "solve's own `wall_time_s`. Errors in %; `energy bal.` is skroll's `energy_balance_error` "
-        "|F_R + E_out − F_R,drum|/F_R.\n"
-    )
+        "|F_R + E_out − F_R,drum|/F_R.\n",
+    ]
 
-    # --- references -----------------------------------------------------------------------------
-    out("## References\n")
-    rrows = []
-    for name, label, _ in scenes:
-        ref = refs[name]
-        lad = ", ".join(fmt(ref["ladder"].get(mesh_name(m)), ".6g") for m in ladder[-3:])
-        rrows.append(
-            [
-                label,
-                lad,
-                fmt(ref["order"], ".2f"),
-                fmt(ref["richardson"], ".6g"),
-                ref["mesh_ref_kind"],
-                fmt(ref["mesh_ref"], ".6g"),
-                fmt(None if ref.get("mesh_ref_uncertainty") is None else 100 * ref["mesh_ref_uncertainty"], ".3f"),
-                fmt(
-                    None if ref.get("default_sector_truncation") is None else 100 * ref["default_sector_truncation"],
-                    "+.3f",
-                ),
-                fmt(ref["total_ref"], ".6g"),
-            ]
-        )
-    out(
-        table(
-            [
-                "scene",
-                f"F_R on {', '.join(str(m[0]) for m in ladder[-3:])} (N)",
-                "observed order p",
-                "Richardson F_R,∞ (N)",
-                "mesh reference",
-                "F_R,ref (N)",
-                "uncertainty of F_R,ref (%)",
-                f"±π/3 vs full rev. ({mesh_name(max(sector_meshes))}) (%)",
-                "total reference (N)",
-            ],
-            rrows,
-        )
-    )
-    out(
-        f"\nRichardson from n_fine = {', '.join(str(m[0]) for m in ladder[-3:])} (h ∝ 1/n_fine); an order outside "
+
+def reference_row(label, ref, ladder):
+    return [
+        label,
+        ", ".join(fmt(ref["ladder"].get(mesh_name(m)), ".6g") for m in ladder[-3:]),
+        fmt(ref["order"], ".2f"),
+        fmt(ref["richardson"], ".6g"),
+        ref["mesh_ref_kind"],
+        fmt(ref["mesh_ref"], ".6g"),
+        fmt(None if ref.get("mesh_ref_uncertainty") is None else 100 * ref["mesh_ref_uncertainty"], ".3f"),
+        fmt(
+            None if ref.get("default_sector_truncation") is None else 100 * ref["default_sector_truncation"],
+            "+.3f",
+        ),
+        fmt(ref["total_ref"], ".6g"),
+    ]
+
+
+def references_section(scenes, refs, ladder, sector_meshes):
+    finest3 = ", ".join(str(m[0]) for m in ladder[-3:])
+    header = [
+        "scene",
+        f"F_R on {finest3} (N)",
+        "observed order p",
+        "Richardson F_R,∞ (N)",
+        "mesh reference",
+        "F_R,ref (N)",
+        "uncertainty of F_R,ref (%)",
+        f"±π/3 vs full rev. ({mesh_name(max(sector_meshes))}) (%)",
+        "total reference (N)",
+    ]
+    lines = [
+        "## References\n",
+        table(header, [reference_row(label, refs[name], ladder) for name, label, _ in scenes]),
+        f"\nRichardson from n_fine = {finest3} (h ∝ 1/n_fine); an order outside "
         f"[{ORDER_RANGE[0]:g}, {ORDER_RANGE[1]:g}] or a sign change of the differences makes the finest mesh the "
         "mesh reference. Total reference = mesh reference × F_R(full revolution)/F_R(±π/3) on the mesh named "
         "in the column before it (the truncation of the ±π/3 sector taken off). Uncertainty of F_R,ref: "
         "|F_R(finest)/F_R,∞ − 1| for a Richardson reference, |F_R(finest)/F_R(next finest) − 1| for the finest "
-        "mesh; a candidate whose error is within that of 1 % is a borderline case."
-    )
+        "mesh; a candidate whose error is within that of 1 % is a borderline case.",
+    ]
     for name, label, _ in scenes:
         if refs[name]["mesh_ref_kind"] != "Richardson":
-            out(f"\n**{label}**: no Richardson reference ({refs[name]['mesh_ref_kind']}).")
+            lines.append(f"\n**{label}**: no Richardson reference ({refs[name]['mesh_ref_kind']}).")
+    return lines
 
-    # --- every run ------------------------------------------------------------------------------
-    out("\n## Every run\n")
+
+def run_row(label, runs, ref, mesh, sector, role):
+    """One run's row of the table of every run: its errors against each reference that applies."""
+    r = runs[(mesh, sector)]
+    if not r["ok"]:
+        return [label, mesh_name(mesh), sector, role] + ["—"] * 9 + [fmt(r.get("elapsed_s"), ".1f"), short_error(r, 90)]
+    ro, s = r["rolling"], r["solver"]
+    f = ro["rolling_resistance_N"]
+    _, _, total, trunc = judged(runs, ref, mesh, sector) if sector != FULL else (None, None, None, None)
+    e_mesh = relerr(f, ref["mesh_ref"]) if sector == DEFAULT_SECTOR else None
+    if sector == FULL:
+        total = relerr(f, ref["total_ref"])
+    return [
+        label,
+        mesh_name(mesh),
+        sector,
+        role,
+        r["mesh"]["dofs"],
+        fmt(f, ".6g"),
+        fmt(None if e_mesh is None else 100 * e_mesh, "+.3f"),
+        fmt(None if trunc is None or sector == FULL else 100 * trunc, "+.3f"),
+        fmt(None if total is None else 100 * total, "+.3f"),
+        fmt(100 * ro["energy_balance_error"], ".3f"),
+        "yes" if r["converged"] else "NO",
+        s["iterations"],
+        fmt(s["wall_time_s"], ".1f"),
+        fmt(r.get("process_s"), ".1f"),
+        "ok",
+    ]
+
+
+def every_run_section(scenes, runs, refs, needed, candidates):
     cand_set = set(candidates)
     rows = []
     for name, label, _ in scenes:
         for mesh, sector in needed:
-            r = runs[name][(mesh, sector)]
             role = "candidate" if (mesh, sector) in cand_set else "reference"
             if (mesh, sector) == (DEFAULT_MESH, DEFAULT_SECTOR):
                 role = "candidate (current default)"
-            if not r["ok"]:
-                rows.append(
-                    [label, mesh_name(mesh), sector, role]
-                    + ["—"] * 9
-                    + [fmt(r.get("elapsed_s"), ".1f"), short_error(r, 90)]
-                )
-                continue
-            ro, s = r["rolling"], r["solver"]
-            f = ro["rolling_resistance_N"]
-            _, _, total, trunc = judged(name, mesh, sector) if sector != FULL else (None, None, None, None)
-            e_mesh = relerr(f, refs[name]["mesh_ref"]) if sector == DEFAULT_SECTOR else None
-            if sector == FULL:
-                total = relerr(f, refs[name]["total_ref"])
-            rows.append(
-                [
-                    label,
-                    mesh_name(mesh),
-                    sector,
-                    role,
-                    r["mesh"]["dofs"],
-                    fmt(f, ".6g"),
-                    fmt(None if e_mesh is None else 100 * e_mesh, "+.3f"),
-                    fmt(None if trunc is None or sector == FULL else 100 * trunc, "+.3f"),
-                    fmt(None if total is None else 100 * total, "+.3f"),
-                    fmt(100 * ro["energy_balance_error"], ".3f"),
-                    "yes" if r["converged"] else "NO",
-                    s["iterations"],
-                    fmt(s["wall_time_s"], ".1f"),
-                    fmt(r.get("process_s"), ".1f"),
-                    "ok",
-                ]
-            )
-    out(
-        table(
-            [
-                "scene",
-                "mesh",
-                "sector",
-                "role",
-                "DOFs",
-                "F_R (N)",
-                "vs mesh ref. (%)",
-                "vs full rev. same mesh (%)",
-                "vs total ref. (%)",
-                "energy bal. (%)",
-                "converged",
-                "iterations",
-                "wall (s)",
-                "process (s)",
-                "status",
-            ],
-            rows,
+            rows.append(run_row(label, runs[name], refs[name], mesh, sector, role))
+    header = [
+        "scene",
+        "mesh",
+        "sector",
+        "role",
+        "DOFs",
+        "F_R (N)",
+        "vs mesh ref. (%)",
+        "vs full rev. same mesh (%)",
+        "vs total ref. (%)",
+        "energy bal. (%)",
+        "converged",
+        "iterations",
+        "wall (s)",
+        "process (s)",
+        "status",
+    ]
+    return ["\n## Every run\n", table(header, rows)]
+
+
+def candidate_verdict(scenes, runs, refs, mesh, sector):
+    """Worst error of one candidate over the scenes, against its own and the total reference."""
+    prim, tot, refused, walls, dofs, unconverged = [], [], [], [], [], []
+    against = None
+    for name, label, _ in scenes:
+        r = runs[name][(mesh, sector)]
+        e, against, total, _ = judged(runs[name], refs[name], mesh, sector)
+        ref_ok = (
+            refs[name]["mesh_ref"] is not None
+            if sector == DEFAULT_SECTOR
+            else f_r(runs[name].get((mesh, FULL))) is not None
         )
+        if not r["ok"]:
+            if ref_ok:
+                refused.append(f"{label} ({r['error_type']})")
+            continue
+        walls.append(r["solver"]["wall_time_s"])
+        dofs.append(r["mesh"]["dofs"])
+        if not r["converged"]:
+            unconverged.append(label)
+        if e is not None:
+            prim.append((abs(e), e, label))
+        if total is not None:
+            tot.append((abs(total), total, label))
+    worst = max(prim) if prim else None
+    worst_t = max(tot) if tot else None
+    return dict(
+        mesh=list(mesh),
+        sector=sector,
+        against=against.replace(mesh_name(mesh), "same mesh"),
+        max_abs_error=worst and worst[1],
+        worst_scene=worst and worst[2],
+        passes=bool(prim) and worst[0] <= TOLERANCE and not refused and not unconverged,
+        max_abs_total_error=worst_t and worst_t[1],
+        worst_total_scene=worst_t and worst_t[2],
+        passes_total=bool(tot) and worst_t[0] <= TOLERANCE and not refused and not unconverged,
+        refused=refused,
+        not_converged=unconverged,
+        scenes_judged=len(prim),
+        wall_sum_s=sum(walls),
+        wall_max_s=max(walls, default=None),
+        dofs=max(dofs, default=None),
     )
 
-    # --- verdict per candidate -------------------------------------------------------------------
-    out("\n## Candidates: max |error| over the scenes\n")
-    verdicts = []
-    for mesh, sector in candidates:
-        prim, tot, refused, walls, dofs, unconverged = [], [], [], [], [], []
-        against = None
-        for name, label, _ in scenes:
-            r = runs[name][(mesh, sector)]
-            e, against, total, _ = judged(name, mesh, sector)
-            ref_ok = (
-                refs[name]["mesh_ref"] is not None
-                if sector == DEFAULT_SECTOR
-                else f_r(runs[name].get((mesh, FULL))) is not None
-            )
-            if not r["ok"]:
-                if ref_ok:
-                    refused.append(f"{label} ({r['error_type']})")
-                continue
-            walls.append(r["solver"]["wall_time_s"])
-            dofs.append(r["mesh"]["dofs"])
-            if not r["converged"]:
-                unconverged.append(label)
-            if e is not None:
-                prim.append((abs(e), e, label))
-            if total is not None:
-                tot.append((abs(total), total, label))
-        worst = max(prim) if prim else None
-        worst_t = max(tot) if tot else None
-        passes = bool(prim) and worst[0] <= TOLERANCE and not refused and not unconverged
-        passes_t = bool(tot) and worst_t[0] <= TOLERANCE and not refused and not unconverged
-        verdicts.append(
-            dict(
-                mesh=list(mesh),
-                sector=sector,
-                against=against.replace(mesh_name(mesh), "same mesh"),
-                max_abs_error=worst and worst[1],
-                worst_scene=worst and worst[2],
-                passes=passes,
-                max_abs_total_error=worst_t and worst_t[1],
-                worst_total_scene=worst_t and worst_t[2],
-                passes_total=passes_t,
-                refused=refused,
-                not_converged=unconverged,
-                scenes_judged=len(prim),
-                wall_sum_s=sum(walls),
-                wall_max_s=max(walls, default=None),
-                dofs=max(dofs, default=None),
-            )
-        )
-    vrows = []
-    for v in verdicts:
-        note = "; ".join(
-            filter(
-                None,
-                [
-                    ("refuses: " + ", ".join(v["refused"])) if v["refused"] else "",
-                    ("not converged: " + ", ".join(v["not_converged"])) if v["not_converged"] else "",
-                ],
-            )
-        )
-        vrows.append(
+
+def verdict_row(v):
+    note = "; ".join(
+        filter(
+            None,
             [
-                mesh_name(v["mesh"]),
-                v["sector"]
-                + (" (current default)" if (tuple(v["mesh"]), v["sector"]) == (DEFAULT_MESH, DEFAULT_SECTOR) else ""),
-                v["against"],
-                v["scenes_judged"],
-                fmt(None if v["max_abs_error"] is None else 100 * v["max_abs_error"], "+.3f")
-                + (f" ({v['worst_scene']})" if v["worst_scene"] else ""),
-                "**yes**" if v["passes"] else "**no**",
-                fmt(None if v["max_abs_total_error"] is None else 100 * v["max_abs_total_error"], "+.3f")
-                + (f" ({v['worst_total_scene']})" if v["worst_total_scene"] else ""),
-                "yes" if v["passes_total"] else "no",
-                fmt(v["dofs"], "d"),
-                fmt(v["wall_sum_s"], ".1f"),
-                fmt(v["wall_max_s"], ".1f"),
-                note or "—",
-            ]
-        )
-    out(
-        table(
-            [
-                "mesh",
-                "sector",
-                "judged against",
-                "scenes",
-                "max |error| (%) (scene)",
-                "within 1 % everywhere",
-                "max |error| vs total ref. (%) (scene)",
-                "total within 1 % everywhere",
-                "DOFs (max)",
-                "wall, sum over scenes (s)",
-                "wall, max (s)",
-                "notes",
+                ("refuses: " + ", ".join(v["refused"])) if v["refused"] else "",
+                ("not converged: " + ", ".join(v["not_converged"])) if v["not_converged"] else "",
             ],
-            vrows,
         )
     )
+    return [
+        mesh_name(v["mesh"]),
+        v["sector"]
+        + (" (current default)" if (tuple(v["mesh"]), v["sector"]) == (DEFAULT_MESH, DEFAULT_SECTOR) else ""),
+        v["against"],
+        v["scenes_judged"],
+        fmt(None if v["max_abs_error"] is None else 100 * v["max_abs_error"], "+.3f")
+        + (f" ({v['worst_scene']})" if v["worst_scene"] else ""),
+        "**yes**" if v["passes"] else "**no**",
+        fmt(None if v["max_abs_total_error"] is None else 100 * v["max_abs_total_error"], "+.3f")
+        + (f" ({v['worst_total_scene']})" if v["worst_total_scene"] else ""),
+        "yes" if v["passes_total"] else "no",
+        fmt(v["dofs"], "d"),
+        fmt(v["wall_sum_s"], ".1f"),
+        fmt(v["wall_max_s"], ".1f"),
+        note or "—",
+    ]
 
-    out("\n### Sector truncation: F_R against the full revolution on the same mesh\n")
+
+def candidates_section(verdicts):
+    header = [
+        "mesh",
+        "sector",
+        "judged against",
+        "scenes",
+        "max |error| (%) (scene)",
+        "within 1 % everywhere",
+        "max |error| vs total ref. (%) (scene)",
+        "total within 1 % everywhere",
+        "DOFs (max)",
+        "wall, sum over scenes (s)",
+        "wall, max (s)",
+        "notes",
+    ]
+    return ["\n## Candidates: max |error| over the scenes\n", table(header, [verdict_row(v) for v in verdicts])]
+
+
+def sector_truncation(scenes, runs, m, sector):
+    """(verdict, scenes judged) of one sector on mesh m: its worst truncation against the full revolution."""
+    errs, refused, walls, dofs = [], [], [], []
+    for name, label, _ in scenes:
+        r, full = runs[name][(m, sector)], runs[name][(m, FULL)]
+        if not r["ok"]:
+            if full["ok"]:
+                refused.append(f"{label} ({r['error_type']})")
+            continue
+        walls.append(r["solver"]["wall_time_s"])
+        dofs.append(r["mesh"]["dofs"])
+        e = relerr(f_r(r), f_r(full))
+        if e is not None:
+            errs.append((abs(e), e, label))
+    worst = max(errs) if errs else None
+    v = dict(
+        mesh=list(m),
+        sector=sector,
+        max_abs_truncation=worst and worst[1],
+        worst_scene=worst and worst[2],
+        refused=refused,
+        passes=bool(errs) and worst[0] <= TOLERANCE and not refused,
+        wall_sum_s=sum(walls),
+        dofs=max(dofs, default=None),
+    )
+    return v, len(errs)
+
+
+def sector_section(scenes, runs, sector_meshes):
+    """({mesh: [sector verdicts]}, the report's lines of the sector truncation table)."""
     sector_verdicts, srows = {}, []
     for m in sector_meshes:
         sector_verdicts[mesh_name(m)] = []
         for sector in (CANDIDATE_SECTOR, DEFAULT_SECTOR):
             if (m, sector) not in runs[scenes[0][0]]:
                 continue
-            errs, refused, walls, dofs = [], [], [], []
-            for name, label, _ in scenes:
-                r, full = runs[name][(m, sector)], runs[name][(m, FULL)]
-                if not r["ok"]:
-                    if full["ok"]:
-                        refused.append(f"{label} ({r['error_type']})")
-                    continue
-                walls.append(r["solver"]["wall_time_s"])
-                dofs.append(r["mesh"]["dofs"])
-                e = relerr(f_r(r), f_r(full))
-                if e is not None:
-                    errs.append((abs(e), e, label))
-            worst = max(errs) if errs else None
-            v = dict(
-                mesh=list(m),
-                sector=sector,
-                max_abs_truncation=worst and worst[1],
-                worst_scene=worst and worst[2],
-                refused=refused,
-                passes=bool(errs) and worst[0] <= TOLERANCE and not refused,
-                wall_sum_s=sum(walls),
-                dofs=max(dofs, default=None),
-            )
+            v, judged_scenes = sector_truncation(scenes, runs, m, sector)
             sector_verdicts[mesh_name(m)].append(v)
+            worst = v["max_abs_truncation"]
             srows.append(
                 [
                     mesh_name(m),
                     sector,
-                    len(errs),
-                    fmt(None if worst is None else 100 * worst[1], "+.3f") + (f" ({worst[2]})" if worst else ""),
+                    judged_scenes,
+                    fmt(None if worst is None else 100 * worst, "+.3f")
+                    + (f" ({v['worst_scene']})" if worst is not None else ""),
                     "**yes**" if v["passes"] else "**no**",
                     fmt(v["dofs"], "d"),
                     fmt(v["wall_sum_s"], ".1f"),
-                    ("refuses: " + ", ".join(refused)) if refused else "—",
+                    ("refuses: " + ", ".join(v["refused"])) if v["refused"] else "—",
                 ]
             )
-    out(
-        table(
-            [
-                "mesh",
-                "sector",
-                "scenes",
-                "max |truncation| (%) (scene)",
-                "within 1 % everywhere",
-                "DOFs (max)",
-                "wall, sum over scenes (s)",
-                "notes",
-            ],
-            srows,
-        )
-    )
+    header = [
+        "mesh",
+        "sector",
+        "scenes",
+        "max |truncation| (%) (scene)",
+        "within 1 % everywhere",
+        "DOFs (max)",
+        "wall, sum over scenes (s)",
+        "notes",
+    ]
+    return sector_verdicts, [
+        "\n### Sector truncation: F_R against the full revolution on the same mesh\n",
+        table(header, srows),
+    ]
 
-    def cheapest(vs, key):
-        vs = [v for v in vs if v[key]]
-        return min(vs, key=lambda v: (v["wall_sum_s"], v["dofs"] or 0)) if vs else None
 
-    out("")
+def cheapest(vs, key):
+    vs = [v for v in vs if v[key]]
+    return min(vs, key=lambda v: (v["wall_sum_s"], v["dofs"] or 0)) if vs else None
+
+
+def cheapest_mesh_line(verdicts, scenes, refs):
     mesh_pass = cheapest([v for v in verdicts if v["sector"] == DEFAULT_SECTOR], "passes")
     unc = [
         (refs[name].get("mesh_ref_uncertainty"), label)
@@ -589,26 +575,26 @@ def main():
         if refs[name].get("mesh_ref_uncertainty") is not None
     ]
     worst_unc = max(unc) if unc else None
-    out(
-        "- **Cheapest passing mesh** (on ±π/3, against the mesh reference): "
+    return "- **Cheapest passing mesh** (on ±π/3, against the mesh reference): " + (
+        f"{mesh_name(mesh_pass['mesh'])}, max |error| {100 * abs(mesh_pass['max_abs_error']):.3f} % "
+        f"({mesh_pass['worst_scene']}): a margin of {100 * (TOLERANCE - abs(mesh_pass['max_abs_error'])):.2f} "
+        "points of % to the 1 % bound"
         + (
-            f"{mesh_name(mesh_pass['mesh'])}, max |error| {100 * abs(mesh_pass['max_abs_error']):.3f} % "
-            f"({mesh_pass['worst_scene']}): a margin of {100 * (TOLERANCE - abs(mesh_pass['max_abs_error'])):.2f} "
-            "points of % to the 1 % bound"
-            + (
-                f", against a reference uncertainty of up to {100 * worst_unc[0]:.3f} % ({worst_unc[1]})."
-                if worst_unc
-                else "."
-            )
-            if mesh_pass
-            else "none."
+            f", against a reference uncertainty of up to {100 * worst_unc[0]:.3f} % ({worst_unc[1]})."
+            if worst_unc
+            else "."
         )
+        if mesh_pass
+        else "none."
     )
+
+
+def conclusions(verdicts, sector_verdicts, sector_meshes, scenes, refs):
+    """The cheapest passing mesh, sector and candidate, and how the cost is counted."""
+    lines = ["", cheapest_mesh_line(verdicts, scenes, refs)]
     for m in sector_meshes:
-        sec = sector_verdicts[mesh_name(m)]
-        ok = [v for v in sec if v["passes"]]
-        best = min(ok, key=lambda v: (v["wall_sum_s"], v["dofs"] or 0)) if ok else None
-        out(
+        best = cheapest(sector_verdicts[mesh_name(m)], "passes")
+        lines.append(
             f"- **Cheapest passing sector on {mesh_name(m)}** (truncation against the full revolution on that mesh): "
             + (
                 f"{best['sector']}, max |truncation| {100 * abs(best['max_abs_truncation']):.3f} % "
@@ -618,7 +604,7 @@ def main():
             )
         )
     tot_pass = cheapest(verdicts, "passes_total")
-    out(
+    lines.append(
         "- **Cheapest candidate within 1 % of the total reference** (mesh and sector together): "
         + (
             f"{mesh_name(tot_pass['mesh'])} on {tot_pass['sector']}, max |error| "
@@ -627,15 +613,40 @@ def main():
             else "none."
         )
     )
-    out(
+    lines.append(
         "\nCost = the sum over the scenes of the solve's wall time (the runs are sequential and the machine is "
         "shared, so single times are noisy by some 10 %; DOFs are the exact measure of size). A sector candidate's "
         "error against the full revolution is its truncation alone; against the total reference it also carries "
         "its mesh's error."
     )
+    return lines
 
+
+def main():
+    args = parse_args()
+    quick = args.quick
+    outdir = Path(args.out or (Path(tempfile.gettempdir()) / "skroll-benchmarks" if quick else HERE / "results"))
+    stem = "defaults_study_quick" if quick else "defaults_study"
+    head, dirty = git_state()
+    cache = Cache(outdir / stem, args.extra, args.fresh, head + ("+dirty" if dirty else ""))
+    scenes = [s for s in SCENES if (s[0] in QUICK_SCENES if quick else True) and (not args.only or s[0] in args.only)]
+    ladder, candidates, sector_meshes = plan(quick)
+    started = time.perf_counter()
+    machine_before = machine_note()
+    needed = needed_settings(ladder, candidates, sector_meshes)
+    runs = solve_scenes(cache, scenes, needed)
+    refs = {name: reference(runs[name], ladder) for name, _, _ in scenes}
+
+    lines = report_header(quick, head, dirty, machine_before)  # the report, printed and written at the end
+    lines += references_section(scenes, refs, ladder, sector_meshes)
+    lines += every_run_section(scenes, runs, refs, needed, candidates)
+    verdicts = [candidate_verdict(scenes, runs, refs, mesh, sector) for mesh, sector in candidates]
+    lines += candidates_section(verdicts)
+    sector_verdicts, sector_lines = sector_section(scenes, runs, sector_meshes)
+    lines += sector_lines
+    lines += conclusions(verdicts, sector_verdicts, sector_meshes, scenes, refs)
     elapsed = time.perf_counter() - started
-    out(
+    lines.append(
         f"\n_{cache.solved} solves now ({cache.machine_s:.0f} s of process time), {cache.reused} taken from the "
         f"cache ({cache.cached_machine_s:.0f} s when they were solved); {elapsed:.0f} s in all. Machine at the "
         f"end: {machine_note()}._"
