@@ -185,7 +185,7 @@ def _log_log(ax, ylabel, title, legend_size):
     ax.legend(fontsize=legend_size)
 
 
-def main():
+def parse_args():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="three coarse rungs (smoke test)")
     parser.add_argument(
@@ -202,35 +202,46 @@ def main():
         help="directory of scaling.md and scaling.png (default "
         "benchmarks/results, or the temporary directory with --quick)",
     )
-    args = parser.parse_args()
-    rungs = QUICK_RUNGS if args.quick else RUNGS
-    started = time.perf_counter()
-    machine_before = machine_note()
+    return parser.parse_args()
+
+
+def predicted_cost(done, nd):
+    """(time, peak memory) of a rung of nd DOFs from the two rungs below (local exponent, at least 1)."""
+    pred_t = pred_m = None
+    if len(done) >= 2:
+        (a, b) = done[-2:]
+        da, db = a["rolling"]["dofs"], b["rolling"]["dofs"]
+        for key in ("t", "m"):
+            va = a["process_s"] if key == "t" else a["rolling"]["peak_memory_mb"]
+            vb = b["process_s"] if key == "t" else b["rolling"]["peak_memory_mb"]
+            k = math.log(vb / va) / math.log(db / da)
+            val = vb * (nd / db) ** max(k, 1.0)
+            if key == "t":
+                pred_t = val
+            else:
+                pred_m = val
+    return pred_t, pred_m
+
+
+def drop_reason(pred_t, pred_m, left, args):
+    """Why a rung predicted to take pred_t s and pred_m MB is not run, or None."""
+    if pred_t is not None and pred_t > args.cap:
+        return f"predicted {pred_t:.0f} s > the {args.cap:.0f} s cap"
+    if pred_m is not None and pred_m > MEMORY_CAP_MB:
+        return f"predicted {pred_m / 1024:.1f} GiB > 24 GiB"
+    if pred_t is not None and pred_t > left:
+        return f"predicted {pred_t:.0f} s > the {max(left, 0):.0f} s left of the {args.budget:.0f} s budget"
+    return None
+
+
+def run_rungs(args, rungs, started):
+    """(results, dropped): the rungs run in turn until one is predicted too costly or fails."""
     results, dropped = [], []
     for i, mesh in enumerate(rungs):
         nd = dofs_of(mesh, args.extra)
-        done = [r for r in results if r["rolling"]["ok"]]
-        pred_t = pred_m = None
-        if len(done) >= 2:
-            (a, b) = done[-2:]
-            da, db = a["rolling"]["dofs"], b["rolling"]["dofs"]
-            for key in ("t", "m"):
-                va = a["process_s"] if key == "t" else a["rolling"]["peak_memory_mb"]
-                vb = b["process_s"] if key == "t" else b["rolling"]["peak_memory_mb"]
-                k = math.log(vb / va) / math.log(db / da)
-                val = vb * (nd / db) ** max(k, 1.0)
-                if key == "t":
-                    pred_t = val
-                else:
-                    pred_m = val
+        pred_t, pred_m = predicted_cost([r for r in results if r["rolling"]["ok"]], nd)
         left = args.budget - (time.perf_counter() - started)
-        why = None
-        if pred_t is not None and pred_t > args.cap:
-            why = f"predicted {pred_t:.0f} s > the {args.cap:.0f} s cap"
-        elif pred_m is not None and pred_m > MEMORY_CAP_MB:
-            why = f"predicted {pred_m / 1024:.1f} GiB > 24 GiB"
-        elif pred_t is not None and pred_t > left:
-            why = f"predicted {pred_t:.0f} s > the {max(left, 0):.0f} s left of the {args.budget:.0f} s budget"
+        why = drop_reason(pred_t, pred_m, left, args)
         if why:
             dropped.extend(
                 (m, dofs_of(m, args.extra) if m is not mesh else nd, why if m is mesh else "larger than a dropped rung")
@@ -261,172 +272,176 @@ def main():
             rest = rungs[i + 1 :]
             dropped.extend((m, dofs_of(m, args.extra), f"not run: {mesh} failed ({ro['error_type']})") for m in rest)
             break
+    return results, dropped
+
+
+def main():
+    args = parse_args()
+    rungs = QUICK_RUNGS if args.quick else RUNGS
+    started = time.perf_counter()
+    machine_before = machine_note()
+    results, dropped = run_rungs(args, rungs, started)
     report(args, results, dropped, started, machine_before)
 
 
-def report(args, results, dropped, started, machine_before):
-    lines = []
-
-    def out(text=""):
-        emit(text)
-        lines.append(text)
-
-    out(f"# Scaling of the rolling solve{' (quick)' if args.quick else ''}\n")
-    out(
+def report_header(args, machine_before):
+    return [
+        f"# Scaling of the rolling solve{' (quick)' if args.quick else ''}\n",
         f"<!-- Output of `python benchmarks/scaling.py{' --quick' if args.quick else ''}"
         f"{''.join(' --set ' + e for e in args.extra)}` (budget {args.budget:.0f} s, cap {args.cap:.0f} s per run); "
         f"skroll at {git_head()} (the working tree may have differed: other engineers edit skroll/ "
-        f"concurrently). Machine: {machine_before}. -->\n"
-    )
-    out(
+        f"concurrently). Machine: {machine_before}. -->\n",
         "Paper's scene, default solver settings (`solver.linear = auto`), mesh (n_fine, n_radial, n_axial) "
         "scaled together. One fresh subprocess per rung, sequential: the rolling solve first, then on the "
         "same mesh one stiffness assembly K(G + G*) plus the contact penalty, one factorization and one solve "
         "(the *unit*). Rolling wall = the solve's `wall_time_s` (its discretization included); peak memory = "
-        "ru_maxrss of the process at the end of the rolling solve.\n"
+        "ru_maxrss of the process at the end of the rolling solve.\n",
+    ]
+
+
+def rung_row(r):
+    ro, b = r["rolling"], r["base"]
+    label = " × ".join(map(str, r["mesh"]))
+    if not ro["ok"]:
+        return [label, fmt(r.get("dofs_predicted"), ",")] + ["—"] * 13 + [short_error(ro, 50)]
+    s, t = ro["solver"], ro["solver"]["timing"]
+    other = t["total_s"] - sum(t[k] for k in ("assembly_s", "operators_s", "setup_s", "solve_s", "row_integration_s"))
+    unit = unit_s(b) if b["ok"] else None
+    return [
+        label,
+        f"{ro['dofs']:,}",
+        fmt(ro["F_R"], ".5g"),
+        fmt(s["wall_time_s"], ".1f"),
+        fmt(ro["peak_memory_mb"], ".0f"),
+        f"{s['iterations']} / {s['factorizations']} / {s['linear_solves']}",
+        fmt(t["assembly_s"] + t["operators_s"], ".2f"),
+        fmt(t["setup_s"], ".2f"),
+        fmt(t["solve_s"], ".2f"),
+        fmt(t["row_integration_s"], ".2f"),
+        fmt(other, ".2f"),
+        b.get("method", "—"),
+        fmt(b.get("assembly_s"), ".2f")
+        + " + "
+        + fmt(b.get("factorization_s"), ".2f")
+        + " + "
+        + fmt(b.get("solve_s"), ".3f")
+        + " = "
+        + fmt(unit, ".2f"),
+        fmt(None if unit is None else s["wall_time_s"] / unit, ".1f"),
+        fmt(None if unit is None else (s["wall_time_s"] - b["discretize_s"]) / unit, ".1f"),
+        "converged" if ro["converged"] else "NOT converged",
+    ]
+
+
+def rungs_table(results):
+    header = [
+        "mesh",
+        "DOFs",
+        "F_R (N)",
+        "rolling wall (s)",
+        "peak mem (MB)",
+        "iterations / factorizations / RHS",
+        "assembly + strain op (s)",
+        "factorizations (s)",
+        "solves (s)",
+        "row integration (s)",
+        "other (s)",
+        "linear solver",
+        "unit: assembly + factorization + solve (s)",
+        "rolling / unit",
+        "(rolling − discretize) / unit",
+        "status",
+    ]
+    return table(header, [rung_row(r) for r in results])
+
+
+def unit_s(base):
+    """One assembly + factorization + solve of the linear baseline (s)."""
+    return base["assembly_s"] + base["factorization_s"] + base["solve_s"]
+
+
+def exponent_series(ok):
+    """(quantity, its value on each rung) whose exponent against DOFs is fitted."""
+    tim = lambda key: [r["rolling"]["solver"]["timing"][key] for r in ok]  # noqa: E731
+    return [
+        ("rolling solve (wall)", [r["rolling"]["solver"]["wall_time_s"] for r in ok]),
+        ("peak memory", [r["rolling"]["peak_memory_mb"] for r in ok]),
+        ("  factorizations (setup)", tim("setup_s")),
+        ("  linear solves (RHS)", tim("solve_s")),
+        ("  row integration", tim("row_integration_s")),
+        ("  assembly + rolling operators", [a + b for a, b in zip(tim("assembly_s"), tim("operators_s"))]),
+        ("unit: assembly + factorization + solve", [unit_s(r["base"]) if r["base"]["ok"] else None for r in ok]),
+        ("  one factorization", [r["base"].get("factorization_s") for r in ok]),
+        ("  one assembly", [r["base"].get("assembly_s") for r in ok]),
+    ]
+
+
+def fitted_exponents(ok):
+    """({quantity: (k overall, k top half)}, the report's lines of the exponents and the targets)."""
+    dofs = [r["rolling"]["dofs"] for r in ok]
+    fits, frows = {}, []
+    for name, vals in exponent_series(ok):
+        o, top = exponents(dofs, vals)
+        fits[name.strip()] = (o, top)
+        frows.append([name, fmt(o, ".2f"), fmt(top, ".2f")])
+    ntop = max(2, math.ceil(len(ok) / 2))
+    k_all, k_top = fits["rolling solve (wall)"]
+    ratios = [r["rolling"]["solver"]["wall_time_s"] / unit_s(r["base"]) for r in ok if r["base"]["ok"]]
+    lines = [
+        f"\n### fitted exponents (value ∝ DOFs^k, least squares on logs; top half = the {ntop} largest rungs, "
+        f"{ok[-ntop]['rolling']['dofs']:,}–{ok[-1]['rolling']['dofs']:,} DOFs)\n",
+        table(["quantity", f"k, all {len(ok)} rungs", "k, top half"], frows),
+        f"\nTargets: cost no faster than DOFs^1.3 — the rolling solve grows as DOFs^{k_all:.2f} overall and "
+        f"DOFs^{k_top:.2f} over the top half: **{'met' if max(k_all, k_top) <= 1.3 else 'missed'}**. "
+        f"Rolling solve ≤ 3× the unit — the ratio is {min(ratios):.1f}–{max(ratios):.1f}: "
+        f"**{'met' if max(ratios) <= 3 else 'missed'}**."
+        if ratios
+        else "",
+    ]
+    return fits, lines
+
+
+def time_split_line(big):
+    """Where the time of the largest rung's rolling solve goes, largest part first."""
+    t = big["rolling"]["solver"]["timing"]
+    parts = {
+        "factorizations": t["setup_s"],
+        "linear solves": t["solve_s"],
+        "row integration": t["row_integration_s"],
+        "assembly + rolling operators": t["assembly_s"] + t["operators_s"],
+    }
+    parts["other"] = t["total_s"] - sum(parts.values())
+    return (
+        f"\nWhere the time goes on the largest rung ({big['rolling']['dofs']:,} DOFs, {t['total_s']:.1f} s): "
+        + ", ".join(
+            f"{k} {v:.1f} s ({100 * v / t['total_s']:.0f} %)" for k, v in sorted(parts.items(), key=lambda kv: -kv[1])
+        )
+        + "."
     )
+
+
+def report(args, results, dropped, started, machine_before):
     ok = [r for r in results if r["rolling"]["ok"]]
-    rows = []
-    for r in results:
-        ro, b = r["rolling"], r["base"]
-        label = " × ".join(map(str, r["mesh"]))
-        if not ro["ok"]:
-            rows.append([label, fmt(r.get("dofs_predicted"), ",")] + ["—"] * 13 + [short_error(ro, 50)])
-            continue
-        s, t = ro["solver"], ro["solver"]["timing"]
-        other = t["total_s"] - sum(
-            t[k] for k in ("assembly_s", "operators_s", "setup_s", "solve_s", "row_integration_s")
-        )
-        unit = b["assembly_s"] + b["factorization_s"] + b["solve_s"] if b["ok"] else None
-        rows.append(
-            [
-                label,
-                f"{ro['dofs']:,}",
-                fmt(ro["F_R"], ".5g"),
-                fmt(s["wall_time_s"], ".1f"),
-                fmt(ro["peak_memory_mb"], ".0f"),
-                f"{s['iterations']} / {s['factorizations']} / {s['linear_solves']}",
-                fmt(t["assembly_s"] + t["operators_s"], ".2f"),
-                fmt(t["setup_s"], ".2f"),
-                fmt(t["solve_s"], ".2f"),
-                fmt(t["row_integration_s"], ".2f"),
-                fmt(other, ".2f"),
-                b.get("method", "—"),
-                fmt(b.get("assembly_s"), ".2f")
-                + " + "
-                + fmt(b.get("factorization_s"), ".2f")
-                + " + "
-                + fmt(b.get("solve_s"), ".3f")
-                + " = "
-                + fmt(unit, ".2f"),
-                fmt(None if unit is None else s["wall_time_s"] / unit, ".1f"),
-                fmt(None if unit is None else (s["wall_time_s"] - b["discretize_s"]) / unit, ".1f"),
-                "converged" if ro["converged"] else "NOT converged",
-            ]
-        )
-    out(
-        table(
-            [
-                "mesh",
-                "DOFs",
-                "F_R (N)",
-                "rolling wall (s)",
-                "peak mem (MB)",
-                "iterations / factorizations / RHS",
-                "assembly + strain op (s)",
-                "factorizations (s)",
-                "solves (s)",
-                "row integration (s)",
-                "other (s)",
-                "linear solver",
-                "unit: assembly + factorization + solve (s)",
-                "rolling / unit",
-                "(rolling − discretize) / unit",
-                "status",
-            ],
-            rows,
-        )
-    )
+    lines = report_header(args, machine_before) + [rungs_table(results)]
     if dropped:
-        out(
+        lines.append(
             "\nDropped rungs (largest first to go): "
             + "; ".join(f"{' × '.join(map(str, m))} ({fmt(d, ',')} DOFs): {why}" for m, d, why in dropped)
             + "."
         )
-    failed = [r for r in results if not r["rolling"]["ok"]]
-    for r in failed:
-        out(f"\nRung {r['mesh']} failed: {short_error(r['rolling'], 200)}.")
-
+    for r in results:
+        if not r["rolling"]["ok"]:
+            lines.append(f"\nRung {r['mesh']} failed: {short_error(r['rolling'], 200)}.")
     fits = {}
     if len(ok) >= 2:
-        dofs = [r["rolling"]["dofs"] for r in ok]
-        tim = lambda key: [r["rolling"]["solver"]["timing"][key] for r in ok]  # noqa: E731
-        series = [
-            ("rolling solve (wall)", [r["rolling"]["solver"]["wall_time_s"] for r in ok]),
-            ("peak memory", [r["rolling"]["peak_memory_mb"] for r in ok]),
-            ("  factorizations (setup)", tim("setup_s")),
-            ("  linear solves (RHS)", tim("solve_s")),
-            ("  row integration", tim("row_integration_s")),
-            ("  assembly + rolling operators", [a + b for a, b in zip(tim("assembly_s"), tim("operators_s"))]),
-            (
-                "unit: assembly + factorization + solve",
-                [
-                    r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"]
-                    if r["base"]["ok"]
-                    else None
-                    for r in ok
-                ],
-            ),
-            ("  one factorization", [r["base"].get("factorization_s") for r in ok]),
-            ("  one assembly", [r["base"].get("assembly_s") for r in ok]),
-        ]
-        frows = []
-        for name, vals in series:
-            o, top = exponents(dofs, vals)
-            fits[name.strip()] = (o, top)
-            frows.append([name, fmt(o, ".2f"), fmt(top, ".2f")])
-        ntop = max(2, math.ceil(len(ok) / 2))
-        out(
-            f"\n### fitted exponents (value ∝ DOFs^k, least squares on logs; top half = the {ntop} largest rungs, "
-            f"{ok[-ntop]['rolling']['dofs']:,}–{ok[-1]['rolling']['dofs']:,} DOFs)\n"
-        )
-        out(table(["quantity", f"k, all {len(ok)} rungs", "k, top half"], frows))
-        k_all, k_top = fits["rolling solve (wall)"]
-        ratios = [
-            r["rolling"]["solver"]["wall_time_s"]
-            / (r["base"]["assembly_s"] + r["base"]["factorization_s"] + r["base"]["solve_s"])
-            for r in ok
-            if r["base"]["ok"]
-        ]
-        out(
-            f"\nTargets: cost no faster than DOFs^1.3 — the rolling solve grows as DOFs^{k_all:.2f} overall and "
-            f"DOFs^{k_top:.2f} over the top half: **{'met' if max(k_all, k_top) <= 1.3 else 'missed'}**. "
-            f"Rolling solve ≤ 3× the unit — the ratio is {min(ratios):.1f}–{max(ratios):.1f}: "
-            f"**{'met' if max(ratios) <= 3 else 'missed'}**."
-            if ratios
-            else ""
-        )
-        big = ok[-1]
-        t = big["rolling"]["solver"]["timing"]
-        parts = {
-            "factorizations": t["setup_s"],
-            "linear solves": t["solve_s"],
-            "row integration": t["row_integration_s"],
-            "assembly + rolling operators": t["assembly_s"] + t["operators_s"],
-        }
-        parts["other"] = t["total_s"] - sum(parts.values())
-        out(
-            f"\nWhere the time goes on the largest rung ({big['rolling']['dofs']:,} DOFs, {t['total_s']:.1f} s): "
-            + ", ".join(
-                f"{k} {v:.1f} s ({100 * v / t['total_s']:.0f} %)"
-                for k, v in sorted(parts.items(), key=lambda kv: -kv[1])
-            )
-            + "."
-        )
-    out(
+        fits, fit_lines = fitted_exponents(ok)
+        lines += fit_lines + [time_split_line(ok[-1])]
+    lines.append(
         f"\n_{len(results)} rungs run, {time.perf_counter() - started:.0f} s in all. "
         f"Machine at the end: {machine_note()}._"
     )
+    for text in lines:
+        emit(text)
     outdir = Path(args.out or (Path(tempfile.gettempdir()) / "skroll-benchmarks" if args.quick else HERE / "results"))
     outdir.mkdir(parents=True, exist_ok=True)
     stem = "scaling_quick" if args.quick else "scaling"
