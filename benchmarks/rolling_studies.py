@@ -159,6 +159,95 @@ def emit(text=""):
 richardson = _richardson
 
 
+def ladder_row(mesh, r, finest):
+    label = " × ".join(map(str, mesh))
+    if not r["ok"]:
+        return [label] + ["—"] * 13 + [short_error(r, 60)]
+    ro, s = r["rolling"], r["solver"]
+    return [
+        label,
+        r["mesh"]["dofs"],
+        fmt(ro["rolling_resistance_N"], ".5g"),
+        fmt(ro["rolling_resistance_drum_N"], ".5g"),
+        fmt(ro["energy_out_N"], ".3g"),
+        fmt(
+            100
+            * (ro["rolling_resistance_N"] + ro["energy_out_N"] - ro["rolling_resistance_drum_N"])
+            / ro["rolling_resistance_N"],
+            "+.3f",
+        ),
+        fmt(r["approach_mm"], ".5f"),
+        s["iterations"],
+        s["linear_solves"],
+        s["factorizations"],
+        fmt(s["wall_time_s"], ".1f"),
+        fmt(s["peak_memory_mb"], ".0f"),
+        fmt(100 * (ro["rolling_resistance_N"] / finest - 1), "+.3f"),
+        fmt(ro["slip_mm_per_rad"], ".5g"),
+        "converged" if r["converged"] else "NOT converged",
+    ]
+
+
+LADDER_HEADER = [
+    "n_fine × n_radial × n_axial",
+    "dofs",
+    "F_R (N)",
+    "F_R,drum (N)",
+    "E_out (N)",
+    "energy residual (F_R + E_out − F_R,drum)/F_R (%)",
+    "u0 (mm)",
+    "iterations",
+    "linear solves",
+    "factorizations",
+    "wall (s)",
+    "peak mem (MB)",
+    "F_R − finest (%)",
+    "slip (mm/rad)",
+    "status",
+]
+
+
+def ladder_extrapolation(good):
+    """Richardson of F_R and of F_R,drum through the three finest good rungs, and the residual's order."""
+    (m1, r1), (m2, r2), (m3, r3) = good[-3:]
+    h = [1.0 / m[0] for m in (m1, m2, m3)]
+    f = [r["rolling"]["rolling_resistance_N"] for r in (r1, r2, r3)]
+    p, f_inf = richardson(h, f)
+    names = ", ".join(str(m[0]) for m in (m1, m2, m3))
+    if p is None:
+        emit(
+            f"\nRichardson from n_fine = {names}: F_R = {f[0]:.5g}, {f[1]:.5g}, {f[2]:.5g} N does not "
+            "converge monotonically; no extrapolation."
+        )
+    else:
+        emit(f"\nRichardson from n_fine = {names} (h ∝ 1/n_fine): observed order p = {p:.2f}, F_R,∞ = {f_inf:.5g} N.")
+        emit(
+            "\n"
+            + table(
+                ["mesh", "F_R − F_R,∞ (%)"],
+                [
+                    [" × ".join(map(str, m)), fmt(100 * (r["rolling"]["rolling_resistance_N"] / f_inf - 1), "+.3f")]
+                    for m, r in good
+                ],
+            )
+        )
+    fd = [r["rolling"]["rolling_resistance_drum_N"] for r in (r1, r2, r3)]
+    pd, fd_inf = richardson(h, fd)
+    if pd is None:
+        emit(f"\nF_R,drum = {fd[0]:.5g}, {fd[1]:.5g}, {fd[2]:.5g} N on the same meshes: not monotone.")
+    else:
+        emit(
+            f"\nF_R,drum on the same meshes: observed order {pd:.2f}, F_R,drum,∞ = {fd_inf:.5g} N; "
+            f"extrapolated balance (F_R,∞ + E_out − F_R,drum,∞)/F_R,∞ = "
+            f"{100 * ((f_inf if p is not None else f[2]) + r3['rolling']['energy_out_N'] - fd_inf) / f[2]:+.3f} %"
+            f"{'' if p is not None else ' (F_R of the finest mesh)'}."
+        )
+    eb = [r["rolling"]["energy_balance_error"] for r in (r1, r2, r3)]
+    if all(e > 0 for e in eb) and eb[0] > eb[1] > eb[2]:
+        pe = math.log(eb[1] / eb[2]) / math.log(h[1] / h[2])
+        emit(f"\nEnergy-balance residual between the two finest meshes falls at order {pe:.2f} in h.")
+
+
 def study_ladder(quick, extra):
     """Mesh ladder of the default scene (the 96 rung only if it finishes within 10 min)."""
     rungs = LADDER[:3] if quick else LADDER
@@ -168,100 +257,10 @@ def study_ladder(quick, extra):
         rows.append((mesh, run(mesh_overrides(mesh) + extra, timeout=limit)))
     good = [(m, r) for m, r in rows if r["ok"]]
     finest = good[-1][1]["rolling"]["rolling_resistance_N"] if good else float("nan")
-    out = []
-    for mesh, r in rows:
-        label = " × ".join(map(str, mesh))
-        if not r["ok"]:
-            out.append([label] + ["—"] * 13 + [short_error(r, 60)])
-            continue
-        ro, s = r["rolling"], r["solver"]
-        out.append(
-            [
-                label,
-                r["mesh"]["dofs"],
-                fmt(ro["rolling_resistance_N"], ".5g"),
-                fmt(ro["rolling_resistance_drum_N"], ".5g"),
-                fmt(ro["energy_out_N"], ".3g"),
-                fmt(
-                    100
-                    * (ro["rolling_resistance_N"] + ro["energy_out_N"] - ro["rolling_resistance_drum_N"])
-                    / ro["rolling_resistance_N"],
-                    "+.3f",
-                ),
-                fmt(r["approach_mm"], ".5f"),
-                s["iterations"],
-                s["linear_solves"],
-                s["factorizations"],
-                fmt(s["wall_time_s"], ".1f"),
-                fmt(s["peak_memory_mb"], ".0f"),
-                fmt(100 * (ro["rolling_resistance_N"] / finest - 1), "+.3f"),
-                fmt(ro["slip_mm_per_rad"], ".5g"),
-                "converged" if r["converged"] else "NOT converged",
-            ]
-        )
     emit("### ladder: mesh ladder of the default scene\n")
-    emit(
-        table(
-            [
-                "n_fine × n_radial × n_axial",
-                "dofs",
-                "F_R (N)",
-                "F_R,drum (N)",
-                "E_out (N)",
-                "energy residual (F_R + E_out − F_R,drum)/F_R (%)",
-                "u0 (mm)",
-                "iterations",
-                "linear solves",
-                "factorizations",
-                "wall (s)",
-                "peak mem (MB)",
-                "F_R − finest (%)",
-                "slip (mm/rad)",
-                "status",
-            ],
-            out,
-        )
-    )
+    emit(table(LADDER_HEADER, [ladder_row(mesh, r, finest) for mesh, r in rows]))
     if len(good) >= 3:
-        (m1, r1), (m2, r2), (m3, r3) = good[-3:]
-        h = [1.0 / m[0] for m in (m1, m2, m3)]
-        f = [r["rolling"]["rolling_resistance_N"] for r in (r1, r2, r3)]
-        p, f_inf = richardson(h, f)
-        names = ", ".join(str(m[0]) for m in (m1, m2, m3))
-        if p is None:
-            emit(
-                f"\nRichardson from n_fine = {names}: F_R = {f[0]:.5g}, {f[1]:.5g}, {f[2]:.5g} N does not "
-                "converge monotonically; no extrapolation."
-            )
-        else:
-            emit(
-                f"\nRichardson from n_fine = {names} (h ∝ 1/n_fine): observed order p = {p:.2f}, F_R,∞ = {f_inf:.5g} N."
-            )
-            emit(
-                "\n"
-                + table(
-                    ["mesh", "F_R − F_R,∞ (%)"],
-                    [
-                        [" × ".join(map(str, m)), fmt(100 * (r["rolling"]["rolling_resistance_N"] / f_inf - 1), "+.3f")]
-                        for m, r in good
-                    ],
-                )
-            )
-        fd = [r["rolling"]["rolling_resistance_drum_N"] for r in (r1, r2, r3)]
-        pd, fd_inf = richardson(h, fd)
-        if pd is None:
-            emit(f"\nF_R,drum = {fd[0]:.5g}, {fd[1]:.5g}, {fd[2]:.5g} N on the same meshes: not monotone.")
-        else:
-            emit(
-                f"\nF_R,drum on the same meshes: observed order {pd:.2f}, F_R,drum,∞ = {fd_inf:.5g} N; "
-                f"extrapolated balance (F_R,∞ + E_out − F_R,drum,∞)/F_R,∞ = "
-                f"{100 * ((f_inf if p is not None else f[2]) + r3['rolling']['energy_out_N'] - fd_inf) / f[2]:+.3f} %"
-                f"{'' if p is not None else ' (F_R of the finest mesh)'}."
-            )
-        eb = [r["rolling"]["energy_balance_error"] for r in (r1, r2, r3)]
-        if all(e > 0 for e in eb) and eb[0] > eb[1] > eb[2]:
-            pe = math.log(eb[1] / eb[2]) / math.log(h[1] / h[2])
-            emit(f"\nEnergy-balance residual between the two finest meshes falls at order {pe:.2f} in h.")
+        ladder_extrapolation(good)
     skipped = [m for m, r in rows if not r["ok"] and r.get("error_type") == "Timeout"]
     if skipped:
         emit(f"\nSkipped (over {LADDER_TIME_LIMIT_S:.0f} s): {skipped}")
@@ -386,6 +385,23 @@ def study_integrators(quick, extra):
     )
 
 
+def timing_spread(rs, bs):
+    """The spread of the rolling and baseline times over the alternating pairs, and of their ratio."""
+    totals = sorted(x["solver"]["timing"]["total_s"] for x in rs if x["ok"])
+    units = sorted(x["assembly_s"] + x["factorization_s"] + x["solve_s"] for x in bs if x["ok"])
+    pairs = [
+        x["solver"]["timing"]["total_s"] / (y["assembly_s"] + y["factorization_s"] + y["solve_s"])
+        for x, y in zip(rs, bs)
+        if x["ok"] and y["ok"]
+    ]
+    emit(
+        f"\nOver the {len(pairs)} alternating pairs: rolling {fmt(totals[0], '.3f')}–{fmt(totals[-1], '.3f')} s "
+        f"(median {fmt(statistics.median(totals), '.3f')}), baseline {fmt(units[0], '.3f')}–{fmt(units[-1], '.3f')} s "
+        f"(median {fmt(statistics.median(units), '.3f')}); ratio of medians "
+        f"{statistics.median(totals) / statistics.median(units):.2f}, per pair {min(pairs):.2f}–{max(pairs):.2f}."
+    )
+
+
 def study_timing(quick, extra):
     """Split of the default solve and its cost in units of one assembly + factorization + solve."""
     mesh = COARSE_MESH if quick else DEFAULT_MESH
@@ -437,19 +453,7 @@ def study_timing(quick, extra):
         f" (the rolling total includes its own discretization; without it: "
         f"{(t['total_s'] - b['discretize_s']) / unit:.2f})."
     )
-    totals = sorted(x["solver"]["timing"]["total_s"] for x in rs if x["ok"])
-    units = sorted(x["assembly_s"] + x["factorization_s"] + x["solve_s"] for x in bs if x["ok"])
-    pairs = [
-        x["solver"]["timing"]["total_s"] / (y["assembly_s"] + y["factorization_s"] + y["solve_s"])
-        for x, y in zip(rs, bs)
-        if x["ok"] and y["ok"]
-    ]
-    emit(
-        f"\nOver the {len(pairs)} alternating pairs: rolling {fmt(totals[0], '.3f')}–{fmt(totals[-1], '.3f')} s "
-        f"(median {fmt(statistics.median(totals), '.3f')}), baseline {fmt(units[0], '.3f')}–{fmt(units[-1], '.3f')} s "
-        f"(median {fmt(statistics.median(units), '.3f')}); ratio of medians "
-        f"{statistics.median(totals) / statistics.median(units):.2f}, per pair {min(pairs):.2f}–{max(pairs):.2f}."
-    )
+    timing_spread(rs, bs)
 
 
 STUDIES = {
