@@ -123,41 +123,33 @@ def row(label, r):
     ]
 
 
-def main():
+def parse_args():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--target", type=float, default=0.01)
     ap.add_argument("--only", default="")
     ap.add_argument("--fresh", action="store_true")
     ap.add_argument("--out", default=str(OUT))
-    args = ap.parse_args()
-    logging.getLogger("skroll").setLevel(logging.ERROR)
-    out = Path(args.out)
-    cache = out / "error_control"
-    cache.mkdir(parents=True, exist_ok=True)
-    only = set(filter(None, args.only.split(",")))
-    rows, results = [], []
-    for key, label, overrides in SCENES:
-        if only and key not in only:
-            continue
-        path = cache / f"{key}_{args.target:g}.json"
-        r = None
-        if path.exists() and not args.fresh:
-            r = json.loads(path.read_text())
-            if r.get("overrides") != overrides:
-                r = None
-        if r is None:
-            try:
-                r = run_scene(key, overrides, args.target)
-            except Exception as err:  # noqa: BLE001 - a failure is a result of its own
-                r = {"scene": key, "overrides": overrides, "failed": f"{type(err).__name__}: {err}"}
-            write_json(path, r)
-        results.append(r)
-        if "failed" in r:
-            print(f"{key}: FAILED {r['failed']}", flush=True)
-            rows.append([label, "failed: " + r["failed"][:80]] + [""] * 9)
-            continue
-        rows.append(row(label, r))
-        print(" | ".join(rows[-1]), flush=True)
+    return ap.parse_args()
+
+
+def scene_result(key, overrides, target, cache, fresh):
+    """The scene's result from the cache (if solved with the same overrides) or solved now and kept."""
+    path = cache / f"{key}_{target:g}.json"
+    r = None
+    if path.exists() and not fresh:
+        r = json.loads(path.read_text())
+        if r.get("overrides") != overrides:
+            r = None
+    if r is None:
+        try:
+            r = run_scene(key, overrides, target)
+        except Exception as err:  # noqa: BLE001 - a failure is a result of its own
+            r = {"scene": key, "overrides": overrides, "failed": f"{type(err).__name__}: {err}"}
+        write_json(path, r)
+    return r
+
+
+def report(target, rows, results):
     good = [r for r in results if "failed" not in r]
     bounded = sum(r["bounded"] for r in good)
     within = sum(r["cost_ratio"] <= 3.0 for r in good)
@@ -174,11 +166,11 @@ def main():
         "ladder / single (s)",
         "target met",
     ]
-    text = "\n".join(
+    return "\n".join(
         [
             "# Error control: estimate against true error",
             "",
-            f"`python benchmarks/error_control.py --target {args.target:g}` (target {100 * args.target:g} %); "
+            f"`python benchmarks/error_control.py --target {target:g}` (target {100 * target:g} %); "
             "true error against a cold solve one refinement beyond the last rung on the chosen sector; "
             "cost ratio = all solves of the ladder (static footprint, sector study, rungs) over one cold solve "
             "on the chosen mesh and sector. 2 shared cores, one solve at a time.",
@@ -190,6 +182,28 @@ def main():
             "",
         ]
     )
+
+
+def main():
+    args = parse_args()
+    logging.getLogger("skroll").setLevel(logging.ERROR)
+    out = Path(args.out)
+    cache = out / "error_control"
+    cache.mkdir(parents=True, exist_ok=True)
+    only = set(filter(None, args.only.split(",")))
+    rows, results = [], []
+    for key, label, overrides in SCENES:
+        if only and key not in only:
+            continue
+        r = scene_result(key, overrides, args.target, cache, args.fresh)
+        results.append(r)
+        if "failed" in r:
+            print(f"{key}: FAILED {r['failed']}", flush=True)
+            rows.append([label, "failed: " + r["failed"][:80]] + [""] * 9)
+            continue
+        rows.append(row(label, r))
+        print(" | ".join(rows[-1]), flush=True)
+    text = report(args.target, rows, results)
     write_text_atomic(out / f"error_control{'' if args.target == 0.01 else f'_{args.target:g}'}.md", text)
     print(text)
 
