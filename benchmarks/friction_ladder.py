@@ -78,17 +78,17 @@ def extrapolated(f, n, p):
     return f3 + (f3 - f2) * h3**p / (h2**p - h3**p)
 
 
-def main():
+def parse_args():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mus", default="1.0,0.5")
     ap.add_argument("--rungs", default="24x4x3,48x8x6,72x12x9,96x16x12")
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--resume", default=None, help="a JSON this script wrote: its rungs are taken, not solved again")
-    args = ap.parse_args()
-    logging.basicConfig(level=logging.WARNING)
-    rungs = [tuple(int(v) for v in r.split("x")) for r in args.rungs.split(",")]
-    mus = ["inf"] + args.mus.split(",")
-    kept = json.loads(Path(args.resume).read_text()) if args.resume else []
+    return ap.parse_args()
+
+
+def solve_ladder(rungs, mus, kept):
+    """Every (rung, μ), taken from kept (a run before) where it is there, else solved now."""
     rows = []
     for rung in rungs:
         for mu in mus:
@@ -100,8 +100,10 @@ def main():
                 f"{r['iterations']} its, {r['s']:.1f} s, trusted {r['trusted']}",
                 flush=True,
             )
-    by = {(r["mesh"], r["mu"]): r for r in rows}
-    meshes = [r["mesh"] for r in rows if r["mu"] == "inf"]
+    return rows
+
+
+def ladder_table(args, by, meshes, mus):
     lines = [
         "# The friction effect on F_R under mesh refinement",
         "",
@@ -122,8 +124,12 @@ def main():
                 f"| {m} | {mu} | {r['F_R']:.4f} | {d:+.4f} | {r['F_friction']:.4f} | {d - r['F_friction']:+.4f} | "
                 f"{r['sliding']:.3f} | {100 * r['balance']:.2f} % | {r['iterations']} | {r['s']:.1f} | {ok} |"
             )
-    n = [r[0] for r in rungs]
-    lines += [
+    return lines
+
+
+def order_lines(by, meshes, mus, n):
+    """Observed order, extrapolated f0 and the steps from rung to rung of F_R, ΔF_R and F_friction per μ."""
+    lines = [
         "",
         f"Observed order p of f = f0 + C h^p (h = 1/n_fine) through the three finest rungs "
         f"({', '.join(meshes[-3:])}), and f0 (no order where the differences change sign: not monotone), "
@@ -144,6 +150,19 @@ def main():
                 + (f"p = {p:.2f}, f0 = {extrapolated(f, n, p):.4f} N" if p else "no order")
                 + f"; changes from rung to rung {steps} N"
             )
+    return lines
+
+
+def main():
+    args = parse_args()
+    logging.basicConfig(level=logging.WARNING)
+    rungs = [tuple(int(v) for v in r.split("x")) for r in args.rungs.split(",")]
+    mus = ["inf"] + args.mus.split(",")
+    kept = json.loads(Path(args.resume).read_text()) if args.resume else []
+    rows = solve_ladder(rungs, mus, kept)
+    by = {(r["mesh"], r["mu"]): r for r in rows}
+    meshes = [r["mesh"] for r in rows if r["mu"] == "inf"]
+    lines = ladder_table(args, by, meshes, mus) + order_lines(by, meshes, mus, [r[0] for r in rungs])
     text = "\n".join(lines)
     print(text)
     if args.write:
