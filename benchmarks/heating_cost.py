@@ -45,13 +45,16 @@ def timed(f, *args, **kwargs):
     return out, time.perf_counter() - t, time.process_time() - c
 
 
-def main():
+def parse_args():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--loads", default="6000,8500,11500")
     parser.add_argument("--before", default=None, help="git revision of the coupling to compare with")
     parser.add_argument("--write", action="store_true")
-    args = parser.parse_args()
-    before = heating_at(args.before) if args.before else None
+    return parser.parse_args()
+
+
+def table_head(args, before):
+    """The report's title, command line and the header of its table."""
     command = "python benchmarks/heating_cost.py" + (f" --before {args.before}" if before else "") + " --write"
     lines = [
         "# Self-heating: cost against one rolling solve",
@@ -68,41 +71,53 @@ def main():
     if before:
         head += f" before {args.before}: coupled (s) | ratio | iterations | peak T (°C) | F_R hot (N) |"
     head += " reference peak T (°C) | reference F_R hot (N) |"
-    lines += [head, "|" + "---:|" * (head.count("|") - 1)]
+    return lines + [head, "|" + "---:|" * (head.count("|") - 1)]
+
+
+def load_row(i, load, before):
+    """(table row, scene, discretization) of one load: one rolling solve, the coupling(s), the reference."""
+    scene = load_scene(overrides=[f"operation.load={load}"])
+    disc = discretize(scene)
+    one = [timed(solve_rolling, scene, disc=disc)[1:] for _ in range(2)]
+    wall, cpu = min(t[0] for t in one), min(t[1] for t in one)
+    runs = {}
+    order = ["new", "before"] if i % 2 == 0 else ["before", "new"]
+    for which in order if before else ["new"]:
+        if which == "new":
+            runs["new"] = timed(steady_heating, scene, disc=disc)
+        else:
+            old_scene = load_scene(overrides=[f"operation.load={load}", "thermal.relaxation=0.5"])
+            runs["before"] = timed(before.steady_heating, old_scene, disc=disc)
+    ref = steady_heating(
+        load_scene(overrides=[f"operation.load={load}", f"thermal.tolerance={REFERENCE_TOLERANCE}"]), disc=disc
+    ).thermal
+    h, coupled, coupled_cpu = runs["new"]
+    th = h.thermal
+    row = (
+        f"| {load:.0f} | {wall:.2f} | {coupled:.2f} | {coupled / wall:.2f} ({coupled_cpu / cpu:.2f}) "
+        f"| {th['coupling_iterations']} "
+        f"| {th['peak_temperature_C']:.2f} | {th['rolling_resistance_cold_N']:.1f} → "
+        f"{th['rolling_resistance_hot_N']:.2f} |"
+    )
+    if before:
+        hb, tb, tb_cpu = runs["before"]
+        b = hb.thermal
+        row += (
+            f" {tb:.2f} | {tb / wall:.2f} ({tb_cpu / cpu:.2f}) | {b['coupling_iterations']} "
+            f"| {b['peak_temperature_C']:.2f} "
+            f"| {b['rolling_resistance_hot_N']:.2f} |"
+        )
+    row += f" {ref['peak_temperature_C']:.2f} | {ref['rolling_resistance_hot_N']:.2f} |"
+    return row, scene, disc
+
+
+def main():
+    args = parse_args()
+    before = heating_at(args.before) if args.before else None
+    lines = table_head(args, before)
     loads = [float(v) for v in args.loads.split(",")]
     for i, load in enumerate(loads):
-        scene = load_scene(overrides=[f"operation.load={load}"])
-        disc = discretize(scene)
-        one = [timed(solve_rolling, scene, disc=disc)[1:] for _ in range(2)]
-        wall, cpu = min(t[0] for t in one), min(t[1] for t in one)
-        runs = {}
-        order = ["new", "before"] if i % 2 == 0 else ["before", "new"]
-        for which in order if before else ["new"]:
-            if which == "new":
-                runs["new"] = timed(steady_heating, scene, disc=disc)
-            else:
-                old_scene = load_scene(overrides=[f"operation.load={load}", "thermal.relaxation=0.5"])
-                runs["before"] = timed(before.steady_heating, old_scene, disc=disc)
-        ref = steady_heating(
-            load_scene(overrides=[f"operation.load={load}", f"thermal.tolerance={REFERENCE_TOLERANCE}"]), disc=disc
-        ).thermal
-        h, coupled, coupled_cpu = runs["new"]
-        th = h.thermal
-        row = (
-            f"| {load:.0f} | {wall:.2f} | {coupled:.2f} | {coupled / wall:.2f} ({coupled_cpu / cpu:.2f}) "
-            f"| {th['coupling_iterations']} "
-            f"| {th['peak_temperature_C']:.2f} | {th['rolling_resistance_cold_N']:.1f} → "
-            f"{th['rolling_resistance_hot_N']:.2f} |"
-        )
-        if before:
-            hb, tb, tb_cpu = runs["before"]
-            b = hb.thermal
-            row += (
-                f" {tb:.2f} | {tb / wall:.2f} ({tb_cpu / cpu:.2f}) | {b['coupling_iterations']} "
-                f"| {b['peak_temperature_C']:.2f} "
-                f"| {b['rolling_resistance_hot_N']:.2f} |"
-            )
-        row += f" {ref['peak_temperature_C']:.2f} | {ref['rolling_resistance_hot_N']:.2f} |"
+        row, scene, disc = load_row(i, load, before)
         lines.append(row)
         print(row, flush=True)
     w, seconds, cpu_seconds = timed(warm_up, scene, 30, disc=disc)
