@@ -116,26 +116,9 @@ def hot(overrides, disc):
     return th, time.perf_counter() - t
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--coarse", action="store_true", help="the 24×4×3 mesh")
-    parser.add_argument("--write", action="store_true")
-    args = parser.parse_args()
-    logging.basicConfig(level=logging.WARNING, format="%(message)s")
-    log.setLevel(logging.INFO)
-    mesh = COARSE if args.coarse else []
-    base = CALIBRATED + mesh
-    command = "python benchmarks/heating_sensitivity.py" + (" --coarse" if args.coarse else "") + " --write"
-    disc = discretize(load_scene(overrides=base))
+def load_table(base, disc):
+    """(table lines, {load: hot state}) of the hot state at each of LOADS."""
     lines = [
-        "# Self-heating: the hot state, its accuracy and what it depends on",
-        "",
-        f"`{command}`: calibrated rubber (ε0 = 0.0032, G* = 4.85 MPa), 60 km/h, default `[thermal]` "
-        f"(McAdams h = 64.6 W/(m² K), h_rim = 25 W/(m² K), k = 0.25 W/(m K), WLF C1 = 6.14, C2 = 146.6 K "
-        f"about 25 °C), mesh {'24×4×3' if args.coarse else '48×8×6'} (half model); 2 cores shared with other jobs.",
-        "",
-        "## The hot state against the load",
-        "",
         "| F1 (N) | F_R cold (N) | F_R hot (N) | peak T (°C) at (r, x3) mm | mean T (°C) | P hot (W) "
         "| ∫q̄ dV / P − 1 | heat out / P − 1 | heat out tread / side / rim (W) | coupling iterations | time (s) |",
         "|---:|---:|---:|---|---:|---:|---:|---:|---|---:|---:|",
@@ -153,16 +136,12 @@ def main():
             f"| {th['heat_out_total_W'] / P - 1:.1e} | {out['tread']:.0f} / {out['side']:.0f} / {out['rim']:.0f} "
             f"| {th['coupling_iterations']} | {seconds:.1f} |"
         )
-    ref = states[LOADS[-1]]
-    lines += [
-        "",
-        "## Closed forms (the tests' convergence studies)",
-        "",
-        *closed_forms(),
-        "",
-        f"## Sensitivity at {LOADS[-1]:.0f} N (reference: peak {ref['peak_temperature_C']:.1f} °C, "
-        f"F_R hot {ref['rolling_resistance_hot_N']:.2f} N)",
-        "",
+    return lines, states
+
+
+def sensitivity_table(base, disc, ref):
+    """Table lines of the hot state at the largest load under each of VARIANTS, against ref."""
+    lines = [
         "| change | peak T (°C) | Δ peak (K) | mean T (°C) | F_R hot (N) | Δ F_R hot | coupling iterations |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
@@ -174,6 +153,41 @@ def main():
             f"| {100 * (th['rolling_resistance_hot_N'] / ref['rolling_resistance_hot_N'] - 1):+.0f} % "
             f"| {th['coupling_iterations']} |"
         )
+    return lines
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--coarse", action="store_true", help="the 24×4×3 mesh")
+    parser.add_argument("--write", action="store_true")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING, format="%(message)s")
+    log.setLevel(logging.INFO)
+    base = CALIBRATED + (COARSE if args.coarse else [])
+    command = "python benchmarks/heating_sensitivity.py" + (" --coarse" if args.coarse else "") + " --write"
+    disc = discretize(load_scene(overrides=base))
+    loads, states = load_table(base, disc)
+    ref = states[LOADS[-1]]
+    lines = [
+        "# Self-heating: the hot state, its accuracy and what it depends on",
+        "",
+        f"`{command}`: calibrated rubber (ε0 = 0.0032, G* = 4.85 MPa), 60 km/h, default `[thermal]` "
+        f"(McAdams h = 64.6 W/(m² K), h_rim = 25 W/(m² K), k = 0.25 W/(m K), WLF C1 = 6.14, C2 = 146.6 K "
+        f"about 25 °C), mesh {'24×4×3' if args.coarse else '48×8×6'} (half model); 2 cores shared with other jobs.",
+        "",
+        "## The hot state against the load",
+        "",
+        *loads,
+        "",
+        "## Closed forms (the tests' convergence studies)",
+        "",
+        *closed_forms(),
+        "",
+        f"## Sensitivity at {LOADS[-1]:.0f} N (reference: peak {ref['peak_temperature_C']:.1f} °C, "
+        f"F_R hot {ref['rolling_resistance_hot_N']:.2f} N)",
+        "",
+        *sensitivity_table(base, disc, ref),
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write:
