@@ -30,14 +30,9 @@ from skroll.studies.accuracy import richardson  # noqa: E402
 COMMAND = "python benchmarks/locking_ladder.py"
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--rungs", type=int, default=len(RUNGS))
-    args = parser.parse_args(argv)
-    t0 = time.perf_counter()
-    rungs = RUNGS[: args.rungs]
-    data = {"command": COMMAND, "rungs": [], "cpus": os.cpu_count()}
-    u = {"bbar": [], "full": []}
+def solve_ladder(rungs):
+    """(one row per rung, u0 per formulation): the static footprint with B̄ and with full integration."""
+    rows, u = [], {"bbar": [], "full": []}
     for rung in rungs:
         row = {"mesh": "×".join(map(str, rung))}
         for vol in ("bbar", "full"):
@@ -45,14 +40,19 @@ def main(argv=None):
             row[vol] = {"u0_mm": r["approach_mm"], "dofs": r["mesh"]["dofs"], "wall_s": r["solver"]["wall_time_s"]}
             u[vol].append(r["approach_mm"])
             print(f"{row['mesh']} {vol}: u0 = {r['approach_mm']:.5f} mm", flush=True)
-        data["rungs"].append(row)
+        rows.append(row)
+    return rows, u
+
+
+def errors_against_reference(rungs, u):
+    """The reference u0,∞ (finest B̄ rung), both Richardson checks and each rung's error against it."""
     h = [1.0 / r[0] for r in rungs]
     ref = u["bbar"][-1]
     order_b, ext_b = richardson(h[-3:], u["bbar"][-3:])
     order_f, ext_f = richardson(h[-3:], u["full"][-3:])
     errors = [abs(f / ref - 1) for f in u["full"]]
     pairwise = [math.log(errors[k] / errors[k + 1]) / math.log(h[k] / h[k + 1]) for k in range(len(errors) - 1)]
-    data.update(
+    return dict(
         reference_u0_mm=ref,
         bbar_richardson_order=order_b,
         bbar_extrapolated_u0_mm=ext_b,
@@ -61,7 +61,15 @@ def main(argv=None):
         full_error_vs_reference=errors,
         full_pairwise_order=pairwise,
         bbar_error_vs_reference=[abs(b / ref - 1) for b in u["bbar"]],
-        wall_time_s=time.perf_counter() - t0,
+    )
+
+
+def report_lines(data):
+    ref, pairwise = data["reference_u0_mm"], data["full_pairwise_order"]
+    order_b, order_f, ext_f = (
+        data["bbar_richardson_order"],
+        data["full_order_richardson"],
+        data["full_extrapolated_u0_mm"],
     )
     lines = [
         "# Volumetric locking of full integration, against a converged reference",
@@ -92,12 +100,24 @@ def main(argv=None):
             f"| {row['mesh']} | {row['bbar']['dofs']} | {b:.5f} | {100 * (b / ref - 1):+.3f} % | {f:.5f} | "
             f"{100 * (f / ref - 1):+.3f} % | {order} |"
         )
-    lines += [
+    return lines + [
         "",
         "Observed order: between a rung and the one before, ln(err_k−1/err_k)/ln(h_k−1/h_k), h ∝ 1/n_fine, "
         "the errors against u0,∞.",
         "",
     ]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rungs", type=int, default=len(RUNGS))
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    rungs = RUNGS[: args.rungs]
+    rows, u = solve_ladder(rungs)
+    data = {"command": COMMAND, "rungs": rows, "cpus": os.cpu_count()}
+    data.update(errors_against_reference(rungs, u), wall_time_s=time.perf_counter() - t0)
+    lines = report_lines(data)
     write_json(HERE / "results" / "locking_ladder.json", data, indent=1)
     write_text_atomic(HERE / "results" / "locking_ladder.md", "\n".join(lines))
     print("\n".join(lines))
