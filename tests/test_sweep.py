@@ -10,7 +10,8 @@ import pytest
 from skroll.cli import main as skroll
 from skroll.scene import load_scene
 from skroll.studies.points import CSV_COLUMNS, SweepError, parse_range, parse_vary, point_name, read_csv, scene_hash
-from skroll.studies.sweep import _reuse, run_sweep
+from skroll.studies.store import _reuse
+from skroll.studies.sweep import run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 
@@ -241,7 +242,8 @@ def test_calibrate_measured_csv_parsing(tmp_path):
 
 def test_remote_worker_files_written_locally(coarse, tmp_path):
     """A Dask worker without our file system: the client writes results.json from the row, and resume works."""
-    from skroll.studies.sweep import _ensure_local_files, solve_point
+    from skroll.studies.store import _ensure_local_files
+    from skroll.studies.sweep import solve_point
 
     scene = load_scene(None, COARSE + ["operation.load=6000"])
     row = solve_point(scene, "static")  # as a worker returns it, no files written

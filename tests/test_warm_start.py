@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from skroll import load_scene, rolling, solve_rolling, solve_static
-from skroll.studies.sweep import MAX_EXTRAPOLATION, _predicted_start, _step_ratio, chains, run_sweep
+from skroll.studies.chains import MAX_EXTRAPOLATION, _predicted_start, _step_ratio, chains
+from skroll.studies.sweep import run_sweep
 
 COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "rolling.tolerance=1e-8"]
 

@@ -373,7 +373,7 @@ def _executor(jobs, scheduler, n_loads, executor=None):
     the loads do not divide among the cores.
     """
     if scheduler is not None:
-        from .sweep import _dask_client
+        from .runners import _dask_client
 
         client, owned = _dask_client(scheduler)
         try:

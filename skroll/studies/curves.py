@@ -36,7 +36,8 @@ import numpy as np
 
 from ..output import atomic_write, open_atomic, prepare_out_dir
 from ..scene import as_scene
-from .sweep import _check_sizes, _run_locally
+from .runners import _run_locally
+from .sweep import _check_sizes
 
 #: most values of one curve per μ
 MAX_CURVE_POINTS = 101
