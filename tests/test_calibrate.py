@@ -121,7 +121,7 @@ def test_two_parameter_fit_on_a_band(tmp_path):
 def test_interpolated_warm_state_is_linear_in_ln_p_along_a_short_line():
     """The predictor of a warm state: exact for unknowns linear in ln p between two solved points within
     LINEAR_SPAN; the nearest state as it is when the two are farther apart, or the values far outside."""
-    from skroll.studies.calibrate import LINEAR_SPAN, _interpolated
+    from skroll.studies.evaluations import LINEAR_SPAN, _interpolated
 
     def state(eps):  # unknowns linear in ln ε0, a contact set that is the nearest's
         return (np.array([eps > 0.01]), np.array([1.0, 2.0]) + 3.0 * np.log(eps), None)
