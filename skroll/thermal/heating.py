@@ -12,6 +12,10 @@ temperature back into the rubber (docs/model.md §10).
 - ``warm_up``: the implicit transient from ambient, the source refreshed by a rolling solve when
   the temperature has moved by more than ``thermal.refresh`` since the last one.
 
+The pieces: ``skroll.thermal.film`` (film coefficients, boundary), ``skroll.thermal.coupling``
+(``Coupling``), ``skroll.thermal.source`` (``FrozenSource``, ``model_step``), ``skroll.thermal.files``
+(``write_heating``); this module holds the two drivers and re-exports the others' public names.
+
 Units: the rolling side mm, N, MPa, s; the heat side SI (W, W/m³, m) and °C (``skroll.thermal.conduction``).
 """
 
@@ -19,29 +23,42 @@ import logging
 import math
 import time
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
-from ..numerics import material
-from ..numerics.discretize import for_scene
-from ..numerics.tensor import trace
-from ..numerics.viscous import ViscousMarch
-from ..post import KMH
-from ..rolling import rubber_of, solve_rolling
-from ..scene import validate
-from .conduction import Boundary, Conduction, section_mesh, shift_of_scene
+from .coupling import Coupling, section_of
+from .files import write_heating
+from .film import boundary_of, film_coefficients, mcadams_h
+from .source import MODEL_DIFFERENCE_K, MODEL_ITERATIONS, FrozenSource, model_step
+
+#: the public names of the self-heating modules, importable from here
+__all__ = [
+    "CONTRACTION_GUESS",
+    "INNER_TOLERANCE_MAX",
+    "INNER_TOLERANCE_TRANSIENT",
+    "MODEL_DIFFERENCE_K",
+    "MODEL_ITERATIONS",
+    "Coupling",
+    "FrozenSource",
+    "Heating",
+    "HeatingNotConverged",
+    "boundary_of",
+    "film_coefficients",
+    "inner_tolerance",
+    "mcadams_h",
+    "model_step",
+    "section_of",
+    "steady_heating",
+    "warm_up",
+    "write_heating",
+]
 
 log = logging.getLogger(__name__)
-
 
 # loosest rolling tolerance of an inner solve of the steady coupling, and of a transient refresh
 # (docs/model.md#104-coupling)
 INNER_TOLERANCE_MAX = 1e-3
 INNER_TOLERANCE_TRANSIENT = 1e-4
-# the model step's Newton: its iterations at most, and the temperature step of its difference quotient (K)
-MODEL_ITERATIONS = 30
-MODEL_DIFFERENCE_K = 0.05
 # contraction of the coupling assumed before one is observed (to choose the first solves' tolerance)
 CONTRACTION_GUESS = 0.5
 
@@ -52,263 +69,6 @@ class HeatingNotConverged(RuntimeError):
     def __init__(self, message, history):
         super().__init__(message)
         self.history = history
-
-
-def mcadams_h(speed_m_s):
-    """Forced-convection film coefficient of a surface in air at speed V (W/(m² K); V in m/s):
-    McAdams (Heat Transmission, 1954), h = 5.7 + 3.8 V for V < 4.88 m/s, h = 7.2 V^0.78 above."""
-    V = float(speed_m_s)
-    return 5.7 + 3.8 * V if V < 4.88 else 7.2 * V**0.78
-
-
-def film_coefficients(scene):
-    """{"tread": h, "side": h, "rim": h or None} (W/(m² K)) of a scene's ``thermal`` section."""
-    th = scene["thermal"]
-    if th["convection"] == "mcadams":
-        h = th["h_scale"] * mcadams_h(scene["operation"]["speed_kmh"] / 3.6)
-        h_tread, h_side = h, h
-    else:
-        h_tread, h_side = th["h_tread"], th["h_side"]
-    return {
-        "tread": h_tread + th["tread_conductance"],
-        "side": h_side,
-        "rim": th["h_rim"] if th["rim"] == "convective" else None,
-    }
-
-
-def boundary_of(scene):
-    """The conduction problem's ``Boundary`` for a scene (all films to the ambient)."""
-    th, h = scene["thermal"], film_coefficients(scene)
-    Ta = th["ambient_temperature"]
-    films = {"tread": (h["tread"], Ta), "side": (h["side"], Ta)}
-    fixed = {}
-    if h["rim"] is None:
-        fixed["rim"] = th["rim_temperature"]
-    else:
-        films["rim"] = (h["rim"], Ta)
-    return Boundary(films, fixed)
-
-
-def section_of(disc, refine=1):
-    """The section matched to the 3D mesh's radial and axial nodes."""
-    s = disc.sector
-    return section_mesh(s.r, s.xi, disc.scene["tire"], s.half_model, s.plane_strain, refine)
-
-
-@dataclass
-class Coupling:
-    """What the coupling keeps per scene: discretization, section, conduction operator, probes, and
-    the section's linear response to the element rows' powers."""
-
-    scene: dict
-    disc: object
-    section: object
-    conduction: Conduction
-    probe: object  # nodal T -> T at the point rows
-
-    @classmethod
-    def of(cls, scene, disc=None, force=False):
-        scene = validate(scene)
-        disc = for_scene(scene, disc, "roll", force)
-        th = scene["thermal"]
-        section = section_of(disc, th["refine"])
-        conduction = Conduction(section, th["conductivity"], th["heat_capacity"], boundary_of(scene))
-        basis, rows = disc.basis, disc.points.rows
-        x = basis.mapping.F(basis.X).reshape(3, -1)[:, rows[:, rows.shape[1] // 2]]
-        probe = conduction.probe(np.hypot(x[0], x[1]), x[2])
-        return cls(scene, disc, section, conduction, probe)
-
-    @property
-    def ambient(self):
-        return self.scene["thermal"]["ambient_temperature"]
-
-    @property
-    def n_rows(self):
-        return self.disc.sector.element_rows.shape[0]
-
-    @cached_property
-    def row_volume(self):
-        """(n_rows,) ring volume of every 3D element row's section cells (m³)."""
-        return np.bincount(self.section.cell, self.section.volume, self.n_rows)
-
-    @cached_property
-    def response(self):
-        """(T_0, Φ): the steady nodal temperature (°C) is T_0 + Φ W for element-row powers W (W),
-        each spread uniformly over its row's ring volume (Φ in K/W, one solve per row)."""
-        steady, cell = self.conduction.steady, self.section.cell
-        T0 = steady(np.zeros(cell.size))
-        return T0, np.column_stack([steady((cell == k) / self.row_volume[k]) - T0 for k in range(self.n_rows)])
-
-    def cells(self, row_power):
-        """q̄ (W/m³) per section cell of the element rows' powers (W)."""
-        return (row_power / self.row_volume)[self.section.cell]
-
-    def points(self, f_rows):
-        """A value per point row as one per quadrature point (constant along each row)."""
-        f = np.empty(self.disc.points.phi.shape)
-        f[self.disc.points.rows] = f_rows[:, None]
-        return f
-
-    def flow_factor_rows(self, T_rows):
-        """(n_point_rows,) 1/a_T at the point rows' temperatures (°C)."""
-        f = 1.0 / shift_of_scene(T_rows, self.scene["thermal"])
-        if not np.all(np.isfinite(f) & (f > 0)):
-            raise ValueError("flow factor not finite")
-        return f
-
-    def flow_factor(self, T):
-        """(n_points,) 1/a_T at the quadrature points from the nodal section temperature T (°C)."""
-        return self.points(self.flow_factor_rows(self.probe @ T))
-
-    def cold_start(self, cold=None):
-        """(T = ambient on the section, the rolling result there: ``cold`` if given)."""
-        th = self.scene["thermal"]
-        T = np.full(self.section.basis.N, self.ambient)
-        if cold is None:
-            uniform = th["ambient_temperature"] == th["reference_temperature"] or th["shift_law"] == "none"
-            cold = self.solve(None if uniform else T)
-        return T, cold
-
-    def solve(self, T, start=None, tolerance=None):
-        """The rolling result at the section temperature T (None: the scene's rubber, a_T = 1).
-
-        ``tolerance``: a looser rolling.tolerance for an inner solve of the coupling, whose
-        temperature is itself not converged yet (never tighter than the scene's).
-        """
-        f = None if T is None else self.flow_factor(T)
-        scene = self.scene
-        if tolerance is not None and tolerance > scene["rolling"]["tolerance"]:
-            scene = {**scene, "rolling": {**scene["rolling"], "tolerance": tolerance}}
-        result = solve_rolling(scene, self.disc, start=start, flow_factor=f)
-        result.flow_factor = f
-        return result
-
-    def source(self, result):
-        """(q̄ per section cell (W/m³), energy figures (W), the ``FrozenSource`` of the result)."""
-        model = FrozenSource.of(self, result)
-        return self.cells(model.power), model.figures, model
-
-
-@dataclass
-class FrozenSource:
-    """The revolution-averaged heat of a rolling result, and of its displacement u at other flow
-    factors f of the rubber: the element rows' powers W_k(f) (W, whole tire).
-
-    Per 3D element row k, D_k = ∫ f̃ S^v:S^v dV (N·mm/rad, the sector's dissipation) and E_k = the
-    stored energy leaving through φ+ per radian (on a closed ring 0) take their shapes from a march
-    of u with B/ω · f, and their totals at the result's own f from the solve's F_R (R0 + s) and
-    E_out (R0 + s), so that there ∫ q̄ dV = (F_R + E_out) V exactly; W_k = mirror ω (D_k + E_k), and
-    q̄ = W_k / V_k on the row's section cells (V_k = 2π mirror ∫ r dA).  At another f the same
-    scale factors hold (the model of ``model_step``); each point row's march depends on its own f
-    only, so ∂W/∂f is diagonal per point row.
-    """
-
-    coupling: Coupling
-    u: np.ndarray
-    ev_last: object  # a closed ring's end state of the result (its march starts there), or None
-    scales: tuple  # (dissipation, stored energy out): W per (N·mm/rad) of the march's shares
-    power: np.ndarray  # (n_rows,) W_k at the result's own flow factor
-    figures: dict
-
-    @classmethod
-    def of(cls, c, result):
-        s, r = result.summary, result.summary["rolling"]
-        u = np.asarray(result.point_data["displacement"], float).ravel()
-        ev_last = getattr(getattr(result, "start", None), "ev_last", None)
-        f = getattr(result, "flow_factor", None)
-        D, E = _march_shares(c, u, ev_last, None if f is None else f[c.disc.points.rows[:, 0]])
-        travel = s["scene"]["tire"]["outer_radius"] + r["slip_mm_per_rad"]
-        watts = c.disc.mirror * r["omega_rad_s"] * 1e-3  # W per N·mm/rad of the sector
-        D_total = r["rolling_resistance_N"] * travel / c.disc.mirror
-        scale_D = watts * D_total / D.sum() if D.sum() > 0 else 0.0
-        if D.sum() <= 0:  # no dissipation shape: the total spread evenly
-            D = np.full(D.size, D_total / D.size)
-            scale_D = watts
-        scale_E = 0.0
-        if not c.disc.sector.periodic and r["energy_out_N"] > 0:
-            scale_E = watts * r["energy_out_N"] * travel / c.disc.mirror / E.sum()
-        power = _row_sum(c, scale_D * D) + scale_E * E
-        speed = s["scene"]["operation"]["speed_kmh"] * KMH
-        figures = {
-            "power_W": (r["rolling_resistance_N"] + r["energy_out_N"]) * speed * 1e-3,
-            "dissipated_power_sector_W": r["dissipated_power_W"],
-            "energy_out_W": r["energy_out_N"] * speed * 1e-3,
-            "source_integral_W": float(c.cells(power) @ c.section.volume),
-        }
-        return cls(c, u, ev_last, (scale_D, scale_E), power, figures)
-
-    def row_power(self, f_rows):
-        """(W_k (n_rows,), w_p (n_point_rows,)): the element rows' powers (W) at flow factors f per point
-        row, and the point rows' dissipated shares of them (W)."""
-        D, E = _march_shares(self.coupling, self.u, self.ev_last, f_rows)
-        w = self.scales[0] * D
-        return _row_sum(self.coupling, w) + self.scales[1] * E, w
-
-
-def _march_shares(c, u, ev_last, f_rows):
-    """(D_p (n_point_rows,), E_k (n_rows,)) of a march of u with B/ω · f (f per point row; None: 1):
-    every point row's dissipation ∫ f̃ S^v:S^v dV and every element row's stored energy in its last
-    element (N·mm/rad; 0 on a closed ring): the shapes ``FrozenSource`` scales."""
-    disc, scene = c.disc, c.scene
-    pts = disc.points
-    rubber = rubber_of(scene, disc, None if f_rows is None else c.points(f_rows))
-    march = ViscousMarch(disc, rubber, scene["rolling"]["integrator"])
-    march.next_integrator, march.ev_last = scene["rolling"]["integrator"], ev_last  # the solve's own march
-    e, ev, info = march(u)
-    D = (pts.dx[pts.rows] * info["dissipation"]).sum(axis=1)
-    E = np.zeros(c.n_rows)
-    if not disc.sector.periodic:
-        out = pts.outlet
-        W = material.strain_energy(trace(disc.strain(u))[out], e[:, out], ev[:, out], rubber) * pts.dx[out]
-        E = np.bincount(np.arange(out.size) // disc.basis.dx.shape[1], W, c.n_rows)
-    return D, E
-
-
-def _row_sum(c, per_point_row):
-    """Sum over each element row's point rows (point row k·nq + j lies in element row k), along axis 0."""
-    x = np.asarray(per_point_row)
-    return x.reshape(c.n_rows, -1, *x.shape[1:]).sum(axis=1)
-
-
-def model_step(c, model, T, relaxation=1.0, accuracy=None, start=None):
-    """The coupling's next temperature: the fixed point T* = T_0 + Φ W(f(T*)) of the frozen-displacement
-    model (``FrozenSource``), relaxed, T + ω (T* − T) (nodal, °C).
-
-    Newton on the element-row powers W (W), from ``start`` (the previous step's W*; default the
-    result's own heat): F(W) = W − W_model(τ(W)), τ = P (T_0 + Φ W) the point rows' temperatures,
-    J = I − Σ_p (∂w_p/∂τ_p) P_p Φ (a point row's heat depends on its own temperature only): the
-    derivatives first from one march at τ + ``MODEL_DIFFERENCE_K``, then each point row's secant
-    through its last two iterates (one march per iteration); the stored energy out (≲ 1 % of P) is
-    left out of J.  Stops when W moves T by less than ``accuracy`` (K; default
-    and at least a tenth of ``thermal.tolerance``), or after ``MODEL_ITERATIONS`` (its last iterate:
-    the coupling checks every step against the rolling solve).  Returns (T_next, iterations, W*).
-    """
-    T0, Phi = c.response
-    P = c.probe
-    tau0, Psi = P @ T0, P @ Phi
-    tol = max(0.1 * c.scene["thermal"]["tolerance"], accuracy or 0.0)
-    W, iterations, dw, last = (model.power if start is None else start).copy(), 0, None, None
-    while iterations < MODEL_ITERATIONS:
-        iterations += 1
-        tau = tau0 + Psi @ W
-        Wm, w = model.row_power(c.flow_factor_rows(tau))
-        F = W - Wm
-        if np.abs(Phi @ F).max() < tol:
-            break
-        if dw is None:  # a difference quotient first, then each point row's own secant
-            dw = (model.row_power(c.flow_factor_rows(tau + MODEL_DIFFERENCE_K))[1] - w) / MODEL_DIFFERENCE_K
-        else:
-            d = tau - last[0]
-            moved = np.abs(d) >= MODEL_DIFFERENCE_K
-            dw[moved] = (w - last[1])[moved] / d[moved]
-        last = tau, w
-        J = np.eye(c.n_rows) - _row_sum(c, dw[:, None] * Psi)
-        try:
-            W = np.maximum(W - np.linalg.solve(J, F), 0.0)  # heat is never negative
-        except np.linalg.LinAlgError:  # heat rising with T as fast as the cooling: left to the coupling's check
-            break
-    T_star = T0 + Phi @ W
-    return T + relaxation * (T_star - T), iterations, W
 
 
 def _summary(c, T, q, figures, hot, cold, iterations, seconds):
@@ -383,23 +143,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
         if step:
             contraction = change / step  # the residual left by the last model step, per K of step
         done = change < th["tolerance"]
-        history.append(
-            {
-                "iteration": it,
-                "temperature_change_K": change,
-                "peak_temperature_C": float(T_new.max()),
-                "rolling_resistance_N": result["rolling"]["rolling_resistance_N"],
-                "power_W": figures["power_W"],
-            }
-        )
-        log.info(
-            "heat %2d: max |G(T) - T| %.3g K, peak %.2f degC, F_R %.5g N, P %.4g W",
-            it,
-            change,
-            T_new.max(),
-            result["rolling"]["rolling_resistance_N"],
-            figures["power_W"],
-        )
+        _record(history, it, change, T_new, result, figures)
         if done:
             T = T_new
             break
@@ -430,6 +174,27 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     summary = _summary(c, T, q, figures, result, cold, it, time.perf_counter() - t0)
     summary["history"] = history
     return Heating(result, cold, T, q, summary, c)
+
+
+def _record(history, it, change, T_new, result, figures):
+    """One iteration of the steady coupling into its history, and its log line."""
+    history.append(
+        {
+            "iteration": it,
+            "temperature_change_K": change,
+            "peak_temperature_C": float(T_new.max()),
+            "rolling_resistance_N": result["rolling"]["rolling_resistance_N"],
+            "power_W": figures["power_W"],
+        }
+    )
+    log.info(
+        "heat %2d: max |G(T) - T| %.3g K, peak %.2f degC, F_R %.5g N, P %.4g W",
+        it,
+        change,
+        T_new.max(),
+        result["rolling"]["rolling_resistance_N"],
+        figures["power_W"],
+    )
 
 
 def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
@@ -476,35 +241,3 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     summary["storage_rate_W"] = summary["source_integral_W"] - summary["heat_out_total_W"]
     del summary["heat_balance_error"]  # not at steady state: the difference is being stored
     return Heating(state["result"], cold, T, state["q"], summary, c, curve)
-
-
-def write_heating(heating, out_dir):
-    """results.json (the hot rolling summary with a ``thermal`` object), fields.vtu (the hot rolling
-    fields), thermal.vtu (section: T °C at the nodes, q̄ W/m³ per cell; coordinates mm) and, for a
-    warm-up, warmup.csv; each atomically.  Returns the directory."""
-    from pathlib import Path
-
-    import meshio
-
-    from ..output import atomic_write, open_atomic, write_results
-
-    out = Path(out_dir)
-    (out / "thermal.vtu").unlink(missing_ok=True)
-    (out / "warmup.csv").unlink(missing_ok=True)
-    mesh = heating.coupling.section.mesh
-    points = np.vstack([mesh.p * 1e3, np.zeros(mesh.p.shape[1])]).T  # (r, x3, 0) in mm
-    section = meshio.Mesh(
-        points,
-        [("quad", mesh.t.T)],
-        point_data={"temperature_C": heating.T},
-        cell_data={"heat_source_W_m3": [heating.q]},
-    )
-    atomic_write(out / "thermal.vtu", lambda tmp: section.write(str(tmp)))
-    if heating.curve is not None:
-        with open_atomic(out / "warmup.csv", newline="") as f:
-            f.write("time_s,peak_temperature_C,mean_temperature_C,rolling_resistance_N,power_W,rolling_solves\n")
-            for row in heating.curve:
-                f.write(",".join(f"{v:.10g}" for v in row) + "\n")
-    heating.result.summary["thermal"] = heating.thermal
-    write_results(heating.result, out)
-    return out
