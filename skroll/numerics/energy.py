@@ -31,9 +31,19 @@ def stored_energy_out(disc, rubber, theta, e, ev):
     """
     if disc.sector.periodic:
         return 0.0
+    W = outlet_energy_density(disc, rubber, theta, e, ev)
+    return disc.mirror * float(W @ disc.points.dx[disc.points.outlet]) / disc.points.outlet_step
+
+
+def outlet_energy_density(disc, rubber, theta, e, ev):
+    """W (MPa) at the points of the last element layer (``disc.points.outlet``), where the stored energy leaves."""
     out = disc.points.outlet
-    W = material.strain_energy(theta[out], e[:, out], ev[:, out], rubber)
-    return disc.mirror * float(W @ disc.points.dx[out]) / disc.points.outlet_step
+    return material.strain_energy(theta[out], e[:, out], ev[:, out], rubber)
+
+
+def power_W(force_N, speed):
+    """The power (W) of a force (N) at a speed (mm/s): F V."""
+    return force_N * speed * 1e-3
 
 
 def stress_power(disc, rubber, theta, e, ev):

@@ -75,15 +75,15 @@ def shift_factor(T, law, reference, **constants):
     return np.exp(log_shift(T, law, reference, **constants))
 
 
-def shift_of_scene(T, thermal):
-    """a_T at T (°C) with the constants of a scene's ``thermal`` section."""
+def shift_of(T, thermal):
+    """a_T at T (°C) with the constants of a ``skroll.model.ThermalSpec``."""
     return shift_factor(
         T,
-        thermal["shift_law"],
-        thermal["reference_temperature"],
-        c1=thermal["wlf_c1"],
-        c2=thermal["wlf_c2"],
-        activation_energy=thermal["activation_energy"],
+        thermal.shift_law,
+        thermal.reference_temperature,
+        c1=thermal.wlf_c1,
+        c2=thermal.wlf_c2,
+        activation_energy=thermal.activation_energy,
     )
 
 
