@@ -190,6 +190,14 @@ def test_the_sector_grows_for_slow_flow_only(epsilon0, grows):
         assert rows[0]["check_change"] < 0.02 / 3  # checked by one enlarged sector
 
 
+class _Answer(dict):
+    """A result double: its sections by key (as results.json) and by attribute (as a RollingResult)."""
+
+    def __getattr__(self, name):
+        value = self[name]
+        return _Answer(value) if isinstance(value, dict) else value
+
+
 class _SectorSolver:
     """F_R and E_out per sector, no solve: ±π/3 leaks (E_out/F_R 1 %), ±π/2 leaks little but the
     enlarged ±2π/3 changes F_R by 0.8 %, ±2π/3 is within 0.1 % of the ring."""
@@ -204,7 +212,7 @@ class _SectorSolver:
         key = None if half is None else min(self.TABLE.keys() - {None}, key=lambda h: abs(h - half))
         self.sectors.append(key)
         F, E = self.TABLE[key]
-        return {"rolling": {"rolling_resistance_N": F, "energy_out_N": E}}
+        return _Answer(rolling={"rolling_resistance_N": F, "energy_out_N": E})
 
 
 def test_the_sector_study_grows_on_the_energy_out_and_on_the_enlarged_check():

@@ -121,6 +121,7 @@ def _sector_name(half):
 
 
 def _disc(scene, force):
-    from ..numerics.discretize import for_scene
+    from ..checks.size import discretization
+    from ..model import resolve
 
-    return for_scene(scene, None, "roll", force)
+    return discretization(resolve(scene), None, "roll", force)

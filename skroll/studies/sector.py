@@ -92,10 +92,10 @@ def footprint(solver, scene):
             counts[0] = int(math.ceil(counts[0] * a_new / a))
             a = a_new
             continue
-        if c["points_per_contact_line"] >= 5:
+        if c.points_per_contact_line >= 5:
             break
         counts[0] *= 2
-    return c["length_mm"], c["patch_half_angle_rad"], a, notes
+    return c.length_mm, c.patch_half_angle_rad, a, notes
 
 
 def sector_study(solver, scene, target, counts, fine_half_angle):

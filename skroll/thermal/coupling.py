@@ -48,6 +48,11 @@ class Coupling:
         return cls(model, disc, section, conduction, probe)
 
     @property
+    def scene(self):
+        """The scene dict of the coupling (``model.scene``)."""
+        return self.model.scene
+
+    @property
     def ambient(self):
         return self.model.thermal.ambient_temperature
 
