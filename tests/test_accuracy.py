@@ -6,6 +6,7 @@ import json
 import math
 
 import pytest
+from conftest import MESH_24, MESH_36
 
 from skroll.cli import main as skroll
 from skroll.cli.solve import accuracy_value
@@ -26,9 +27,6 @@ from skroll.studies.accuracy import (
 )
 from skroll.studies.points import SweepError, read_csv
 from skroll.studies.sweep import run_sweep
-
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
-
 
 # --- the extrapolation alone --------------------------------------------------------------------
 
@@ -162,8 +160,8 @@ def test_a_rolling_patch_outgrowing_the_fine_zone_restarts_the_ladder_on_a_wider
 
 
 def test_transfer_warm_starts_the_finer_rung_to_the_cold_answer():
-    coarse = solve_rolling(load_scene(overrides=COARSE))
-    fine_scene = load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"])
+    coarse = solve_rolling(load_scene(overrides=MESH_24))
+    fine_scene = load_scene(overrides=MESH_36)
     cold = solve_rolling(fine_scene)
     start = transfer(coarse, discretize(fine_scene))
     n = start.disc.n_dofs
@@ -274,7 +272,7 @@ ERROR_COLUMNS = (
     "accuracy_mesh",
 )
 # a cheap ladder: coarsest rung 12 x 4 x 3 from the footprint, three rungs, the scene's sector
-CHEAP_LADDER = COARSE + [
+CHEAP_LADDER = MESH_24 + [
     "accuracy.elements_per_contact_length=4",
     "accuracy.sector_study=false",
     "accuracy.max_rungs=3",
@@ -318,4 +316,4 @@ def test_sweep_with_accuracy_fills_the_error_columns_and_resumes(tmp_path):
     for r in read_csv(tmp_path / "plain" / "sweep.csv"):
         assert all(r[c] in (None, "") for c in ERROR_COLUMNS)  # empty cells (text columns read back as "")
     with pytest.raises(SweepError, match="only for mode roll"):
-        run_sweep(load_scene(overrides=COARSE), {"operation.load": [8000]}, mode="static", accuracy=0.05)
+        run_sweep(load_scene(overrides=MESH_24), {"operation.load": [8000]}, mode="static", accuracy=0.05)

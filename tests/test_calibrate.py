@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import MESH_16, MESH_24
 
 from skroll.cli import main as skroll
 from skroll.scene import load_scene
@@ -13,8 +14,6 @@ from skroll.studies.calibrate import fit_names
 from skroll.studies.sweep import run_sweep
 from skroll.studies.targets import CalibrationError, residuals
 
-TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 LOADS = [6000.0, 11500.0]
 
 
@@ -43,7 +42,7 @@ def test_band_residual_is_zero_inside_and_ln_distance_outside():
 @pytest.fixture(scope="module")
 def synthetic(tmp_path_factory):
     """F_R at two loads from an independent run at G* = 4.0 MPa (ε0 = 0.01), as measured pairs."""
-    truth = load_scene(None, TINY + ["rubber.viscous_shear_modulus=4.0"])
+    truth = load_scene(None, MESH_16 + ["rubber.viscous_shear_modulus=4.0"])
     rows = run_sweep(truth, {"operation.load": LOADS}, jobs=1, progress=False)
     return [r["load_N"] for r in rows], [r["F_R"] for r in rows]
 
@@ -66,7 +65,7 @@ def test_fit_recovers_viscous_shear_modulus(synthetic, tmp_path, capsys):
         "--out",
         str(out),
         "--quiet",
-    ] + [a for s in TINY for a in ("--set", s)]
+    ] + [a for s in MESH_16 for a in ("--set", s)]
     assert skroll(["calibrate", *argv]) == 0
     assert "calibrated rubber.viscous_shear_modulus = 4" in capsys.readouterr().out
     report = json.loads((out / "calibration.json").read_text())
@@ -85,7 +84,7 @@ def test_two_parameter_fit_on_a_band(tmp_path):
     """--fit epsilon0,viscous_shear_modulus on a band: from a start outside it the fit reaches the band
     (the Gauss-Newton steps aim at its edge, so it ends on the edge, within the tolerance), reports a
     Jacobian condition number for the two columns, and a start inside the band is kept as it is."""
-    base = load_scene(None, TINY)
+    base = load_scene(None, MESH_16)
     band = (0.0138, 0.019)  # the tiny mesh gives 0.0130, 0.0174 at the paper's values
     report = calibrate.calibrate(
         base,
@@ -148,7 +147,7 @@ def test_warm_batched_fit_lands_on_the_fit_of_cold_solves(tmp_path):
     from skroll.rolling import solve_rolling
     from skroll.scene import as_scene
 
-    base = load_scene(None, COARSE)  # the tiny mesh's contact sets cycle near the minimum (frozen: F_R not unique)
+    base = load_scene(None, MESH_24)  # the tiny mesh's contact sets cycle near the minimum (frozen: F_R not unique)
     band = (0.017, 0.019)
 
     @functools.cache
@@ -203,7 +202,7 @@ def test_an_executor_given_runs_every_solve(tmp_path):
             Counting.submitted += 1
             return super().submit(fn, *args, **kwargs)
 
-    base = load_scene(None, TINY)
+    base = load_scene(None, MESH_16)
     kwargs = {"loads": [11500.0], "band": (0.0138, 0.019), "max_evaluations": 2, "progress": False}
     with Counting(1) as pool:
         pooled = calibrate.calibrate(base, executor=pool, **kwargs)

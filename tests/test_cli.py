@@ -3,21 +3,11 @@
 import json
 
 import meshio
+from conftest import FAST_STATIC, as_sets
 
 from skroll.cli import main
 
-FAST = [
-    "--set",
-    "mesh.n_fine=12",
-    "--set",
-    "mesh.n_radial=2",
-    "--set",
-    "mesh.n_axial=2",
-    "--set",
-    "mesh.growth=1.5",
-    "--set",
-    "mesh.fine_half_angle=0.2",
-]
+FAST = as_sets(FAST_STATIC)
 
 
 def test_static_writes_results_and_fields(tmp_path, capsys):

@@ -8,19 +8,18 @@ import csv
 import math
 
 import pytest
+from conftest import COARSE_ROLLING, FULL
 
 from skroll.cli import main
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
 from skroll.studies.curves import CurveError, curve_values, plan, run_curve
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
-FULL = ["mesh.half_model=false"]
 H = 1e-3  # the small slip ratio of the oddness and slope checks (F2 linear to 2e-3 there)
 
 
 def coarse(*overrides):
-    return load_scene(overrides=COARSE + list(overrides))
+    return load_scene(overrides=COARSE_ROLLING + list(overrides))
 
 
 def by_value(rows, column, mu):
@@ -160,7 +159,7 @@ def test_zero_slip_angle_on_the_full_model_is_free_rolling_on_the_half(lateral, 
 def test_cli_writes_the_curve(tmp_path):
     out = tmp_path / "c"
     argv = ["curve", "longitudinal", "--max", "0.001", "--points", "2", "--one-sided", "--jobs", "1", "--quiet"]
-    assert main(argv + ["--out", str(out)] + [f"--set={s}" for s in COARSE]) == 0
+    assert main(argv + ["--out", str(out)] + [f"--set={s}" for s in COARSE_ROLLING]) == 0
     with open(out / "longitudinal.csv", newline="") as file:
         rows = list(csv.DictReader(file))
     assert [(r["kappa"], r["mu"], r["converged"]) for r in rows] == [("0.0", "inf", "1"), ("0.001", "inf", "1")]
@@ -171,7 +170,7 @@ def test_cli_keeps_unconverged_points_marked(tmp_path):
     # catches: an unconverged point dropped, or written without its reason, or exit 0
     out = tmp_path / "c"
     argv = ["curve", "longitudinal", "--max", "0.001", "--points", "2", "--one-sided", "--jobs", "1", "--quiet"]
-    assert main(argv + ["--out", str(out)] + [f"--set={s}" for s in COARSE + ["rolling.max_iterations=2"]]) == 3
+    assert main(argv + ["--out", str(out)] + [f"--set={s}" for s in COARSE_ROLLING + ["rolling.max_iterations=2"]]) == 3
     with open(out / "longitudinal.csv", newline="") as file:
         rows = list(csv.DictReader(file))
     assert len(rows) == 2
@@ -184,7 +183,7 @@ def test_cli_keeps_failed_points_with_their_error(tmp_path):
     # catches: a point that raised dropped from the table, or given numbers, or exit 0
     out = tmp_path / "c"
     argv = ["curve", "longitudinal", "--max", "0.001", "--points", "2", "--one-sided", "--jobs", "1", "--quiet"]
-    assert main(argv + ["--out", str(out)] + [f"--set={s}" for s in COARSE + ["operation.load=60000"]]) == 1
+    assert main(argv + ["--out", str(out)] + [f"--set={s}" for s in COARSE_ROLLING + ["operation.load=60000"]]) == 1
     with open(out / "longitudinal.csv", newline="") as file:
         rows = list(csv.DictReader(file))
     assert [r["kappa"] for r in rows] == ["0.0", "0.001"]

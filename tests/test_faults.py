@@ -5,16 +5,15 @@ re-validates what it is given."""
 import math
 
 import pytest
+from conftest import MESH_24
 
 from skroll import SceneError, ScopeError, load_scene, solve_rolling, solve_static
 from skroll.checks.quality import LIMITS
 from skroll.numerics.discretize import discretize
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
-
 
 def coarse(*extra):
-    return load_scene(overrides=COARSE + list(extra))
+    return load_scene(overrides=MESH_24 + list(extra))
 
 
 def failed(result):

@@ -11,25 +11,13 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
+from conftest import FAST_STATIC, as_sets
 
 import skroll.cli.solve as cli_solve
 import skroll.cli.sweep as cli_sweep
 from skroll.cli import COMMANDS, main
 
-FAST = [
-    "--set",
-    "mesh.n_fine=12",
-    "--set",
-    "mesh.n_radial=2",
-    "--set",
-    "mesh.n_axial=2",
-    "--set",
-    "mesh.growth=1.5",
-    "--set",
-    "mesh.fine_half_angle=0.2",
-    "--set",
-    "drum.radius=inf",
-]
+FAST = as_sets(FAST_STATIC + ["drum.radius=inf"])
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 

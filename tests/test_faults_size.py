@@ -7,13 +7,12 @@ import sys
 import time
 
 import pytest
+from conftest import MESH_8, MESH_36
 
 from skroll.checks import size
 from skroll.numerics.discretize import discretize
 from skroll.numerics.mesh import graded_angles
 from skroll.scene import SceneError, load_scene
-
-SMALL = ["mesh.n_fine=8", "mesh.n_radial=2", "mesh.n_axial=2"]
 
 SCENES = {
     "half model": [],
@@ -29,7 +28,7 @@ SCENES = {
 
 @pytest.mark.parametrize("extra", SCENES.values(), ids=SCENES.keys())
 def test_estimate_counts_the_dofs_and_elements_of_discretize_exactly(extra):
-    scene = load_scene(overrides=SMALL + extra)
+    scene = load_scene(overrides=MESH_8 + extra)
     disc = discretize(scene)
     for mode in ("static", "roll"):
         est = size.estimate(scene, mode)
@@ -93,7 +92,7 @@ def test_available_memory_is_positive():
 
 
 def test_auto_resolves_as_linear_solver_does():
-    small = size.estimate(load_scene(overrides=SMALL))
+    small = size.estimate(load_scene(overrides=MESH_8))
     assert small.dofs < 4000 and small.path.split("/")[1] in ("cholmod", "pardiso", "amg")
     assert size.estimate(load_scene(overrides=["solver.linear=amg"]), "static").path == "static/amg"
 
@@ -111,7 +110,7 @@ print(json.dumps({"dofs": r["mesh"]["dofs"], "peak": hwm * 1024}))
 
 
 def test_memory_estimate_within_30_percent_of_a_measured_solve():
-    overrides = ["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4", "solver.linear=pardiso"]
+    overrides = MESH_36 + ["solver.linear=pardiso"]
     pytest.importorskip("pypardiso")
     # a fresh process as the fit measured it: none of the variables earlier tests set in this one
     env = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "TMPDIR")}

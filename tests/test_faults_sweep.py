@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import MESH_12, as_sets
 
 from skroll.cli import main as skroll
 from skroll.scene import load_scene
@@ -23,12 +24,7 @@ from skroll.studies.points import SweepError, read_csv
 from skroll.studies.processes import LOCK_NAME
 from skroll.studies.sweep import run_sweep
 
-COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2"]
 SKROLL = [sys.executable, "-c", "import sys; from skroll.cli import main; sys.exit(main())"]
-
-
-def _sets(items):
-    return [a for s in items for a in ("--set", s)]
 
 
 def _stat(pid):
@@ -80,7 +76,7 @@ def _results(out):
 
 @pytest.fixture(scope="module")
 def coarse():
-    return load_scene(None, COARSE)
+    return load_scene(None, MESH_12)
 
 
 # ----------------------------------------------------------------------------- 1 + 3: lock, CSV of a killed sweep
@@ -94,7 +90,7 @@ def test_second_sweep_refused_then_stale_lock_taken_over(tmp_path):
     heavy = ["mesh.n_fine=48", "mesh.n_radial=6", "mesh.n_axial=4"]
     loads = ",".join(str(6000 + 100 * k) for k in range(40))
     argv = ["sweep", "--vary", f"operation.load={loads}", "--mode", "static", "--jobs", "1", "--out", str(out)]
-    argv += ["--no-fields", "--quiet", *_sets(heavy)]
+    argv += ["--no-fields", "--quiet", *as_sets(heavy)]
     a = subprocess.Popen([*SKROLL, *argv], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         _wait_for(lambda: len(_results(out)) >= 1, 120, "sweep A's first point")
@@ -114,7 +110,7 @@ def test_second_sweep_refused_then_stale_lock_taken_over(tmp_path):
     assert holder["pid"] == a.pid and {"hostname", "started"} <= set(holder)
     c = subprocess.run(
         [*SKROLL, "sweep", "--vary", "operation.load=6000", "--mode", "static", "--out", str(out), "--quiet"]
-        + ["--no-fields", *_sets(COARSE)],
+        + ["--no-fields", *as_sets(MESH_12)],
         cwd=tmp_path,
         capture_output=True,
         text=True,
@@ -161,7 +157,7 @@ def test_sweep_csv_written_as_points_finish(coarse, tmp_path):
 
 def test_two_base_scenes_never_share_a_point_directory(coarse, tmp_path):
     out = tmp_path / "sw"
-    flat = load_scene(None, COARSE + ["drum.radius=inf"])
+    flat = load_scene(None, MESH_12 + ["drum.radius=inf"])
     first = run_sweep(coarse, {"operation.load": [6000]}, mode="static", jobs=1, out=out, progress=False)
     other = run_sweep(flat, {"operation.load": [6000]}, mode="static", jobs=1, out=out, progress=False)
     assert first[0]["point"] != other[0]["point"] and first[0]["point"].startswith("operation.load=6000__")
@@ -178,7 +174,7 @@ def test_workers_die_with_their_killed_parent(tmp_path):
     out = tmp_path / "sw"
     loads = ",".join(str(6000 + 500 * k) for k in range(6))
     argv = ["sweep", "--vary", f"operation.load={loads}", "--jobs", "2", "--out", str(out), "--no-fields", "--quiet"]
-    argv += _sets(["mesh.n_fine=96", "mesh.n_radial=10", "mesh.n_axial=8"])
+    argv += as_sets(["mesh.n_fine=96", "mesh.n_radial=10", "mesh.n_axial=8"])
     parent = subprocess.Popen([*SKROLL, *argv], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     workers = []
     try:
@@ -279,7 +275,7 @@ def test_too_many_points_refused_before_anything(coarse, tmp_path, capsys):
 def test_calibration_that_misses_its_target_says_so(tmp_path, capsys):
     out = tmp_path / "cal"
     argv = ["calibrate", "--target", "0.5", "--loads", "6000", "--jobs", "1", "--max-evaluations", "2"]
-    argv += ["--out", str(out), "--quiet", *_sets(COARSE)]
+    argv += ["--out", str(out), "--quiet", *as_sets(MESH_12)]
     assert skroll(argv) == 3
     captured = capsys.readouterr()
     assert "did not meet its target" in captured.err and "the fit stopped: " in captured.err
@@ -294,7 +290,7 @@ def test_calibration_that_misses_its_target_says_so(tmp_path, capsys):
     # a target it can meet: exit 0, success, the scene written
     met = float(report["rows"][0]["coefficient"])
     ok = ["calibrate", "--target", f"{met:.6f}", "--loads", "6000", "--jobs", "1", "--out", str(tmp_path / "ok")]
-    assert skroll([*ok, "--quiet", *_sets(COARSE)]) == 0
+    assert skroll([*ok, "--quiet", *as_sets(MESH_12)]) == 0
     assert json.loads((tmp_path / "ok" / "calibration.json").read_text())["success"] is True
     assert (tmp_path / "ok" / "calibrated.toml").is_file()
 

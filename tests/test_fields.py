@@ -9,25 +9,18 @@ mesh facets, against the prescribed load.
 
 import numpy as np
 import pytest
+from conftest import COARSE_FIELDS
 from skfem import Basis, ElementHex1, ElementVector
 
 from skroll.numerics.discretize import discretize
 from skroll.scene import load_scene
 from skroll.static import solve_static
 
-COARSE = [
-    "mesh.n_fine=12",
-    "mesh.n_radial=2",
-    "mesh.n_axial=2",
-    "mesh.phi_minus=-0.6",
-    "mesh.phi_plus=0.6",
-    "mesh.fine_half_angle=0.3",
-]
 INTORDER = {2: 3, 3: 5}  # n Gauss points per direction = skfem intorder 2n − 1
 
 
 def coarse(*overrides):
-    return load_scene(overrides=COARSE + list(overrides))
+    return load_scene(overrides=COARSE_FIELDS + list(overrides))
 
 
 _SOLVES = {}

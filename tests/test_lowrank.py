@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from conftest import MESH_12, MESH_36
 
 from skroll.numerics.assembly import weighted_gram
 from skroll.numerics.discretize import discretize
@@ -12,7 +13,7 @@ from skroll.numerics.material import Rubber
 from skroll.scene import load_scene
 
 # 1,305 DOFs, 145 tread points; the rigid approach below closes 43 of them
-COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=4"]
+COARSE = MESH_12 + ["mesh.n_axial=4"]
 APPROACH = 3.5  # mm
 DIRECT = [m for m in available_methods() if m in ("pardiso", "cholmod", "superlu")]
 
@@ -203,7 +204,7 @@ def test_rolling_solve_with_updates_equals_the_refactorized_one(monkeypatch):
     import skroll.numerics.active_set as active_set
     from skroll import load_scene, solve_rolling
 
-    scene = load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"])
+    scene = load_scene(overrides=MESH_36)
     monkeypatch.setattr(active_set, "break_even_rank", lambda n: 60)  # take every small change
     updated = solve_rolling(scene)
     monkeypatch.setattr(active_set, "break_even_rank", lambda n: 0)  # refactorize every change

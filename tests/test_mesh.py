@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import GRADED, MESH_8
 
 from skroll.numerics.assembly import quadrature_basis
 from skroll.numerics.mesh import build_mesh, graded_angles, point_rows, radial_nodes
@@ -9,8 +10,7 @@ from skroll.scene import load_scene
 
 
 def small_scene(*overrides):
-    base = ["mesh.n_fine=8", "mesh.n_radial=2", "mesh.n_axial=2", "mesh.growth=1.3"]
-    return load_scene(overrides=base + list(overrides))
+    return load_scene(overrides=MESH_8 + GRADED + list(overrides))
 
 
 @pytest.mark.parametrize("growth", [1.0, 1.1, 1.5])

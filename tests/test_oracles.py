@@ -8,6 +8,7 @@ skroll's own output.
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from conftest import COARSE_FIELDS
 from skfem import Basis, BilinearForm, ElementHex1, ElementVector, asm
 from skfem.helpers import ddot, div, eye, sym_grad
 from skfem.models.elasticity import linear_elasticity
@@ -19,21 +20,13 @@ from skroll.post import central_line_values
 from skroll.scene import load_scene
 from skroll.static import solve_static
 
-COARSE = [
-    "mesh.n_fine=12",
-    "mesh.n_radial=2",
-    "mesh.n_axial=2",
-    "mesh.phi_minus=-0.6",
-    "mesh.phi_plus=0.6",
-    "mesh.fine_half_angle=0.3",
-]
 K_MOD, G_MOD = 108.0, 3.9
 # skroll's rule of n Gauss points per direction is skfem's intorder 2n − 1
 INTORDER = {2: 3, 3: 5}
 
 
 def coarse(*overrides):
-    return load_scene(overrides=COARSE + list(overrides))
+    return load_scene(overrides=COARSE_FIELDS + list(overrides))
 
 
 @pytest.fixture(scope="module")

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from conftest import MESH_12, PAPER_RUBBER
 
 from skroll.checks.scope import ScopeError
 from skroll.numerics import energy, material
@@ -24,17 +25,9 @@ from skroll.numerics.tensor import element_mean
 from skroll.scene import load_scene
 
 # an asymmetric sector: the first and the last element differ in angle
-COARSE = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2", "mesh.phi_minus=-1.2", "mesh.phi_plus=0.9"]
+COARSE = MESH_12 + ["mesh.phi_minus=-1.2", "mesh.phi_plus=0.9"]
 W6 = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # the Voigt weights of A:B, written here once
-RUBBER = Rubber(
-    bulk_modulus=108.0,
-    shear_modulus=3.9,
-    viscous_shear_modulus=3.2,
-    flow_exponent_m=1.3,
-    flow_exponent_n=0.7,
-    b_over_omega=0.147,
-    epsilon0=0.01,
-)
+RUBBER = dataclasses.replace(PAPER_RUBBER, flow_exponent_m=1.3, flow_exponent_n=0.7)
 
 
 def ddot(a, b):

@@ -2,21 +2,20 @@
 
 import numpy as np
 import pytest
+from conftest import COARSE_ROLLING, MESH_24, MESH_36
 
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
 from skroll.static import solve_static
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
-
 
 def coarse(*overrides):
-    return load_scene(overrides=COARSE + list(overrides))
+    return load_scene(overrides=COARSE_ROLLING + list(overrides))
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return solve_rolling(coarse())
+def paper(coarse_rolling_solve):
+    return coarse_rolling_solve  # solve_rolling(coarse()), shared with test_rolling_friction
 
 
 def test_load_and_free_rolling_met(paper):
@@ -137,8 +136,8 @@ def test_identical_runs_give_identical_numbers(paper):
 
 
 def test_energy_balance_residual_falls_under_refinement(paper):
-    finer = solve_rolling(load_scene(overrides=["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4"]))
-    coarser = solve_rolling(load_scene(overrides=["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]))
+    finer = solve_rolling(load_scene(overrides=MESH_36))
+    coarser = solve_rolling(load_scene(overrides=MESH_24))
     assert finer["rolling"]["energy_balance_error"] < 0.5 * coarser["rolling"]["energy_balance_error"]
 
 

@@ -7,6 +7,7 @@ were applied to skroll/ by hand and each made its test fail.
 
 import numpy as np
 import pytest
+from conftest import COARSE_ROLLING
 
 from skroll.numerics.discretize import discretize
 from skroll.numerics.material import Rubber
@@ -14,7 +15,6 @@ from skroll.numerics.rows import march
 from skroll.rolling import solve_rolling
 from skroll.scene import load_scene
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
 # outlet 0.2 rad, just past the contact exit (≈ 0.075 rad): a large stored energy leaves the sector
 SHORT = ["mesh.fine_half_angle=0.15", "mesh.phi_plus=0.2"]
 VOIGT = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # A:B of [11, 22, 33, 23, 13, 12] components
@@ -26,7 +26,7 @@ def _rubber(scene):
 
 
 def _scene(*overrides):
-    return load_scene(overrides=COARSE + list(overrides))
+    return load_scene(overrides=COARSE_ROLLING + list(overrides))
 
 
 def _solve(*overrides):

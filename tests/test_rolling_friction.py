@@ -7,22 +7,20 @@ import math
 
 import numpy as np
 import pytest
+from conftest import COARSE_ROLLING, FULL
 
 from skroll.checks.scope import ScopeError
 from skroll.rolling import RollingNotConverged, solve_rolling
 from skroll.scene import SceneError, load_scene
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
-FULL = ["mesh.half_model=false"]
-
 
 def coarse(*overrides):
-    return load_scene(overrides=COARSE + list(overrides))
+    return load_scene(overrides=COARSE_ROLLING + list(overrides))
 
 
 @pytest.fixture(scope="module")
-def adhesion():
-    return solve_rolling(coarse())
+def adhesion(coarse_rolling_solve):
+    return coarse_rolling_solve  # solve_rolling(coarse()), shared with test_rolling
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import COARSE_ROLLING
 
 from skroll.checks.scope import ScopeError
 from skroll.numerics.linsolve import LinearSolveError
@@ -22,7 +23,6 @@ from skroll.scene import load_scene
 
 pytestmark = pytest.mark.slow
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "mesh.growth=1.3"]
 
 HARD = {
     "eps0_1e-3": ["rubber.epsilon0=1e-3"],
@@ -44,7 +44,7 @@ CAUSE = re.compile(
 
 
 def scene(*overrides):
-    return load_scene(overrides=COARSE + list(overrides))
+    return load_scene(overrides=COARSE_ROLLING + list(overrides))
 
 
 @functools.cache

@@ -10,21 +10,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import PAPER_RUBBER
 from scipy.integrate import solve_ivp
 
 from skroll.numerics import material, rows
-from skroll.numerics.material import Rubber
 from skroll.numerics.tensor import to_cartesian, to_cylindrical, to_tensor, to_voigt
 
-RUBBER = Rubber(
-    bulk_modulus=108.0,
-    shear_modulus=3.9,
-    viscous_shear_modulus=3.2,
-    flow_exponent_m=1.0,
-    flow_exponent_n=1.0,
-    b_over_omega=0.147,
-    epsilon0=0.01,
-)
 # a deviatoric strain amplitude of norm 0.03 (shear and normal components)
 A1 = np.array([0.0068, -0.0161, 0.0093, 0.0039, 0.0023, 0.0116])
 A1 = 0.03 * A1 / np.sqrt(material.double_dot(A1, A1))
@@ -134,14 +125,18 @@ def test_rk4_is_the_paper_scheme_on_six_components():
     rng = np.random.default_rng(0)
     phi = np.cumsum(rng.uniform(0.005, 0.02, 80)) - 0.6
     e = bump(phi) + bump(phi, A2, 0.08)
-    for rubber in (RUBBER, replace(RUBBER, epsilon0=1e-4), replace(RUBBER, flow_exponent_m=2.0, flow_exponent_n=0.5)):
+    for rubber in (
+        PAPER_RUBBER,
+        replace(PAPER_RUBBER, epsilon0=1e-4),
+        replace(PAPER_RUBBER, flow_exponent_m=2.0, flow_exponent_n=0.5),
+    ):
         ev, _ = march_row(e, phi, rubber, "rk4")
         assert np.abs(ev - rk4_six_components(e, phi, rubber)).max() < 1e-15
 
 
 # --- linear Maxwell flow: m = n = 0, de^v/dφ = λ (e − e^v), λ = 2 G* B/ω ---------------------------
 
-MAXWELL = replace(RUBBER, flow_exponent_m=0.0, flow_exponent_n=0.0, b_over_omega=5.0)  # λ = 32 rad⁻¹
+MAXWELL = replace(PAPER_RUBBER, flow_exponent_m=0.0, flow_exponent_n=0.0, b_over_omega=5.0)  # λ = 32 rad⁻¹
 
 
 def maxwell_exact(phi, e, lam):
@@ -191,7 +186,7 @@ def smooth_case():
     phi = np.arange(-np.pi / 3, np.pi / 3 + 1e-9, 0.02)
     e = bump(phi) + bump(phi, A2, 0.08)
     e[:, 0] = 0.0  # the fictitious first step then carries no strain under refinement
-    return phi, e, reference(phi, e, RUBBER)
+    return phi, e, reference(phi, e, PAPER_RUBBER)
 
 
 def test_smooth_nonlinear_convergence_order_four(smooth_case):
@@ -202,7 +197,7 @@ def test_smooth_nonlinear_convergence_order_four(smooth_case):
     for r in factors:
         fine_phi, fine_e = refine(phi, e, r)
         for integrator in errors:
-            ev, _ = march_row(fine_e, fine_phi, RUBBER, integrator, newton_tol=1e-10)
+            ev, _ = march_row(fine_e, fine_phi, PAPER_RUBBER, integrator, newton_tol=1e-10)
             errors[integrator].append(relative_error(ev[:, ::r], ref))
             marched[integrator, r] = ev[:, ::r]
     h = 0.02 / factors
@@ -219,9 +214,9 @@ def test_default_bump_implicit_agrees_with_rk4_and_reference(h, tolerance):
     """The representative history of docs/model.md §4 at element steps; S^v crosses 0 once here."""
     phi = sector(h)
     e = bump(phi)
-    ref = reference(phi, e, RUBBER)
-    ev_rk4, info_rk4 = march_row(e, phi, RUBBER, "rk4")
-    ev_imp, info_imp = march_row(e, phi, RUBBER, "implicit")
+    ref = reference(phi, e, PAPER_RUBBER)
+    ev_rk4, info_rk4 = march_row(e, phi, PAPER_RUBBER, "rk4")
+    ev_imp, info_imp = march_row(e, phi, PAPER_RUBBER, "implicit")
     assert not info_rk4["rk4_stability_exceeded"]
     assert relative_error(ev_imp, ev_rk4) < tolerance
     assert relative_error(ev_imp, ref) < tolerance / 2
@@ -232,7 +227,7 @@ def test_default_bump_implicit_agrees_with_rk4_and_reference(h, tolerance):
 
 
 def test_stiff_implicit_accurate_and_rk4_flagged(caplog):
-    stiff = replace(RUBBER, epsilon0=1e-4)
+    stiff = replace(PAPER_RUBBER, epsilon0=1e-4)
     phi = sector(0.02)
     e = bump(phi)
     ref = reference(phi, e, stiff)
@@ -247,7 +242,7 @@ def test_stiff_implicit_accurate_and_rk4_flagged(caplog):
 
 def test_very_stiff_implicit_stays_bounded():
     """h λ in the hundreds: L-stability keeps e^v on the strain and the Newton iteration converges."""
-    stiff = replace(RUBBER, epsilon0=1e-6, b_over_omega=5.0)
+    stiff = replace(PAPER_RUBBER, epsilon0=1e-6, b_over_omega=5.0)
     phi = sector(0.03)
     e = bump(phi, 3 * A1)
     ev, info = march_row(e, phi, stiff, "implicit")
@@ -259,7 +254,7 @@ def test_very_stiff_implicit_stays_bounded():
 def test_rk4_overflow_is_flagged():
     """B/ω = 1e4 on element-sized steps: rk4 overflows to NaN, and that counts as past the limit."""
     with np.errstate(all="ignore"):
-        ev, info = march_row(bump(sector(0.02)), sector(0.02), replace(RUBBER, b_over_omega=1e4), "rk4")
+        ev, info = march_row(bump(sector(0.02)), sector(0.02), replace(PAPER_RUBBER, b_over_omega=1e4), "rk4")
     assert not np.all(np.isfinite(ev))
     assert info["rk4_stability_exceeded"] and info["rows_beyond_rk4_limit"] == 1
 
@@ -270,7 +265,7 @@ def test_rk4_overflow_is_flagged():
 @pytest.mark.parametrize("integrator", ["rk4", "implicit"])
 def test_zero_strain_gives_zero_viscous_strain(integrator):
     phi = np.tile(sector(0.01), (3, 1))
-    for rubber in (RUBBER, MAXWELL):
+    for rubber in (PAPER_RUBBER, MAXWELL):
         ev, _ = rows.march(np.zeros((6,) + phi.shape), phi, rubber, integrator)
         assert np.all(ev == 0.0)
 
@@ -295,10 +290,10 @@ def test_axisymmetric_history_is_independent_of_the_row_offset(integrator):
     phi = base[None] + offsets[:, None]
     e_cyl = bump(base) + bump(base, A2, 0.08)
     cartesian = to_cartesian(e_cyl[:, None, :], phi)
-    ev, _ = rows.march(to_cylindrical(cartesian, phi), phi, RUBBER, integrator)
+    ev, _ = rows.march(to_cylindrical(cartesian, phi), phi, PAPER_RUBBER, integrator)
     assert np.abs(ev - ev[:, :1]).max() < 1e-13 * np.abs(ev).max()
     # the Cartesian components of the same field would not be objective
-    ev_cart, _ = rows.march(cartesian, phi, RUBBER, integrator)
+    ev_cart, _ = rows.march(cartesian, phi, PAPER_RUBBER, integrator)
     assert np.abs(ev_cart - ev_cart[:, :1]).max() > 0.1 * np.abs(ev).max()
 
 
@@ -311,7 +306,7 @@ def test_many_rows_equal_each_row_alone(integrator):
         [rng.uniform(0.3, 1.5) * bump(p, A1 if i % 2 else A2, rng.uniform(-0.1, 0.1)) for i, p in enumerate(phi)],
         axis=1,
     )
-    rubber = replace(RUBBER, epsilon0=1e-3)
+    rubber = replace(PAPER_RUBBER, epsilon0=1e-3)
     ev, info = rows.march(e, phi, rubber, integrator, newton_tol=1e-10)
     for i in range(n_rows):
         alone, _ = rows.march(e[:, i : i + 1], phi[i : i + 1], rubber, integrator, newton_tol=1e-10)
@@ -326,7 +321,7 @@ def test_march_dissipation_equals_the_flow_law_at_the_points(integrator):
     """The dissipation the march returns, from its own recurrences, against material's from e and e^v."""
     phi = np.tile(sector(0.01), (2, 1))
     e = np.stack([bump(phi[0]), 0.5 * bump(phi[1], A2, 0.05)], axis=1)
-    for rubber in (RUBBER, replace(RUBBER, flow_exponent_m=2.0, flow_exponent_n=2.0, epsilon0=1e-3)):
+    for rubber in (PAPER_RUBBER, replace(PAPER_RUBBER, flow_exponent_m=2.0, flow_exponent_n=2.0, epsilon0=1e-3)):
         density = np.empty(phi.shape)
         ev, _ = rows.march(e, phi, rubber, integrator, dissipation=density)
         expected = material.dissipation_per_radian(e, ev, rubber)
@@ -337,11 +332,11 @@ def test_march_dissipation_equals_the_flow_law_at_the_points(integrator):
 def test_bad_input_is_refused():
     phi = sector(0.1)[None]
     with pytest.raises(ValueError):
-        rows.march(np.zeros((6, 1, phi.shape[1])), phi[:, ::-1], RUBBER)
+        rows.march(np.zeros((6, 1, phi.shape[1])), phi[:, ::-1], PAPER_RUBBER)
     with pytest.raises(ValueError):
-        rows.march(np.zeros((6, 1, 3)), phi, RUBBER)
+        rows.march(np.zeros((6, 1, 3)), phi, PAPER_RUBBER)
     with pytest.raises(ValueError):
-        rows.march(np.zeros((6, 1, phi.shape[1])), phi, RUBBER, integrator="euler")
+        rows.march(np.zeros((6, 1, phi.shape[1])), phi, PAPER_RUBBER, integrator="euler")
 
 
 def benchmark(n_rows=50_000, n_phi=200):
@@ -359,9 +354,9 @@ def benchmark(n_rows=50_000, n_phi=200):
     e = np.moveaxis(e, 0, 2)
     results = {}
     for integrator in ("rk4", "implicit"):
-        ev, _ = rows.march(e, phi, RUBBER, integrator)
+        ev, _ = rows.march(e, phi, PAPER_RUBBER, integrator)
         wall, cpu = time.perf_counter(), time.process_time()
-        ev, info = rows.march(e, phi, RUBBER, integrator, out=ev)
+        ev, info = rows.march(e, phi, PAPER_RUBBER, integrator, out=ev)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         results[integrator] = ev.copy()
         print(
@@ -382,7 +377,7 @@ def test_periodic_start_gives_the_long_time_limit():
     """A closed ring marched from its own end state equals many revolutions marched from rest."""
     from skroll.numerics.rows import march
 
-    rubber = replace(RUBBER, epsilon0=0.1)
+    rubber = replace(PAPER_RUBBER, epsilon0=0.1)
     n = 120
     phi = np.linspace(-np.pi, np.pi, n, endpoint=False) + np.pi / n
     bump = np.exp(-((phi / 0.15) ** 2))

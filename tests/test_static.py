@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import MESH_16
 
 from skroll.numerics.discretize import discretize
 from skroll.numerics.linsolve import available_methods
@@ -9,7 +10,7 @@ from skroll.numerics.mesh import sector_mesh
 from skroll.scene import load_scene
 from skroll.static import solve_static
 
-COARSE = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=3", "mesh.growth=1.4", "mesh.fine_half_angle=0.2"]
+COARSE = MESH_16 + ["mesh.n_axial=3", "mesh.growth=1.4", "mesh.fine_half_angle=0.2"]
 
 
 def coarse(*overrides):

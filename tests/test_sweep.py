@@ -6,18 +6,17 @@ import math
 import sys
 
 import pytest
+from conftest import MESH_24
 
 from skroll.cli import main as skroll
 from skroll.scene import load_scene
 from skroll.studies.points import CSV_COLUMNS, SweepError, parse_range, parse_vary, point_name, read_csv, scene_hash
 from skroll.studies.sweep import _reuse, run_sweep
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
-
 
 @pytest.fixture(scope="module")
 def coarse():
-    return load_scene(None, COARSE)
+    return load_scene(None, MESH_24)
 
 
 def test_parse_vary_and_range():
@@ -78,7 +77,7 @@ def test_failure_recorded_then_resume(coarse, tmp_path):
     assert again[0]["F_R"] == ok["F_R"] and again[0]["status"] == "ok"
     assert again[1]["status"] == "failed"
     # a different resolved scene does not match the stored results
-    other = load_scene(None, COARSE + ["operation.load=6000", "rubber.epsilon0=0.02"])
+    other = load_scene(None, MESH_24 + ["operation.load=6000", "rubber.epsilon0=0.02"])
     assert _reuse(ok_dir, scene_hash(other, "roll"), "roll") is None
     assert _reuse(ok_dir, scene_hash(ok["scene"], "static"), "static") is None
     assert _reuse(ok_dir, scene_hash(ok["scene"], "roll"), "roll") is not None
@@ -100,7 +99,7 @@ def test_cli_parallel_static(tmp_path, capsys):
         str(out),
         "--no-fields",
     ]
-    for s in COARSE:
+    for s in MESH_24:
         argv += ["--set", s]
     assert skroll(["sweep", *argv]) == 1  # one load fails on purpose
     captured = capsys.readouterr()
@@ -146,7 +145,7 @@ def test_dask_local_cluster(coarse, tmp_path, capsys):
             "--scheduler",
             cluster.scheduler_address,
             "--no-fields",
-        ] + [a for s in COARSE for a in ("--set", s)]
+        ] + [a for s in MESH_24 for a in ("--set", s)]
         assert skroll(["sweep", *argv]) == 0
     assert [r["status"] for r in rows] == ["ok", "failed"]
     assert rows[0]["load_N"] == pytest.approx(6000, rel=1e-6) and "ScopeError" in rows[1]["error"]
@@ -171,7 +170,7 @@ def test_scheduler_without_dask(coarse, tmp_path, monkeypatch, capsys):
 @pytest.fixture(scope="module")
 def synthetic(tmp_path_factory):
     """F_R at two loads computed at a known epsilon0 = 0.02, written as a 'measured' CSV."""
-    truth = load_scene(None, COARSE + ["rubber.epsilon0=0.02"])
+    truth = load_scene(None, MESH_24 + ["rubber.epsilon0=0.02"])
     rows = run_sweep(truth, {"operation.load": [6000.0, 11500.0]}, jobs=1, progress=False)
     path = tmp_path_factory.mktemp("measured") / "measured.csv"
     path.write_text("load_N,rolling_resistance_N\n" + "".join(f"{r['operation.load']},{r['F_R']!r}\n" for r in rows))
@@ -195,7 +194,7 @@ def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
         "--quiet",
         "--set",
         "rubber.epsilon0=0.012",
-    ] + [a for s in COARSE for a in ("--set", s)]
+    ] + [a for s in MESH_24 for a in ("--set", s)]
     assert skroll(["calibrate", *argv]) == 0
     text = capsys.readouterr().out
     assert "calibrated rubber.epsilon0 = 0.02" in text and "sensitivity" in text
@@ -215,7 +214,7 @@ def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
 
     # a second fit on the same cache solves nothing and lands on the same value
     again = calibrate.calibrate(
-        load_scene(None, COARSE + ["rubber.epsilon0=0.012"]),
+        load_scene(None, MESH_24 + ["rubber.epsilon0=0.012"]),
         measured=path,
         bounds={"rubber.epsilon0": (0.005, 0.1)},
         jobs=1,
@@ -243,7 +242,7 @@ def test_remote_worker_files_written_locally(coarse, tmp_path):
     """A Dask worker without our file system: the client writes results.json from the row, and resume works."""
     from skroll.studies.sweep import _ensure_local_files, solve_point
 
-    scene = load_scene(None, COARSE + ["operation.load=6000"])
+    scene = load_scene(None, MESH_24 + ["operation.load=6000"])
     row = solve_point(scene, "static")  # as a worker returns it, no files written
     point = tmp_path / "operation.load=6000"
     _ensure_local_files(point, row, scene)

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import MESH_24
 
 from skroll import load_scene
 from skroll.cli import main
@@ -12,7 +13,6 @@ from skroll.scene import SceneError
 from skroll.thermal.conduction import Boundary, Conduction, annulus_section, log_shift, shift_factor
 from skroll.thermal.heating import FrozenSource, HeatingNotConverged, mcadams_h, model_step, steady_heating, warm_up
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 # the calibrated rubber of the paper figures (README, "Reproduce the paper")
 CALIBRATED = ["rubber.epsilon0=0.0032", "rubber.viscous_shear_modulus=4.85"]
 K, RHO_C = 0.25, 2.0e6  # W/(m K), J/(m3 K)
@@ -129,7 +129,7 @@ def test_negative_thermal_constants_are_refused_naming_the_field(field):
 @pytest.fixture(scope="module")
 def isothermal():
     """The coupled steady state with a_T ≡ 1 on the coarse calibrated scene."""
-    return steady_heating(load_scene(overrides=COARSE + CALIBRATED + ["thermal.shift_law=none"]))
+    return steady_heating(load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.shift_law=none"]))
 
 
 def test_source_integral_and_heat_out_equal_the_dissipated_power(isothermal):
@@ -160,7 +160,7 @@ def test_a_very_large_film_coefficient_keeps_the_tire_at_ambient():
     """h → ∞: the surfaces at ambient (the Robin condition becomes T = T_air); with k → ∞ as well the
     whole section is at ambient, a_T = 1 everywhere and the hot F_R (WLF active) is the cold one."""
     films = ["thermal.convection=given", "thermal.h_tread=1e9", "thermal.h_side=1e9", "thermal.h_rim=1e9"]
-    h = steady_heating(load_scene(overrides=COARSE + CALIBRATED + films + ["thermal.shift_law=none"]))
+    h = steady_heating(load_scene(overrides=MESH_24 + CALIBRATED + films + ["thermal.shift_law=none"]))
     c = h.coupling.conduction
     surface = np.unique(
         np.concatenate(
@@ -173,7 +173,7 @@ def test_a_very_large_film_coefficient_keeps_the_tire_at_ambient():
     assert np.abs(h.T[surface] - 25.0).max() < 1e-3
     fixed = Conduction(c.section, 0.25, 2e6, Boundary({}, {n: 25.0 for n in ("tread", "side", "rim")}))
     assert np.abs(h.T - fixed.steady(h.q)).max() < 1e-3
-    cold = steady_heating(load_scene(overrides=COARSE + CALIBRATED + films + ["thermal.conductivity=1e9"]))
+    cold = steady_heating(load_scene(overrides=MESH_24 + CALIBRATED + films + ["thermal.conductivity=1e9"]))
     t = cold.thermal
     assert t["peak_temperature_C"] - 25.0 < 1e-3
     assert t["rolling_resistance_hot_N"] == pytest.approx(t["rolling_resistance_cold_N"], rel=1e-5)
@@ -181,7 +181,7 @@ def test_a_very_large_film_coefficient_keeps_the_tire_at_ambient():
 
 @pytest.fixture(scope="module")
 def coupled():
-    return steady_heating(load_scene(overrides=COARSE + CALIBRATED))
+    return steady_heating(load_scene(overrides=MESH_24 + CALIBRATED))
 
 
 def test_the_coupled_fixed_point_converges_and_hot_rubber_dissipates_less(coupled):
@@ -227,7 +227,7 @@ def test_the_frozen_source_model(coupled):
 
 
 def test_without_a_shift_the_model_step_is_the_steady_temperature_of_the_source():
-    scene = load_scene(overrides=COARSE + CALIBRATED + ["thermal.shift_law=none"])
+    scene = load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.shift_law=none"])
     h = steady_heating(scene)
     c = h.coupling
     model = FrozenSource.of(c, h.cold)
@@ -237,14 +237,14 @@ def test_without_a_shift_the_model_step_is_the_steady_temperature_of_the_source(
 
 
 def test_a_coupling_that_does_not_settle_stops_with_a_clear_error():
-    scene = load_scene(overrides=COARSE + CALIBRATED + ["thermal.max_iterations=2"])
+    scene = load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.max_iterations=2"])
     with pytest.raises(HeatingNotConverged, match="thermal.max_iterations = 2") as err:
         steady_heating(scene)
     assert len(err.value.history) == 2
 
 
 def test_cli_heat_steady_and_transient(tmp_path, capsys):
-    base = [f"--set={o}" for o in COARSE + CALIBRATED]
+    base = [f"--set={o}" for o in MESH_24 + CALIBRATED]
     assert main(["heat", *base, "--set=thermal.shift_law=none", "--out", str(tmp_path / "s"), "--quiet"]) == 0
     data = json.loads((tmp_path / "s" / "results.json").read_text())
     assert data["thermal"]["coupling_iterations"] == 2 and (tmp_path / "s" / "thermal.vtu").is_file()
@@ -256,7 +256,7 @@ def test_cli_heat_steady_and_transient(tmp_path, capsys):
 
 
 def test_warm_up_rises_monotonically_towards_the_steady_state(coupled):
-    scene = load_scene(overrides=COARSE + CALIBRATED + ["thermal.shift_law=none", "thermal.time_step=600"])
+    scene = load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.shift_law=none", "thermal.time_step=600"])
     h = warm_up(scene, 600.0, cold=None)
     peaks = [row[1] for row in h.curve]
     assert np.all(np.diff(peaks) > 0)
