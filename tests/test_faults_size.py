@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from conftest import MESH_8, MESH_36
@@ -89,6 +90,29 @@ def test_refusal_uses_the_safety_margin():
 def test_available_memory_is_positive():
     available = size.available_memory_bytes()
     assert available is None or available > 0
+
+
+MEASURED = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "memory_per_dof.json"
+
+
+def test_estimate_matches_the_measured_ladder_dofs_exactly_and_peak_within_30_percent():
+    """Every measured solve of benchmarks/results/memory_per_dof.json (2,940 to 272,175 DOFs, static and
+    roll, PARDISO, CHOLMOD, AMG, SuperLU, q = 3, full model, plane strain, full revolution): the DOFs
+    exactly and the peak resident memory within 30 % (measured: within 14.7 % on every row).
+
+    The coarse meshes of the other tests need ~100 MB, nearly all the fit's constant a: a DOF term
+    10x low moves them by ~30 % at most, the edge of that tolerance. At 272,175 DOFs the DOF term is 4.3-4.8 GB against
+    a = 95 MB, so a 10x error is ~88 % off there (and already 31 % off at 6,825 DOFs).
+    """
+    rows = [r for r in json.loads(MEASURED.read_text()) if r["ok"] and r["method"] != "auto"]
+    assert len(rows) >= 40 and max(r["dofs"] for r in rows) >= 250_000
+    for r in rows:
+        n_fine, n_radial, n_axial = r["mesh"]
+        mesh = [f"mesh.n_fine={n_fine}", f"mesh.n_radial={n_radial}", f"mesh.n_axial={n_axial}"]
+        scene = load_scene(overrides=mesh + [f"solver.linear={r['method']}", *r["extra"]])
+        est = size.estimate(scene, r["mode"])
+        assert est.dofs == r["dofs"], r
+        assert est.peak_memory_bytes == pytest.approx(r["peak_rss_bytes"], rel=0.30), r
 
 
 def test_auto_resolves_as_linear_solver_does():

@@ -25,16 +25,20 @@ def test_load_and_free_rolling_met(paper):
     # torque relative to the load's moment arm scale F1·R0
     assert abs(r["axle_torque_Nmm"]) < 1e-6 * 11500.0 * 312.8
     assert r["rolling_resistance_N"] > 0 and not r["rk4_stability_exceeded"]
+    # F_R by the dissipation against F_R by the drum's force less the outflow: the coarse mesh's
+    # energy-balance residual, measured 6.9 %, checked to 2x
+    assert r["rolling_resistance_N"] == pytest.approx(r["rolling_resistance_drum_N"] - r["energy_out_N"], rel=0.14)
 
 
 def test_drum_torque_balances_dissipation_and_outflow():
-    # twice the φ elements of the coarse mesh: residual measured 1.3 % (6.9 % on the coarse one)
+    # twice the φ elements of the coarse mesh: residual measured 1.32 % (6.9 % on the coarse one),
+    # checked to 2x; and the reported residual within the same bound
     r = solve_rolling(coarse("mesh.n_fine=48"))["rolling"]
     balance = r["rolling_resistance_N"] + r["energy_out_N"]
-    assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.05)
-    assert r["energy_balance_error"] == pytest.approx(
-        abs(balance - r["rolling_resistance_drum_N"]) / r["rolling_resistance_N"]
-    )
+    assert r["rolling_resistance_drum_N"] == pytest.approx(balance, rel=0.027)
+    assert 0 < r["energy_balance_error"] < 0.027
+    # a third route, the stress power ∮ σ : dε/dφ (not the flow's f̃ S:S): measured 2.3 % below, to 2x
+    assert r["rolling_resistance_stress_power_N"] == pytest.approx(r["rolling_resistance_N"], rel=0.046)
 
 
 def test_peak_pressure_moves_toward_inlet(paper):
@@ -127,6 +131,9 @@ def test_plane_strain_roller_rolls():
     assert r["converged"] and r["load_N"] == pytest.approx(3000.0, rel=1e-6)
     assert r["rolling"]["rolling_resistance_N"] > 0
     assert r["rolling"]["energy_balance_error"] < 0.01
+    # F_R by the dissipation against the drum's force less the outflow: measured 0.23 %, checked to 2x
+    ro = r["rolling"]
+    assert ro["rolling_resistance_N"] == pytest.approx(ro["rolling_resistance_drum_N"] - ro["energy_out_N"], rel=0.005)
 
 
 def test_identical_runs_give_identical_numbers(paper):

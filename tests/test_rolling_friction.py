@@ -53,8 +53,10 @@ def test_energy_balance_gains_the_friction_term(sliding):
     assert t["friction_force_N"] > 0 and 0 < t["sliding_fraction"] < 1
     supplied = r["rolling_resistance_N"] + t["friction_force_N"] + r["energy_out_N"]
     dissipated = r["rolling_resistance_N"] + t["friction_force_N"]
-    assert r["energy_balance_error"] == pytest.approx(abs(supplied - r["rolling_resistance_drum_N"]) / dissipated)
-    assert r["energy_balance_error"] < 0.10  # the coarse mesh's adhesion residual is 6.9 %
+    # the drum's work against the sum, from the solve's figures (measured 6.6 % here, 6.9 % in adhesion:
+    # the coarse mesh's residual); 10 % is within 2x of it
+    assert r["rolling_resistance_drum_N"] == pytest.approx(supplied, rel=0.10)
+    assert 0 < r["energy_balance_error"] < 0.10 and dissipated > r["rolling_resistance_N"]
     assert t["friction_power_W"] == pytest.approx(t["friction_force_N"] * 60 / 3.6, rel=1e-9)
 
 
@@ -108,14 +110,42 @@ def test_slip_ratio_is_odd_about_free_rolling(adhesion, kappa_adhesion):
         )
 
 
-def test_axle_torque_is_met(adhesion):
+@pytest.fixture(scope="module")
+def driven():
+    """Driven by an axle torque of −1e5 N·mm; an unconverged solve is kept, so the value tests below see it."""
+    overrides = ('operation.drive="axle_torque"', "operation.axle_torque=-1e5", "rolling.keep_unconverged=true")
+    return solve_rolling(coarse(*overrides))
+
+
+def test_axle_torque_is_met(adhesion, driven):
     # catches: the torque target applied per model instead of per tire (half model: mirror 2)
-    r = solve_rolling(coarse('operation.drive="axle_torque"', "operation.axle_torque=-1e5"))
+    r = driven
+    assert r["converged"]
     assert r["traction"]["axle_torque_Nmm"] == pytest.approx(-1e5, rel=1e-6)
     ro = r["rolling"]
     axle = r["traction"]["axle_force_equivalent_N"]
     assert axle == pytest.approx(-1e5 / (312.8 + ro["slip_mm_per_rad"]))
     assert ro["rolling_resistance_drum_N"] < adhesion["rolling"]["rolling_resistance_drum_N"] + axle / 2
+
+
+def test_axle_torque_closure_meets_its_target_by_the_power_balance(driven):
+    """M_t = target, by a route that does not read the closure's torque: the axle's power is what the
+    drum supplies beyond the dissipation and the outflow, M_t ω = (F_drum − F_R − F_f − E_out) V, so
+    M_t = travel · (F_drum − F_R − F_f − E_out) with travel = R0 + s mm per radian.
+
+    Measured: −1.043e5 N·mm against the target −1e5 (4.3 %: the coarse mesh's energy-balance residual,
+    6.9 % of F_R in free rolling); 9 % is within 2x of it. Catches the target applied per model instead
+    of per tire (twice the torque on the half model), a wrong sign of the target, a closure row that
+    the solve then cannot meet (kept unconverged here: the value, not the convergence, fails).
+    """
+    ro, tr = driven["rolling"], driven["traction"]
+    travel = 312.8 + ro["slip_mm_per_rad"]
+    supplied = ro["rolling_resistance_drum_N"] - ro["rolling_resistance_N"] - tr["friction_force_N"]
+    by_power = travel * (supplied - ro["energy_out_N"])
+    assert by_power == pytest.approx(-1e5, rel=0.09)
+    # and the closure's own figure, to its convergence test's tolerance (1e-6 F1 R0)
+    assert abs(tr["axle_torque_Nmm"] - -1e5) < 1e-6 * 11500 * 312.8
+    assert driven["converged"]
 
 
 @pytest.fixture(scope="module")
@@ -131,6 +161,58 @@ def test_slip_angle_lateral_force_and_moment_are_odd(cornering):
     assert plus["aligning_moment_Nmm"] == pytest.approx(-minus["aligning_moment_Nmm"], rel=1e-6)
     assert plus["pressure_centre_x3_mm"] == pytest.approx(-minus["pressure_centre_x3_mm"], rel=1e-6)
     assert cornering[1.0]["rolling"]["energy_balance_error"] < 0.10
+
+
+def test_aligning_moment_turns_the_wheel_toward_the_slip_direction(cornering):
+    """M_z > 0 at α = +1° (adhesion), with a positive pneumatic trail inside the rear half of the patch.
+
+    Derivation (the signs of skroll/post.py ``_traction``): x1 is the drum's normal, e2 the direction the
+    tread moves through the patch (entry at x2 < 0, exit at x2 > 0), x3 axial; (x1, x2, x3) is right-handed
+    and M_z = ∫ (y2 t3 − y3 t2) dA = (∫ y × t dA)·e1. The drift (R0 + s) tan α φ_rel of g3 drags the
+    sticking tread toward +e3 for α > 0, so F3 > 0 (test_full_lateral_sliding: F3 → +μ F1). Sticking
+    points take up lateral traction from the entry on (p_t3 = kt g3 grows with φ_rel, brush-like) until
+    the pressure falls at the exit: the resultant acts behind the patch centre, x2_F = M_z / F3 > x2_c
+    (the y3 t2 term is odd in x3 and nearly cancels), hence M_z = F3 x2_F > 0. A positive rotation δ
+    about e1 turns the wheel's heading e2 toward e3, so the drum's velocity relative to the wheel,
+    at angle α from e2 toward e3, is then at α − δ: M_z > 0 turns the wheel toward the direction it
+    is travelling (decreases α) — it aligns. Measured: M_z = 1.33e4 N·mm, F3 = 1257 N, trail 10.6 mm,
+    patch centre −3.9 mm, exit 23.4 mm. Catches M_z with the wrong sign (or its two terms swapped).
+    """
+    plus = cornering[1.0]
+    tr, contact = plus["traction"], plus["contact"]
+    assert tr["lateral_force_N"] > 0
+    assert tr["aligning_moment_Nmm"] > 0
+    centre = 0.5 * (contact["x2_start_mm"] + contact["x2_end_mm"])
+    assert centre < tr["aligning_moment_Nmm"] / tr["lateral_force_N"] < contact["x2_end_mm"]
+
+
+def test_adhesion_lateral_drift_is_r_plus_s_times_tan_alpha_per_radian():
+    """α = 10°, adhesion, full model: along every tread line the sticking nodes move sideways at
+    du3/dφ = (R0 + s) tan α (mm/rad), the drum surface's lateral travel per radian of tire rotation
+    (the drum moves at α to the wheel plane, its in-plane component matches the tread's R0 + s).
+
+    Slope fitted through the tread nodes in contact (the first and last of each line dropped), against
+    the kinematics written here: measured within 1.3e-4 on every line (the penalty's slip p_t3/kt);
+    sin α for tan α is 1.54 % off at 10°, so 3e-3 separates them by 5x.
+    """
+    alpha = 10.0
+    r = solve_rolling(coarse(*FULL, f"operation.slip_angle={alpha}"))
+    assert r["converged"]
+    R0 = r["scene"]["tire"]["outer_radius"]
+    drift = (R0 + r["rolling"]["slip_mm_per_rad"]) * math.tan(math.radians(alpha))
+    p, u, pc = r.sector.mesh.p, r.point_data["displacement"], r.point_data["contact_pressure"]
+    tread = np.abs(np.hypot(p[0], p[1]) - R0) < 1e-6
+    phi = np.arctan2(p[1], p[0])
+    lines = 0
+    for x3 in np.unique(np.round(p[2][tread], 6)):
+        on = tread & (np.abs(p[2] - x3) < 1e-6) & (pc > 0.05 * pc.max())
+        if on.sum() < 4:
+            continue
+        order = np.argsort(phi[on])
+        slope = np.polyfit(phi[on][order][1:-1], u[on, 2][order][1:-1], 1)[0]
+        assert slope / drift == pytest.approx(1.0, abs=3e-3), x3
+        lines += 1
+    assert lines >= 5
 
 
 def test_zero_slip_angle_full_model_equals_half_model(adhesion):
@@ -196,20 +278,53 @@ def test_full_sliding_saturates_at_mu_times_load():
     assert tr["coulomb_violation"] <= 0.01
 
 
-def test_moderate_slip_converges_trusted_and_balances_power():
-    # κ = ±0.05 with μ = 1: a quarter of the patch slides; the power balance P_drum = P_axle +
-    # P_viscous + P_friction (+ E_out) closes, and braking pushes F2 forward, driving backward
-    out = {
+@pytest.fixture(scope="module")
+def moderate_slip():
+    return {
         k: solve_rolling(
             coarse("contact.friction_coefficient=1.0", 'operation.drive="slip_ratio"', f"operation.slip_ratio={k}")
         )
         for k in (-0.05, 0.05)
     }
+
+
+def test_moderate_slip_converges_trusted_and_balances_power(moderate_slip):
+    # κ = ±0.05 with μ = 1: a quarter of the patch slides; the power balance P_drum = P_axle +
+    # P_viscous + P_friction (+ E_out) closes, and braking pushes F2 forward, driving backward
+    out = moderate_slip
     for r in out.values():
         assert r["converged"] and r["quality"]["trusted"], r["quality"]["reasons"]
         assert 0.1 < r["traction"]["sliding_fraction"] < 0.5
         assert r["rolling"]["energy_balance_error"] < 0.02
     assert out[0.05]["traction"]["longitudinal_force_N"] < 0 < out[-0.05]["traction"]["longitudinal_force_N"]
+
+
+@pytest.mark.parametrize("kappa", [-0.05, 0.05])
+def test_stick_slip_transition_is_where_the_shear_reaches_the_coulomb_bound(moderate_slip, kappa):
+    """κ = ±0.05, μ = 1: the centre line sticks from the entry and slides toward the exit. Its reported
+    stick→slip transition lies between the last profile point strictly inside the Coulomb bound
+    (|p_t2| < 0.99 μ p_n) and the first one on it (|p_t2| ≥ 0.999 μ p_n), read from the profile here;
+    every point upstream sticks inside the bound and every point from there to the exit is on it.
+
+    Measured (κ = 0.05): transition 7.82 mm; the profile's last stick point 7.82 mm (at 71 % of the
+    bound), its first sliding point 15.63 mm, 23.44 mm the exit. Catches a transition reported at the
+    entry or the exit, interpolated the wrong way, a stick/slip test that lets points stick past μ p_n
+    or slide short of it.
+    """
+    r = moderate_slip[kappa]
+    pr = r["profile"]
+    x2 = np.array(pr["x2_mm"])
+    shear, bound = np.abs(np.array(pr["shear_MPa"])), np.array(pr["friction_bound_MPa"])
+    loaded = np.flatnonzero(bound > 0.02 * bound.max())
+    on_bound = shear[loaded] >= 0.999 * bound[loaded]
+    assert on_bound.any() and not on_bound[0]  # sticks at the entry, slides somewhere downstream
+    first = int(np.argmax(on_bound))
+    assert np.all(shear[loaded[:first]] < 0.99 * bound[loaded[:first]])  # stick: inside the bound
+    assert np.all(on_bound[first:])  # then on it to the exit
+    assert np.all(shear[loaded] <= bound[loaded] * (1 + 1e-3))
+    centre = min(r["traction"]["slip_zones"], key=lambda z: abs(z["x3_mm"]))
+    assert abs(centre["x3_mm"]) < 1e-9 and centre["transition_x2_mm"] is not None
+    assert x2[loaded[first - 1]] - 1e-6 <= centre["transition_x2_mm"] <= x2[loaded[first]] + 1e-6
 
 
 def braking(mu, kappa):

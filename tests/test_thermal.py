@@ -2,21 +2,35 @@
 the shift law, the revolution-averaged source and the coupled fixed point on a coarse rolling mesh."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import MESH_24
+from conftest import MESH_24, PAPER_RUBBER
 
 from skroll import load_scene
 from skroll.cli import main
+from skroll.numerics import rows
 from skroll.scene import SceneError
 from skroll.thermal.conduction import Boundary, Conduction, annulus_section, log_shift, shift_factor
-from skroll.thermal.heating import FrozenSource, HeatingNotConverged, mcadams_h, model_step, steady_heating, warm_up
+from skroll.thermal.heating import (
+    Coupling,
+    FrozenSource,
+    HeatingNotConverged,
+    mcadams_h,
+    model_step,
+    steady_heating,
+    warm_up,
+)
 
 # the calibrated rubber of the paper figures (README, "Reproduce the paper")
 CALIBRATED = ["rubber.epsilon0=0.0032", "rubber.viscous_shear_modulus=4.85"]
 K, RHO_C = 0.25, 2.0e6  # W/(m K), J/(m3 K)
 RI, R0, HEIGHT = 272.8, 312.8, 20.0  # mm
+CALIBRATED_RUBBER = replace(PAPER_RUBBER, epsilon0=0.0032, viscous_shear_modulus=4.85)
+# the hot result is solved at the last iterate's temperature, not the reported one: its flow factor
+# differs from 1/a_T(T) by the last temperature change (0.025 K): measured 1.9e-4, checked to 2x
+FLOW_FACTOR_RTOL = 4e-4
 
 
 def annulus_exact(r, q, h, T_rim, T_air, k=K, Ri=RI * 1e-3, Ro=R0 * 1e-3):
@@ -137,7 +151,9 @@ def test_source_integral_and_heat_out_equal_the_dissipated_power(isothermal):
     r = res["rolling"]
     speed = res["scene"]["operation"]["speed_kmh"] / 3.6  # m/s
     P = (r["rolling_resistance_N"] + r["energy_out_N"]) * speed
-    assert t["power_W"] == pytest.approx(P, rel=1e-12)
+    # the power by the other route, the drum's work F_R,drum V: equal to the dissipation and the outflow
+    # within the energy-balance residual of this mesh (measured 0.29 %, checked to 2x)
+    assert t["power_W"] == pytest.approx(r["rolling_resistance_drum_N"] * speed, rel=0.006)
     assert t["source_integral_W"] == pytest.approx(P, rel=1e-6)
     assert t["heat_out_total_W"] == pytest.approx(P, rel=1e-6)
     assert t["heat_balance_error"] < 1e-6 and t["source_error"] < 1e-6
@@ -192,9 +208,47 @@ def test_the_coupled_fixed_point_converges_and_hot_rubber_dissipates_less(couple
     assert t["history"][-1]["temperature_change_K"] < 0.1
     assert t["rolling_resistance_hot_N"] < t["rolling_resistance_cold_N"]
     assert t["heat_balance_error"] < 1e-6 and t["source_error"] < 1e-6
-    # consistent: the hot result's flow factor is 1/a_T of the final temperature (to the tolerance)
-    f = coupled.coupling.flow_factor(coupled.T)
-    assert np.allclose(coupled.result.flow_factor, f, rtol=0.1)
+    # consistent: the hot result's flow factor is 1/a_T of the final temperature, the WLF law written
+    # here (10^(c1 d/(c2 + d)), d = T − T_ref) at the point rows' probed temperatures
+    c = coupled.coupling
+    th = c.scene["thermal"]
+    d = c.points(c.probe @ coupled.T) - th["reference_temperature"]
+    expected = 10.0 ** (th["wlf_c1"] * d / (th["wlf_c2"] + d))
+    assert np.all(expected > 1.0)  # the whole section warmer than T_ref: faster flow everywhere
+    assert np.abs(coupled.result.flow_factor / expected - 1.0).max() < FLOW_FACTOR_RTOL
+
+
+def test_warm_rubber_flows_faster_and_dissipates_less_per_cycle():
+    """The direction of the shift: B/ω is multiplied by 1/a_T, and 1/a_T > 1 above T_ref (WLF written
+    here: log10(1/a_T) = c1 (T − T_ref)/(c2 + T − T_ref)). For the paper's rubber (and the calibrated
+    one) that faster flow means less loss per cycle: a material point under the cyclic shear
+    e12 = γ_a/2 sin φ, marched three cycles (100 steps each), dissipates per cycle (∮ f̃ S^v:S^v dφ over the last)
+    less at 40, 60 and 90 °C than at 25 °C. Both rubbers relax fast (a ≈ 2G* (B/ω) σ_v/ε0 > 1 per
+    radian: examples/ex01_material_point.py), past the loss peak, where more flow is less loss;
+    measured 3.9e-4 → 5.6e-5 MPa at γ_a = 0.01, 2.3e-3 → 2.9e-4 at 0.03 (paper), 1.4e-3 → 1.6e-4
+    (calibrated, γ_a = 0.03). (At ε0 = 1, on the slow side of the peak, it would not hold.)
+    Catches the flow factor taken as a_T instead of 1/a_T: hot rubber then flows slower and loses more.
+    """
+    coupling = Coupling.of(load_scene(overrides=MESH_24))
+    th = coupling.scene["thermal"]
+    T = np.array([25.0, 40.0, 60.0, 90.0])
+    f = coupling.flow_factor_rows(T)
+    d = T - th["reference_temperature"]
+    assert f == pytest.approx(10.0 ** (th["wlf_c1"] * d / (th["wlf_c2"] + d)), rel=1e-12)
+    assert f[0] == pytest.approx(1.0) and np.all(np.diff(f) > 0)
+    n, cycles = 100, 3
+    phi = np.linspace(0.0, 2.0 * np.pi * cycles, n * cycles + 1)[None, :]
+    last = slice(-n - 1, None)
+    for rubber, amplitudes in ((PAPER_RUBBER, (0.01, 0.03, 0.1)), (CALIBRATED_RUBBER, (0.03,))):
+        for gamma in amplitudes:
+            e = np.zeros((6, 1, phi.shape[1]))
+            e[5, 0] = 0.5 * gamma * np.sin(phi[0])  # Voigt [11, 22, 33, 23, 13, 12]
+            loss = []
+            for factor in f:
+                w = np.zeros(phi.shape)
+                rows.march(e, phi, replace(rubber, b_over_omega=rubber.b_over_omega * factor), dissipation=w)
+                loss.append(np.trapezoid(w[0, last], phi[0, last]))
+            assert np.all(np.diff(loss) < 0), (rubber, gamma, loss)
 
 
 def test_the_reported_temperature_is_a_fixed_point_of_a_fresh_rolling_solve(coupled):
