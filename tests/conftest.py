@@ -3,13 +3,12 @@
 Mesh presets are lists of scene overrides ("section.key=value", the CLI's --set), named by the
 number of fine-zone elements; later overrides win, so a test adds to a preset, e.g.
 ``MESH_24 + GRADED + ["drum.radius=inf"]``.  They are plain constants because most files compose
-them at import time (module helpers, parametrize lists, argv lists); fixtures wrap them where a
-test only needs the scene or the rubber.
+them at import time (module-level helpers and lists, parametrize lists, argv lists). Fixtures:
+``paper_rubber`` (test_material), ``coarse_rolling_solve`` (the paper's scene rolled on
+COARSE_ROLLING once per session: test_rolling, test_rolling_friction, test_fields).
 
 Import them as ``from conftest import MESH_24`` (pytest puts tests/ on sys.path: no __init__.py).
 """
-
-from dataclasses import replace
 
 import pytest
 
@@ -18,7 +17,7 @@ from skroll.scene import load_scene
 
 # --- coarse meshes, by size (fine-zone elements × radial × axial) ------------------------------------
 
-MESH_8 = ["mesh.n_fine=8", "mesh.n_radial=2", "mesh.n_axial=2"]  # ~ the smallest that builds every scene
+MESH_8 = ["mesh.n_fine=8", "mesh.n_radial=2", "mesh.n_axial=2"]  # mesh structure, size estimates
 MESH_12 = ["mesh.n_fine=12", "mesh.n_radial=2", "mesh.n_axial=2"]  # static / CLI / field checks
 MESH_16 = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]  # calibration's tiny mesh
 MESH_24 = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]  # the coarse rolling mesh
@@ -59,18 +58,6 @@ PAPER_RUBBER = Rubber(
 def paper_rubber():
     """The paper's rubber (a frozen dataclass: vary it with dataclasses.replace)."""
     return PAPER_RUBBER
-
-
-@pytest.fixture
-def rubber_with():
-    """replace(PAPER_RUBBER, **changes)."""
-    return lambda **changes: replace(PAPER_RUBBER, **changes)
-
-
-@pytest.fixture
-def coarse_rolling_scene():
-    """A factory: the COARSE_ROLLING scene with extra overrides."""
-    return lambda *overrides: load_scene(overrides=COARSE_ROLLING + list(overrides))
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import PAPER_RUBBER
 
 from skroll.numerics import material
 from skroll.numerics.tensor import to_tensor
@@ -46,19 +45,19 @@ def test_chain_stretch_by_hand():
     assert np.isclose(material.stretch_excess(evev), evev / 6, rtol=1e-9)
 
 
-def test_flow_coefficient_by_hand():
+def test_flow_coefficient_by_hand(paper_rubber):
     S = np.array([0, 0, 0, 0, 0, 0.1])  # σ_v = 0.1 √3
     ev = np.array([0, 0, 0, 0.02, 0, 0])  # λ_ch − 1 = sqrt(1 + 2·0.02²/3) − 1
     excess = np.sqrt(1 + 2 * 0.02**2 / 3) - 1
     expected = 0.147 * (0.1 * np.sqrt(3)) ** 1.5 / (excess + 0.01) ** 2
     assert np.isclose(
-        material.flow_coefficient(S, ev, replace(PAPER_RUBBER, flow_exponent_m=1.5, flow_exponent_n=2.0)), expected
+        material.flow_coefficient(S, ev, replace(paper_rubber, flow_exponent_m=1.5, flow_exponent_n=2.0)), expected
     )
 
 
 @pytest.mark.parametrize("m", [0.0, 0.5, 1.0, 2.0])
-def test_flow_at_zero_stress_is_finite_and_zero(m):
-    rubber = replace(PAPER_RUBBER, flow_exponent_m=m)
+def test_flow_at_zero_stress_is_finite_and_zero(m, paper_rubber):
+    rubber = replace(paper_rubber, flow_exponent_m=m)
     e = random_deviators(np.random.default_rng(1), 4, 0.03)
     with np.errstate(all="raise"):
         rate = material.viscous_rate(e, e, rubber)
@@ -72,13 +71,13 @@ def test_flow_at_zero_stress_is_finite_and_zero(m):
     assert np.all(np.isfinite(lam))
 
 
-def test_dissipation_nonnegative_and_equal_to_stress_power():
+def test_dissipation_nonnegative_and_equal_to_stress_power(paper_rubber):
     rng = np.random.default_rng(2)
     e, ev = random_deviators(rng, 200, 0.05), random_deviators(rng, 200, 0.05) * rng.random(200)
     for rubber in (
-        PAPER_RUBBER,
-        replace(PAPER_RUBBER, flow_exponent_m=0.0, flow_exponent_n=0.0),
-        replace(PAPER_RUBBER, epsilon0=1e-4),
+        paper_rubber,
+        replace(paper_rubber, flow_exponent_m=0.0, flow_exponent_n=0.0),
+        replace(paper_rubber, epsilon0=1e-4),
     ):
         w = material.dissipation_per_radian(e, ev, rubber)
         S = material.viscous_stress(e, ev, rubber)
@@ -99,8 +98,8 @@ def jacobian_fd(e, ev, rubber, delta=1e-7):
 
 
 @pytest.mark.parametrize("epsilon0", [0.01, 1e-4])
-def test_relaxation_rate_is_the_spectral_radius_of_the_flow_jacobian(epsilon0):
-    rubber = replace(PAPER_RUBBER, epsilon0=epsilon0)
+def test_relaxation_rate_is_the_spectral_radius_of_the_flow_jacobian(epsilon0, paper_rubber):
+    rubber = replace(paper_rubber, epsilon0=epsilon0)
     rng = np.random.default_rng(3)
     for _ in range(20):
         e = random_deviators(rng, 1, rng.uniform(0.01, 0.05))[:, 0]
@@ -110,9 +109,9 @@ def test_relaxation_rate_is_the_spectral_radius_of_the_flow_jacobian(epsilon0):
 
 
 @pytest.mark.parametrize("m, n", [(1.0, 1.0), (0.0, 0.0), (2.0, 1.0)])
-def test_relaxation_rate_along_S_and_the_m_plus_1_factor(m, n):
+def test_relaxation_rate_along_S_and_the_m_plus_1_factor(m, n, paper_rubber):
     """The rate's derivative along S is −λ S; at e^v = 0 λ = (m + 1) 2G* f̃ (docs/model.md §3)."""
-    rubber = replace(PAPER_RUBBER, flow_exponent_m=m, flow_exponent_n=n, epsilon0=1e-3)
+    rubber = replace(paper_rubber, flow_exponent_m=m, flow_exponent_n=n, epsilon0=1e-3)
     e = np.array([0.01, -0.02, 0.01, 0.005, -0.004, 0.012])
     G2 = 2 * rubber.viscous_shear_modulus
     for ev in (np.zeros(6), 0.4 * e):  # loading: e^v:S ≥ 0, the λ_ch term adds to λ
@@ -127,12 +126,12 @@ def test_relaxation_rate_along_S_and_the_m_plus_1_factor(m, n):
     assert np.isclose(material.relaxation_rate(e, np.zeros(6), rubber), (m + 1) * G2 * f0)
 
 
-def test_chain_stretch_term_of_the_stiffness_grows_as_epsilon0_shrinks():
+def test_chain_stretch_term_of_the_stiffness_grows_as_epsilon0_shrinks(paper_rubber):
     e = np.array([0.01, -0.02, 0.01, 0.005, -0.004, 0.012])
     ev = 0.7 * e
     ratios = []
     for eps0 in (0.01, 1e-4):
-        rubber = replace(PAPER_RUBBER, epsilon0=eps0)
+        rubber = replace(paper_rubber, epsilon0=eps0)
         S = material.viscous_stress(e, ev, rubber)
         f = material.flow_coefficient(S, ev, rubber)
         ratios.append(material.relaxation_rate(e, ev, rubber) / (2 * 2 * 3.2 * f))
@@ -140,16 +139,16 @@ def test_chain_stretch_term_of_the_stiffness_grows_as_epsilon0_shrinks():
     assert ratios[1] > 1.15
 
 
-def test_stress_branches():
+def test_stress_branches(paper_rubber):
     rng = np.random.default_rng(4)
     eps, ev = rng.normal(size=(6, 7)) * 0.01, random_deviators(rng, 7, 0.02)
-    sigma = material.stress(eps, ev, PAPER_RUBBER)
+    sigma = material.stress(eps, ev, paper_rubber)
     theta, e = material.trace(eps), material.deviator(eps)
     assert np.allclose(material.trace(sigma), 3 * 108.0 * theta)
     assert np.allclose(material.deviator(sigma), 2 * 3.9 * e + 2 * 3.2 * (e - ev))
     mean = np.full(7, 0.003)
-    sigma_bbar = material.stress(eps, ev, PAPER_RUBBER, volumetric_strain=mean)
+    sigma_bbar = material.stress(eps, ev, paper_rubber, volumetric_strain=mean)
     assert np.allclose(material.trace(sigma_bbar), 3 * 108.0 * mean)
     # fully relaxed viscous branch (e^v = e): the equilibrium branch alone
     identity = np.array([1, 1, 1, 0, 0, 0])[:, None]
-    assert np.allclose(material.stress(eps, e, PAPER_RUBBER), 108.0 * theta * identity + 2 * 3.9 * e)
+    assert np.allclose(material.stress(eps, e, paper_rubber), 108.0 * theta * identity + 2 * 3.9 * e)
