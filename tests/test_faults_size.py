@@ -5,16 +5,16 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
+from conftest import MESH_8, MESH_36
 
 from skroll.checks import size
 from skroll.model import resolve
 from skroll.numerics.discretize import discretize
 from skroll.numerics.mesh import graded_angles
 from skroll.scene import SceneError, load_scene
-
-SMALL = ["mesh.n_fine=8", "mesh.n_radial=2", "mesh.n_axial=2"]
 
 SCENES = {
     "half model": [],
@@ -30,7 +30,7 @@ SCENES = {
 
 @pytest.mark.parametrize("extra", SCENES.values(), ids=SCENES.keys())
 def test_estimate_counts_the_dofs_and_elements_of_discretize_exactly(extra):
-    scene = load_scene(overrides=SMALL + extra)
+    scene = load_scene(overrides=MESH_8 + extra)
     disc = discretize(resolve(scene).geometry)
     for mode in ("static", "roll"):
         est = size.estimate(scene, mode)
@@ -94,8 +94,31 @@ def test_available_memory_is_positive():
     assert available is None or available > 0
 
 
+MEASURED = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "memory_per_dof.json"
+
+
+def test_estimate_matches_the_measured_ladder_dofs_exactly_and_peak_within_30_percent():
+    """Every measured solve of benchmarks/results/memory_per_dof.json (2,940 to 272,175 DOFs, static and
+    roll, PARDISO, CHOLMOD, AMG, SuperLU, q = 3, full model, plane strain, full revolution): the DOFs
+    exactly and the peak resident memory within 30 % (measured: within 14.7 % on every row).
+
+    The coarse meshes of the other tests need ~100 MB, nearly all the fit's constant a: a DOF term
+    10x low moves them by ~30 % at most, the edge of that tolerance. At 272,175 DOFs the DOF term is 4.3-4.8 GB against
+    a = 95 MB, so a 10x error is ~88 % off there (and already 31 % off at 6,825 DOFs).
+    """
+    rows = [r for r in json.loads(MEASURED.read_text()) if r["ok"] and r["method"] != "auto"]
+    assert len(rows) >= 40 and max(r["dofs"] for r in rows) >= 250_000
+    for r in rows:
+        n_fine, n_radial, n_axial = r["mesh"]
+        mesh = [f"mesh.n_fine={n_fine}", f"mesh.n_radial={n_radial}", f"mesh.n_axial={n_axial}"]
+        scene = load_scene(overrides=mesh + [f"solver.linear={r['method']}", *r["extra"]])
+        est = size.estimate(scene, r["mode"])
+        assert est.dofs == r["dofs"], r
+        assert est.peak_memory_bytes == pytest.approx(r["peak_rss_bytes"], rel=0.30), r
+
+
 def test_auto_resolves_as_linear_solver_does():
-    small = size.estimate(load_scene(overrides=SMALL))
+    small = size.estimate(load_scene(overrides=MESH_8))
     assert small.dofs < 4000 and small.path.split("/")[1] in ("cholmod", "pardiso", "amg")
     assert size.estimate(load_scene(overrides=["solver.linear=amg"]), "static").path == "static/amg"
 
@@ -113,7 +136,7 @@ print(json.dumps({"dofs": r["mesh"]["dofs"], "peak": hwm * 1024}))
 
 
 def test_memory_estimate_within_30_percent_of_a_measured_solve():
-    overrides = ["mesh.n_fine=36", "mesh.n_radial=6", "mesh.n_axial=4", "solver.linear=pardiso"]
+    overrides = MESH_36 + ["solver.linear=pardiso"]
     pytest.importorskip("pypardiso")
     # a fresh process as the fit measured it: none of the variables earlier tests set in this one
     env = {k: v for k, v in os.environ.items() if k in ("PATH", "HOME", "LANG", "TMPDIR")}

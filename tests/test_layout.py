@@ -91,6 +91,8 @@ def test_below_the_drivers_no_code_reads_a_scene_section_by_name():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Subscript) and isinstance(node.slice, ast.Constant):
                 inner = node.value
-                if node.slice.value in SECTIONS and not (isinstance(inner, ast.Name) and inner.id in ("summary", "SCHEMA")):
+                if node.slice.value in SECTIONS and not (
+                    isinstance(inner, ast.Name) and inner.id in ("summary", "SCHEMA")
+                ):
                     reads.append(f"{rel(path)}:{node.lineno} [{node.slice.value!r}]")
     assert not reads

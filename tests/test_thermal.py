@@ -2,21 +2,35 @@
 the shift law, the revolution-averaged source and the coupled fixed point on a coarse rolling mesh."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import MESH_24, PAPER_RUBBER
 
 from skroll import load_scene
 from skroll.cli import main
+from skroll.numerics import rows
 from skroll.scene import SceneError
 from skroll.thermal.conduction import Boundary, Conduction, annulus_section, log_shift, shift_factor
-from skroll.thermal.heating import FrozenSource, HeatingNotConverged, mcadams_h, model_step, steady_heating, warm_up
+from skroll.thermal.heating import (
+    Coupling,
+    FrozenSource,
+    HeatingNotConverged,
+    mcadams_h,
+    model_step,
+    steady_heating,
+    warm_up,
+)
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3"]
 # the calibrated rubber of the paper figures (README, "Reproduce the paper")
 CALIBRATED = ["rubber.epsilon0=0.0032", "rubber.viscous_shear_modulus=4.85"]
 K, RHO_C = 0.25, 2.0e6  # W/(m K), J/(m3 K)
 RI, R0, HEIGHT = 272.8, 312.8, 20.0  # mm
+CALIBRATED_RUBBER = replace(PAPER_RUBBER, epsilon0=0.0032, viscous_shear_modulus=4.85)
+# the hot result is solved at the last iterate's temperature, not the reported one: its flow factor
+# differs from 1/a_T(T) by the last temperature change (0.025 K): measured 1.9e-4, checked to 2x
+FLOW_FACTOR_RTOL = 4e-4
 
 
 def annulus_exact(r, q, h, T_rim, T_air, k=K, Ri=RI * 1e-3, Ro=R0 * 1e-3):
@@ -129,7 +143,7 @@ def test_negative_thermal_constants_are_refused_naming_the_field(field):
 @pytest.fixture(scope="module")
 def isothermal():
     """The coupled steady state with a_T ≡ 1 on the coarse calibrated scene."""
-    return steady_heating(load_scene(overrides=COARSE + CALIBRATED + ["thermal.shift_law=none"]))
+    return steady_heating(load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.shift_law=none"]))
 
 
 def test_source_integral_and_heat_out_equal_the_dissipated_power(isothermal):
@@ -137,7 +151,9 @@ def test_source_integral_and_heat_out_equal_the_dissipated_power(isothermal):
     r = res["rolling"]
     speed = res["scene"]["operation"]["speed_kmh"] / 3.6  # m/s
     P = (r["rolling_resistance_N"] + r["energy_out_N"]) * speed
-    assert t["power_W"] == pytest.approx(P, rel=1e-12)
+    # the power by the other route, the drum's work F_R,drum V: equal to the dissipation and the outflow
+    # within the energy-balance residual of this mesh (measured 0.29 %, checked to 2x)
+    assert t["power_W"] == pytest.approx(r["rolling_resistance_drum_N"] * speed, rel=0.006)
     assert t["source_integral_W"] == pytest.approx(P, rel=1e-6)
     assert t["heat_out_total_W"] == pytest.approx(P, rel=1e-6)
     assert t["heat_balance_error"] < 1e-6 and t["source_error"] < 1e-6
@@ -160,7 +176,7 @@ def test_a_very_large_film_coefficient_keeps_the_tire_at_ambient():
     """h → ∞: the surfaces at ambient (the Robin condition becomes T = T_air); with k → ∞ as well the
     whole section is at ambient, a_T = 1 everywhere and the hot F_R (WLF active) is the cold one."""
     films = ["thermal.convection=given", "thermal.h_tread=1e9", "thermal.h_side=1e9", "thermal.h_rim=1e9"]
-    h = steady_heating(load_scene(overrides=COARSE + CALIBRATED + films + ["thermal.shift_law=none"]))
+    h = steady_heating(load_scene(overrides=MESH_24 + CALIBRATED + films + ["thermal.shift_law=none"]))
     c = h.coupling.conduction
     surface = np.unique(
         np.concatenate(
@@ -173,7 +189,7 @@ def test_a_very_large_film_coefficient_keeps_the_tire_at_ambient():
     assert np.abs(h.T[surface] - 25.0).max() < 1e-3
     fixed = Conduction(c.section, 0.25, 2e6, Boundary({}, {n: 25.0 for n in ("tread", "side", "rim")}))
     assert np.abs(h.T - fixed.steady(h.q)).max() < 1e-3
-    cold = steady_heating(load_scene(overrides=COARSE + CALIBRATED + films + ["thermal.conductivity=1e9"]))
+    cold = steady_heating(load_scene(overrides=MESH_24 + CALIBRATED + films + ["thermal.conductivity=1e9"]))
     t = cold.thermal
     assert t["peak_temperature_C"] - 25.0 < 1e-3
     assert t["rolling_resistance_hot_N"] == pytest.approx(t["rolling_resistance_cold_N"], rel=1e-5)
@@ -181,7 +197,7 @@ def test_a_very_large_film_coefficient_keeps_the_tire_at_ambient():
 
 @pytest.fixture(scope="module")
 def coupled():
-    return steady_heating(load_scene(overrides=COARSE + CALIBRATED))
+    return steady_heating(load_scene(overrides=MESH_24 + CALIBRATED))
 
 
 def test_the_coupled_fixed_point_converges_and_hot_rubber_dissipates_less(coupled):
@@ -192,9 +208,47 @@ def test_the_coupled_fixed_point_converges_and_hot_rubber_dissipates_less(couple
     assert t["history"][-1]["temperature_change_K"] < 0.1
     assert t["rolling_resistance_hot_N"] < t["rolling_resistance_cold_N"]
     assert t["heat_balance_error"] < 1e-6 and t["source_error"] < 1e-6
-    # consistent: the hot result's flow factor is 1/a_T of the final temperature (to the tolerance)
-    f = coupled.coupling.flow_factor(coupled.T)
-    assert np.allclose(coupled.result.flow_factor, f, rtol=0.1)
+    # consistent: the hot result's flow factor is 1/a_T of the final temperature, the WLF law written
+    # here (10^(c1 d/(c2 + d)), d = T − T_ref) at the point rows' probed temperatures
+    c = coupled.coupling
+    th = c.scene["thermal"]
+    d = c.points(c.probe @ coupled.T) - th["reference_temperature"]
+    expected = 10.0 ** (th["wlf_c1"] * d / (th["wlf_c2"] + d))
+    assert np.all(expected > 1.0)  # the whole section warmer than T_ref: faster flow everywhere
+    assert np.abs(coupled.result.flow_factor / expected - 1.0).max() < FLOW_FACTOR_RTOL
+
+
+def test_warm_rubber_flows_faster_and_dissipates_less_per_cycle():
+    """The direction of the shift: B/ω is multiplied by 1/a_T, and 1/a_T > 1 above T_ref (WLF written
+    here: log10(1/a_T) = c1 (T − T_ref)/(c2 + T − T_ref)). For the paper's rubber (and the calibrated
+    one) that faster flow means less loss per cycle: a material point under the cyclic shear
+    e12 = γ_a/2 sin φ, marched three cycles (100 steps each), dissipates per cycle (∮ f̃ S^v:S^v dφ over the last)
+    less at 40, 60 and 90 °C than at 25 °C. Both rubbers relax fast (a ≈ 2G* (B/ω) σ_v/ε0 > 1 per
+    radian: examples/ex01_material_point.py), past the loss peak, where more flow is less loss;
+    measured 3.9e-4 → 5.6e-5 MPa at γ_a = 0.01, 2.3e-3 → 2.9e-4 at 0.03 (paper), 1.4e-3 → 1.6e-4
+    (calibrated, γ_a = 0.03). (At ε0 = 1, on the slow side of the peak, it would not hold.)
+    Catches the flow factor taken as a_T instead of 1/a_T: hot rubber then flows slower and loses more.
+    """
+    coupling = Coupling.of(load_scene(overrides=MESH_24))
+    th = coupling.scene["thermal"]
+    T = np.array([25.0, 40.0, 60.0, 90.0])
+    f = coupling.flow_factor_rows(T)
+    d = T - th["reference_temperature"]
+    assert f == pytest.approx(10.0 ** (th["wlf_c1"] * d / (th["wlf_c2"] + d)), rel=1e-12)
+    assert f[0] == pytest.approx(1.0) and np.all(np.diff(f) > 0)
+    n, cycles = 100, 3
+    phi = np.linspace(0.0, 2.0 * np.pi * cycles, n * cycles + 1)[None, :]
+    last = slice(-n - 1, None)
+    for rubber, amplitudes in ((PAPER_RUBBER, (0.01, 0.03, 0.1)), (CALIBRATED_RUBBER, (0.03,))):
+        for gamma in amplitudes:
+            e = np.zeros((6, 1, phi.shape[1]))
+            e[5, 0] = 0.5 * gamma * np.sin(phi[0])  # Voigt [11, 22, 33, 23, 13, 12]
+            loss = []
+            for factor in f:
+                w = np.zeros(phi.shape)
+                rows.march(e, phi, replace(rubber, b_over_omega=rubber.b_over_omega * factor), dissipation=w)
+                loss.append(np.trapezoid(w[0, last], phi[0, last]))
+            assert np.all(np.diff(loss) < 0), (rubber, gamma, loss)
 
 
 def test_the_reported_temperature_is_a_fixed_point_of_a_fresh_rolling_solve(coupled):
@@ -227,7 +281,7 @@ def test_the_frozen_source_model(coupled):
 
 
 def test_without_a_shift_the_model_step_is_the_steady_temperature_of_the_source():
-    scene = load_scene(overrides=COARSE + CALIBRATED + ["thermal.shift_law=none"])
+    scene = load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.shift_law=none"])
     h = steady_heating(scene)
     c = h.coupling
     model = FrozenSource.of(c, h.cold)
@@ -237,14 +291,14 @@ def test_without_a_shift_the_model_step_is_the_steady_temperature_of_the_source(
 
 
 def test_a_coupling_that_does_not_settle_stops_with_a_clear_error():
-    scene = load_scene(overrides=COARSE + CALIBRATED + ["thermal.max_iterations=2"])
+    scene = load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.max_iterations=2"])
     with pytest.raises(HeatingNotConverged, match="thermal.max_iterations = 2") as err:
         steady_heating(scene)
     assert len(err.value.history) == 2
 
 
 def test_cli_heat_steady_and_transient(tmp_path, capsys):
-    base = [f"--set={o}" for o in COARSE + CALIBRATED]
+    base = [f"--set={o}" for o in MESH_24 + CALIBRATED]
     assert main(["heat", *base, "--set=thermal.shift_law=none", "--out", str(tmp_path / "s"), "--quiet"]) == 0
     data = json.loads((tmp_path / "s" / "results.json").read_text())
     assert data["thermal"]["coupling_iterations"] == 2 and (tmp_path / "s" / "thermal.vtu").is_file()
@@ -256,7 +310,7 @@ def test_cli_heat_steady_and_transient(tmp_path, capsys):
 
 
 def test_warm_up_rises_monotonically_towards_the_steady_state(coupled):
-    scene = load_scene(overrides=COARSE + CALIBRATED + ["thermal.shift_law=none", "thermal.time_step=600"])
+    scene = load_scene(overrides=MESH_24 + CALIBRATED + ["thermal.shift_law=none", "thermal.time_step=600"])
     h = warm_up(scene, 600.0, cold=None)
     peaks = [row[1] for row in h.curve]
     assert np.all(np.diff(peaks) > 0)

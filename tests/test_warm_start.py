@@ -6,13 +6,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import MESH_24
 
 from skroll import load_scene, solve_rolling, solve_static
 from skroll.rolling import iteration
 from skroll.studies.chains import MAX_EXTRAPOLATION, _predicted_start, _step_ratio, chains
 from skroll.studies.sweep import run_sweep
 
-COARSE = ["mesh.n_fine=24", "mesh.n_radial=4", "mesh.n_axial=3", "rolling.tolerance=1e-8"]
+COARSE = MESH_24 + ["rolling.tolerance=1e-8"]
 
 
 def scene(*extra):
