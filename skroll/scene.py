@@ -28,13 +28,10 @@ import os
 import tomllib
 from collections.abc import Iterable, Mapping
 
+from .errors import SceneError
 from .schema import SCHEMA
 
 _BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge), ("lt", "<", operator.lt), ("le", "<=", operator.le))
-
-
-class SceneError(ValueError):
-    """A scene, scene file or override that cannot be used; the message names the field."""
 
 
 def _fmt(value):

@@ -11,6 +11,7 @@ docs/numerics.md.
 
 import math
 
+from ..numerics.active_set import INCONSISTENT_PRESSURE
 from .scope import SMALL_STRAIN_LIMIT
 
 LIMITS = {
@@ -23,7 +24,7 @@ LIMITS = {
     "load_error": 1e-6,
     "torque_error": 1e-6,
     # pressure at points on the wrong side of a frozen contact set, over the peak pressure
-    "inconsistent_pressure": 0.01,
+    "inconsistent_pressure": INCONSISTENT_PRESSURE,
     # max |p_t − p_t(march at the result)| / peak pressure with friction: the stick/slip fixed point
     "coulomb_residual": 0.01,
     # the tangential force a frozen stick/slip partition misplaces (its points sticking past μ p_n or

@@ -2,8 +2,8 @@
 
 import numpy as np
 
+from ..errors import ScopeError
 from ..numerics.material import instantaneous_shear_modulus
-from ..scene import SceneError
 
 SMALL_STRAIN_LIMIT = 0.15  # largest approach u0 accepted, as a fraction of the rubber thickness
 # penalties at least this multiple of the rubber layer's stiffness 3 (G + G*) / thickness: below it
@@ -11,10 +11,6 @@ SMALL_STRAIN_LIMIT = 0.15  # largest approach u0 accepted, as a fraction of the 
 PENALTY_OVER_LAYER = 10.0
 # the gap x2²/(2 Rd) is the drum's paraboloid: the patch's half-length at most this fraction of Rd
 DRUM_PATCH_FRACTION = 0.25
-
-
-class ScopeError(SceneError):
-    """The scene solved, but lies outside what the model can represent."""
 
 
 def check_penalties(model):

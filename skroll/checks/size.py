@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import resolve
-from ..numerics.discretize import GeometryMismatch, for_geometry
+from ..numerics.discretize import for_geometry
 from ..numerics.linsolve import AUTO_PARDISO_MIN_DOFS
 from ..numerics.mesh import graded_angles
 from ..scene import SCHEMA, SceneError
@@ -185,10 +185,7 @@ def discretization(model, disc=None, mode="roll", force=False):
     another geometry is a ``SceneError`` naming the sections that differ."""
     if disc is None:
         check_size(model, force=force, mode=mode)
-    try:
-        return for_geometry(model.geometry, disc)
-    except GeometryMismatch as err:
-        raise SceneError(str(err)) from err
+    return for_geometry(model.geometry, disc)
 
 
 def check_size(model, force=False, mode="roll", available=None):

@@ -17,7 +17,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..checks.quality import LIMITS
 from .assembly import weighted_gram
 from .discretize import GEOMETRY
 from .linsolve import linear_solver
@@ -36,6 +35,11 @@ class NotConverged(RuntimeError):
 
 class ContactNotConverged(NotConverged):
     """The static active set did not settle within solver.max_iterations, or cycled."""
+
+
+# pressure at points on the wrong side of a frozen contact set, over the peak pressure, that the
+# pinning tolerates (and the quality gate's limit, checks.quality.LIMITS)
+INCONSISTENT_PRESSURE = 0.01
 
 
 def not_converged(error, reason, history, keep):
@@ -84,7 +88,7 @@ class ContactPinning:
     converged state, whether another pinning is to be solved for.  The decision pinned is the
     cycle's member met last, not the one that fits best: a point just past a braking patch's exit,
     out, is pressed in by several times the peak pressure, and in it holds with a small tension.
-    So the pinned points on the wrong side past ``LIMITS["inconsistent_pressure"]`` are flipped;
+    So the pinned points on the wrong side past ``INCONSISTENT_PRESSURE`` are flipped;
     of at most ``TRIES`` pinnings converged on, the one with the least wrong-side pressure is
     restored and accepted at its next convergence (its free points may have moved, so the very set
     recorded need not come back).
@@ -118,7 +122,7 @@ class ContactPinning:
         if not any(k == key for _, k, _ in self._converged):
             self._converged.append((worst, key, self.frozen.copy()))
         flip = wrong & self.pinned
-        if worst <= LIMITS["inconsistent_pressure"] or not flip.any():
+        if worst <= INCONSISTENT_PRESSURE or not flip.any():
             return False
         flipped = (active ^ flip).tobytes()
         if len(self._converged) < self.TRIES and not any(k == flipped for _, k, _ in self._converged):

@@ -19,7 +19,7 @@ block.
 import numpy as np
 import scipy.sparse as sp
 
-from ..checks.scope import ScopeError
+from ..errors import ScopeError
 from .active_set import load_row
 from .energy import deformed_tread
 

@@ -15,6 +15,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import SceneError
 from .assembly import element_dofs, element_gradients, internal_force, quadrature_basis, stiffness, strain
 from .contact import initial_penetration, normal_operator
 from .linsolve import rigid_body_modes
@@ -166,7 +167,7 @@ def for_geometry(geometry, disc=None):
     return disc
 
 
-class GeometryMismatch(ValueError):
+class GeometryMismatch(SceneError):
     """A discretization passed for a geometry it was not built for."""
 
 
