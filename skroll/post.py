@@ -121,21 +121,36 @@ def stress_fields(disc, sigma):
 
 def rolling_result(ops, state, out, converged, reason, history, iterations):
     """The ``RollingResult`` of a rolling solve from its operators, final state and last iterate."""
-    model, disc, rubber = ops.model, ops.disc, ops.rubber
-    tread, mirror = disc.tread, disc.mirror
-    R0, Rd = model.tire.outer_radius, model.drum.radius
+    model, disc = ops.model, ops.disc
     u, approach, slip = out.u, float(out.z[0]), float(out.z[1])
     speed = model.operation.speed_kmh * KMH
-    law = ops.law
-    travel = law.travel(R0, slip)  # mm of drum surface per radian of tire rotation
+    travel = ops.law.travel(model.tire.outer_radius, slip)  # mm of drum surface per radian of tire rotation
     omega = speed / travel
-    overlap = tread.gap_shape + approach - disc.normal @ u
+    overlap = disc.tread.gap_shape + approach - disc.normal @ u
     check_scope(model, approach, overlap, disc, out.active)
     eps = disc.strain(u)
-    theta = trace(eps)
-    F_R = out.rolling_resistance
     forces = energy.contact_forces(disc, out.p_n, out.p_t2, u)
-    E_out = energy.stored_energy_out(disc, rubber, theta, out.e, out.ev) / travel
+    contact, profile = _rolling_contact(model, disc, state, out, overlap)
+    traction, extra_fields = _traction(ops, out, forces, travel, omega, profile)
+    rolling = _rolling_answers(ops, out, trace(eps), forces, traction, travel)
+    summary = {
+        "mode": "rolling",
+        "converged": converged,
+        **({} if converged else {"reason": reason}),
+        "load_N": disc.mirror * float(disc.tread.w @ out.p_n),
+        "approach_mm": approach,
+        "contact": contact,
+        "profile": profile,
+        "rolling": rolling,
+        "traction": traction,
+        "solver": _rolling_stats(state, iterations, history),
+    }
+    cells = _rolling_cell_fields(disc, ops.rubber, eps, out.e, out.ev, omega)
+    return finished(model, disc, summary, u, out.p_n, cells, extra_fields)
+
+
+def _rolling_contact(model, disc, state, out, overlap):
+    """The patch and central profile of a rolling state, with its contact set's consistency and pinning."""
     contact, profile = contact_summary(model, disc, overlap, out.p_n)
     wrong_side = (overlap > 0) != out.active
     pinned = state.pinning.pinned
@@ -148,13 +163,21 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
     contact["entry_x2_mm"] = contact["x2_start_mm"]
     contact["exit_x2_mm"] = contact["x2_end_mm"]
     profile["shear_MPa"] = central_line_values(disc, out.p_t2)[1].tolist()
-    info, rk4 = out.info, model.rolling.integrator == "rk4"
-    traction, extra_fields = _traction(ops, out, forces, travel, omega, profile)
+    return contact, profile
+
+
+def _rolling_answers(ops, out, theta, forces, traction, travel):
+    """The ``rolling`` section: F_R by dissipation, drum torque and stress power, the energy out and balance,
+    the speeds, the slip and the march's diagnostics (``traction`` loses its "drum_force")."""
+    model, disc, rubber, info = ops.model, ops.disc, ops.rubber, out.info
+    speed = model.operation.speed_kmh * KMH
+    F_R = out.rolling_resistance
+    E_out = energy.stored_energy_out(disc, rubber, theta, out.e, out.ev) / travel
     drum = traction.pop("drum_force")
     dissipated = F_R + traction["friction_force_N"]
     supplied = F_R + traction["friction_force_N"] + E_out + traction["axle_force_equivalent_N"]
     scale = max(dissipated, abs(traction["axle_force_equivalent_N"]))
-    rolling = {
+    return {
         "rolling_resistance_N": F_R,
         "rolling_resistance_drum_N": drum,
         "rolling_resistance_stress_power_N": energy.stress_power(disc, rubber, theta, out.e, out.ev) / travel,
@@ -162,18 +185,22 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         # over the largest power flow: driven or braked, the axle's power dwarfs the dissipation
         "energy_balance_error": abs(supplied - drum) / scale if scale > 0 else float("nan"),
         "coefficient": F_R / model.operation.load,
-        "omega_rad_s": omega,
-        "omega_drum_rad_s": speed / Rd,
-        "slip_mm_per_rad": slip,
+        "omega_rad_s": speed / travel,
+        "omega_drum_rad_s": speed / model.drum.radius,
+        "slip_mm_per_rad": float(out.z[1]),
         "axle_torque_Nmm": out.torque,
         "axle_force_x2_N": forces["axle_force_x2"],
-        "dissipated_power_W": F_R * speed * 1e-3,
+        "dissipated_power_W": energy.power_W(F_R, speed),
         "integrator": model.rolling.integrator,
-        "rk4_stability_exceeded": rk4 and bool(info.get("rk4_stability_exceeded", False)),
+        "rk4_stability_exceeded": model.rolling.integrator == "rk4" and bool(info.get("rk4_stability_exceeded", False)),
         "max_step_stiffness": float(info.get("max_step_stiffness", float("nan"))),
         "full_revolution": disc.sector.periodic,
         "periodicity_error": float(info.get("periodicity_error", 0.0)),
     }
+
+
+def _rolling_stats(state, iterations, history):
+    """The ``solver`` section of a rolling solve: the linear solver's and the march's counts, the timings."""
     stats = {**state.system.stats, **state.march.counts}
     stats.update(
         iterations=iterations,
@@ -182,20 +209,7 @@ def rolling_result(ops, state, out, converged, reason, history, iterations):
         timing=state.timing,
         history=history,
     )
-    summary = {
-        "mode": "rolling",
-        "converged": converged,
-        **({} if converged else {"reason": reason}),
-        "load_N": mirror * float(tread.w @ out.p_n),
-        "approach_mm": approach,
-        "contact": contact,
-        "profile": profile,
-        "rolling": rolling,
-        "traction": traction,
-        "solver": stats,
-    }
-    cells = _rolling_cell_fields(disc, rubber, eps, out.e, out.ev, omega)
-    return finished(model, disc, summary, u, out.p_n, cells, extra_fields)
+    return stats
 
 
 def _traction(ops, out, forces, travel, omega, profile):
@@ -208,7 +222,6 @@ def _traction(ops, out, forces, travel, omega, profile):
     """
     model, disc, law = ops.model, ops.disc, ops.law
     tread, mirror = disc.tread, disc.mirror
-    speed = model.operation.speed_kmh * KMH
     half = mirror == 2.0
     p_t3 = np.zeros_like(out.p_t2) if out.p_t3 is None else out.p_t3
     y = (disc.interpolation @ out.u).reshape(3, -1)
@@ -244,6 +257,15 @@ def _traction(ops, out, forces, travel, omega, profile):
     }
     if out.friction is None:
         return traction, {}
+    return traction, _friction(ops, out, p_t3, travel, load, traction, profile)
+
+
+def _friction(ops, out, p_t3, travel, load, traction, profile):
+    """With friction: the Coulomb answers into ``traction`` and ``profile``; the tread's sliding displacement
+    and tangential traction fields (point data)."""
+    model, disc, law = ops.model, ops.disc, ops.law
+    tread, mirror = disc.tread, disc.mirror
+    speed = model.operation.speed_kmh * KMH
     march, zones = out.friction["march"], out.friction["zones"]
     shape = tread.phi.shape
     P_f = mirror * friction.friction_power(march.work, tread.w.reshape(shape), tread.phi)
@@ -254,7 +276,7 @@ def _traction(ops, out, forces, travel, omega, profile):
     traction.update(
         coulomb_residual=float(mismatch.max(initial=0.0) / max(float(out.p_n.max(initial=0.0)), 1e-300)),
         friction_force_N=P_f / travel,
-        friction_power_W=P_f / travel * speed * 1e-3,
+        friction_power_W=energy.power_W(P_f / travel, speed),
         sliding_fraction=zones.patch_fraction,
         slip_partition_frozen=bool(out.friction["frozen"]),
         coulomb_excess_MPa=float(np.max(march.excess * march.active * ~march.sliding, initial=0.0)),
@@ -272,7 +294,7 @@ def _traction(ops, out, forces, travel, omega, profile):
         "sliding_displacement": np.column_stack([zeros, *(nodal_pressure(disc, q.ravel()) for q in march.q)]),
         "tangential_traction": np.column_stack([zeros, *(nodal_pressure(disc, p) for p in (out.p_t2, p_t3))]),
     }
-    return traction, point_data
+    return point_data
 
 
 def _zones_table(disc, zones):

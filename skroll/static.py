@@ -65,37 +65,12 @@ def solve_static(
     stick = model.contact.static_tangential == "stick"
     start = None if stick else usable_start(start, model.geometry, "static")
     disc = discretization(model, start.disc if start is not None and disc is None else disc, "static", force)
-    rubber = model.rubber
-    instantaneous = model.static.modulus == "instantaneous"
-    G = material.instantaneous_shear_modulus(rubber) if instantaneous else rubber.shear_modulus
-    if G <= 0.0:
-        raise ScopeError(
-            f"rubber.shear_modulus = {rubber.shear_modulus:g}: the relaxed static footprint needs G > 0 "
-            '(or static.modulus = "instantaneous")'
-        )
-    steps = model.static.load_steps if stick else 1
-    target = model.operation.load
-    n = disc.surface.n_points
-    anchor = np.full((2, n), np.nan)  # tangential displacement (u2, u3) at first touch
-    u, approach = np.zeros(disc.n_dofs), 0.0
+    G = _static_shear_modulus(model)
     tangential = [disc.tread.T2, disc.tread.T3] if stick else []
-    K, assemble = stiffness_and_assembly(disc, rubber.bulk_modulus, G, tangential, start)
+    K, assemble = stiffness_and_assembly(disc, model.rubber.bulk_modulus, G, tangential, start)
     system = ContactSystem(disc, model.solver, None if start is None else start.system)
     first = initial_active_set(disc) if start is None else start.active  # each load step starts here
-    history, reason = [], None
-    for step in range(1, steps + 1):
-        u_prev = u
-        u, approach, active, reason = _active_set_loop(
-            model, disc, assemble, system, tangential, target * step / steps, anchor, history, first
-        )
-        if stick:
-            touched = active & np.isnan(anchor[0])
-            moved = (disc.interpolation @ u_prev).reshape(3, n)[1:]
-            anchor[:, touched] = moved[:, touched]
-            anchor[:, ~active] = np.nan
-        if reason is not None:
-            not_converged(ContactNotConverged, f"static solve failed: {reason}", history, model.static.keep_unconverged)
-            break
+    u, approach, active, reason, history = _load_steps(model, disc, assemble, system, tangential, first)
     overlap = disc.tread.gap_shape + approach - disc.normal @ u
     pressure = normal_pressure(overlap, model.contact.normal_penalty)
     check_scope(model, approach, overlap, disc)
@@ -118,11 +93,53 @@ def solve_static(
         "profile": profile,
         "solver": stats,
     }
-    eps = disc.strain(u)
-    relaxed = material.deviator(eps) if not instantaneous else np.zeros_like(eps)  # e^v = e, or e^v = 0
-    result = finished(model, disc, summary, u, pressure, stress_fields(disc, material.stress(eps, relaxed, rubber)))
-    operators = (rubber_key((rubber.bulk_modulus, G)), K, assemble) if not stick else ()
+    result = finished(model, disc, summary, u, pressure, _static_stress(model, disc, u))
+    operators = (rubber_key((model.rubber.bulk_modulus, G)), K, assemble) if not stick else ()
     return result.but(start=Start("static", disc, operators, system.handover(), active, np.append(u, approach)))
+
+
+def _static_shear_modulus(model):
+    """G of the immovable tire: relaxed (G, e^v = e) or instantaneous (G + G*, e^v = 0), static.modulus."""
+    rubber = model.rubber
+    if model.static.modulus == "instantaneous":
+        return material.instantaneous_shear_modulus(rubber)
+    if rubber.shear_modulus <= 0.0:
+        raise ScopeError(
+            f"rubber.shear_modulus = {rubber.shear_modulus:g}: the relaxed static footprint needs G > 0 "
+            '(or static.modulus = "instantaneous")'
+        )
+    return rubber.shear_modulus
+
+
+def _static_stress(model, disc, u):
+    """The stress field of u with the static modulus: e^v = e (relaxed) or e^v = 0 (instantaneous)."""
+    eps = disc.strain(u)
+    relaxed = material.deviator(eps) if model.static.modulus != "instantaneous" else np.zeros_like(eps)
+    return stress_fields(disc, material.stress(eps, relaxed, model.rubber))
+
+
+def _load_steps(model, disc, assemble, system, tangential, first):
+    """The active-set iteration at each load step (one, or static.load_steps under "stick", whose anchors
+    are the tangential displacements at first touch): (u, u0, the set, None or the reason, the history)."""
+    stick = bool(tangential)
+    steps = model.static.load_steps if stick else 1
+    n = disc.surface.n_points
+    anchor = np.full((2, n), np.nan)  # tangential displacement (u2, u3) at first touch
+    u, approach, history, reason = np.zeros(disc.n_dofs), 0.0, [], None
+    for step in range(1, steps + 1):
+        u_prev = u
+        u, approach, active, reason = _active_set_loop(
+            model, disc, assemble, system, tangential, model.operation.load * step / steps, anchor, history, first
+        )
+        if stick:
+            touched = active & np.isnan(anchor[0])
+            moved = (disc.interpolation @ u_prev).reshape(3, n)[1:]
+            anchor[:, touched] = moved[:, touched]
+            anchor[:, ~active] = np.nan
+        if reason is not None:
+            not_converged(ContactNotConverged, f"static solve failed: {reason}", history, model.static.keep_unconverged)
+            break
+    return u, approach, active, reason, history
 
 
 def _active_set_loop(model, disc, assemble, system, tangential, target, anchor, history, active):

@@ -166,6 +166,12 @@ def _rolling_checks(summary, model):
             'rk4 steps exceeded their stability limit: use rolling.integrator = "implicit" or refine mesh.n_fine',
         ),
     ]
+    return checks + _friction_checks(tr) + _ring_checks(r, model)
+
+
+def _friction_checks(tr):
+    """With friction: the traction at the Coulomb march, and the frozen partition's violation."""
+    checks = []
     if "coulomb_residual" in tr:
         res = tr["coulomb_residual"]
         checks.append(
@@ -192,15 +198,20 @@ def _rolling_checks(summary, model):
                 "docs/model.md §9.6",
             )
         )
-    if r["full_revolution"]:
-        err = r["periodicity_error"]
-        checks.append(
-            _check(
-                "periodic",
-                err,
-                model.rolling.tolerance,
-                err < model.rolling.tolerance,
-                f"the ring's viscous strain is periodic to {err:.2g} only",
-            )
-        )
     return checks
+
+
+def _ring_checks(r, model):
+    """On the closed ring: the viscous strain periodic to rolling.tolerance."""
+    if not r["full_revolution"]:
+        return []
+    err = r["periodicity_error"]
+    return [
+        _check(
+            "periodic",
+            err,
+            model.rolling.tolerance,
+            err < model.rolling.tolerance,
+            f"the ring's viscous strain is periodic to {err:.2g} only",
+        )
+    ]
