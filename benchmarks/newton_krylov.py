@@ -60,7 +60,7 @@ def frozen_map(scene):
             x = out.x
         else:
             x = anderson.update(x, out.x)
-    state.pinning.pin(np.ones(state.active.shape, bool), state.active)  # the set from here on
+    state.contact.pinning.pin(np.ones(state.contact.active.shape, bool), state.contact.active)  # the set from here on
     state.march.next_integrator, state.march.rk4_allowed = "implicit", False
 
     def G(x):

@@ -153,7 +153,7 @@ def _rolling_contact(model, disc, state, out, overlap):
     """The patch and central profile of a rolling state, with its contact set's consistency and pinning."""
     contact, profile = contact_summary(model, disc, overlap, out.p_n)
     wrong_side = (overlap > 0) != out.active
-    pinned = state.pinning.pinned
+    pinned = state.contact.pinning.pinned
     contact["active_set_frozen"] = pinned is not None
     contact["pinned_points"] = 0 if pinned is None else int(pinned.sum())
     contact["inconsistent_points"] = int(wrong_side.sum())
@@ -201,7 +201,7 @@ def _rolling_answers(ops, out, theta, forces, traction, travel):
 
 def _rolling_stats(state, iterations, history):
     """The ``solver`` section of a rolling solve: the linear solver's and the march's counts, the timings."""
-    stats = {**state.system.stats, **state.march.counts}
+    stats = {**state.contact.system.stats, **state.march.counts}
     stats.update(
         iterations=iterations,
         wall_time_s=state.timing["total_s"],

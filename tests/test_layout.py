@@ -70,8 +70,9 @@ def imported_modules(path):
 
 
 def test_the_numerics_import_nothing_above_them():
+    # skroll.errors is the bottom of the package: the errors every layer raises, importing nothing
     upward = [f"{rel(p)} imports {m}" for p in (PACKAGE / "numerics").glob("*.py")
-              for m in imported_modules(p) if not m.startswith("skroll.numerics")]  # fmt: skip
+              for m in imported_modules(p) if not m.startswith(("skroll.numerics", "skroll.errors"))]  # fmt: skip
     assert not upward
 
 

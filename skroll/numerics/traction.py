@@ -115,14 +115,14 @@ def march_at(ops, state, x, active, overlap, E, phi_rel, slip_state=None, enteri
     if entering is not None:
         p_n = np.where(entering, 0.0, p_n)
     p_n = p_n.reshape(shape)
-    march, slip_state = friction.march_slip(g, p_n, state.mu, kt, active.reshape(shape), slip_state)
+    march, slip_state = friction.march_slip(g, p_n, state.friction.mu, kt, active.reshape(shape), slip_state)
     return march, g, slip_state
 
 
 def friction_weights(ops, state, x, active, overlap, E, phi_rel):
     """Tangent weights (W2, W3) (N/mm), offsets (P2, P3) (N), upstream coupling Q and the partition's changes.
 
-    The weights of ``state.tangent`` and, unless "initial", the coupling Q = (Q2, Q3) of the
+    The weights of ``state.friction.tangent`` and, unless "initial", the coupling Q = (Q2, Q3) of the
     sticking points to the last sliding point upstream of them (``upstream_coupling``), with
     their own offset, so that W g + Q g + P is the march's traction w p_t at x: the fixed point
     is the Coulomb state whatever the tangent, the tangent sets the rate (docs/model.md §9.3).
@@ -132,26 +132,32 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
     tread = ops.disc.tread
     kt = ops.model.contact.tangential_penalty
     w = tread.w
-    march, g, state.slip = march_at(ops, state, x, active, overlap, E, phi_rel, state.slip, active & ~state.active)
-    if state.slip.cycled:
+    march, g, state.friction.slip = march_at(
+        ops, state, x, active, overlap, E, phi_rel, state.friction.slip, active & ~state.contact.active
+    )
+    if state.friction.slip.cycled:
         log.warning("rolling: the stick/slip partition cycles; its flipping points are pinned from here")
-    reversed_ = _reversed_slides(state, march) if state.tangent == "consistent" else np.zeros(march.sliding.shape, bool)
+    reversed_ = (
+        _reversed_slides(state, march)
+        if state.friction.tangent == "consistent"
+        else np.zeros(march.sliding.shape, bool)
+    )
     r = reversed_.ravel()
     partition = (march.sliding.tobytes(), r.tobytes())
-    if state.linearization is not None and state.linearization[0] == partition:
-        W2, W3, Q = state.linearization[1:]
+    if state.friction.linearization is not None and state.friction.linearization[0] == partition:
+        W2, W3, Q = state.friction.linearization[1:]
     else:
-        D = _slip_tangent(march, g, kt, state.tangent, state.along * ops.tread_stiffness)
+        D = _slip_tangent(march, g, kt, state.friction.tangent, state.friction.along * ops.tread_stiffness)
         W2, W3 = w * D[0, 0].ravel(), w * D[1, 1].ravel()
         Q = None
-        if state.tangent != "initial":
+        if state.friction.tangent != "initial":
             w2d = tread.w.reshape(tread.phi.shape)
             Q = upstream_coupling(march, friction.tangent_weights(march, g, kt).D, kt, w2d, reversed_)
             if ops.axial_closure:
                 Q = _summed(Q, cross_terms(march, D, w2d, march.sliding & ~reversed_))
         # reversing points take the stick branch, w p_t = w kt (g − q_(k−1)), for one step
         W2, W3 = np.where(r, kt * w, W2), np.where(r, kt * w, W3)
-        state.linearization = (partition, W2, W3, Q)
+        state.friction.linearization = (partition, W2, W3, Q)
         log.debug("friction: new linearization, %d sliding, %d reversed", int(march.sliding.sum()), int(r.sum()))
     g2, g3 = g[0].ravel(), g[1].ravel()
     Qg2, Qg3 = coupled(Q, g2, g3)
@@ -162,8 +168,10 @@ def friction_weights(ops, state, x, active, overlap, E, phi_rel):
         P2 = np.where(r, -kt * w * q_before[0].ravel() - Qg2, P2)
         P3 = np.where(r, -kt * w * q_before[1].ravel() - Qg3, P3)
     sliding = march.sliding.ravel()
-    changes = int((sliding != state.sliding).sum()) if state.sliding is not None else int(sliding.sum())
-    state.sliding = sliding
+    changes = (
+        int((sliding != state.friction.sliding).sum()) if state.friction.sliding is not None else int(sliding.sum())
+    )
+    state.friction.sliding = sliding
     return W2, W3, P2, P3, Q, changes
 
 
@@ -177,14 +185,14 @@ def _reversed_slides(state, march):
     norm = np.hypot(*march.trial)
     with np.errstate(invalid="ignore", divide="ignore"):
         n = np.where(norm > 0, march.trial / norm, 0.0)
-    previous, flagged = state.slide_direction, state.reversed
-    state.slide_direction = np.where(march.sliding, n, 0.0)
+    previous, flagged = state.friction.slide_direction, state.friction.reversed
+    state.friction.slide_direction = np.where(march.sliding, n, 0.0)
     if previous is None or previous.shape != n.shape:
-        state.reversed = np.zeros(march.sliding.shape, bool)
-        return state.reversed
+        state.friction.reversed = np.zeros(march.sliding.shape, bool)
+        return state.friction.reversed
     turned = march.sliding & (np.einsum("i...,i...->...", n, previous) < 0)
-    state.reversed = turned & ~flagged
-    return state.reversed
+    state.friction.reversed = turned & ~flagged
+    return state.friction.reversed
 
 
 def upstream_coupling(march, D, kt, w, stick_rows=None):
@@ -267,12 +275,12 @@ def final_march(ops, state, out):
     overlap = tread.gap_shape + out.z[0] - disc.normal @ out.u
     phi0, E = entry_points(np.where(out.active, np.maximum(overlap, 1e-12), np.minimum(overlap, -1e-12)), tread.phi)
     phi_rel = np.where(out.active, tread.phi.ravel() - phi0[tread.line], 0.0)
-    slip_state = state.slip if state.slip.frozen is not None else None
+    slip_state = state.friction.slip if state.friction.slip.frozen is not None else None
     march, _, _ = march_at(ops, state, out.x, out.active, overlap, E, phi_rel, slip_state)
     zones = friction.slip_zones(
         tread.phi, march.active, march.sliding, tread.w.reshape(tread.phi.shape), march.utilization
     )
-    return {"march": march, "zones": zones, "frozen": state.slip.frozen is not None}
+    return {"march": march, "zones": zones, "frozen": state.friction.slip.frozen is not None}
 
 
 def _slip_tangent(march, g, kt, tangent, k_node=None):

@@ -50,7 +50,7 @@ def outer_iteration(model, disc, start, t_start, law, flow_factor=None, tangent=
     """One attempt of the rolling solve of ``model`` on ``disc`` from ``start`` (a ``Start`` or None), with
     the friction ``tangent`` and the share ``along`` of the tire's stiffness along a slide; a ``Result``."""
     ops, state = setup(model, disc, start, law, flow_factor)
-    state.tangent, state.along = tangent or traction.FRICTION_TANGENTS[0], along
+    state.friction.tangent, state.friction.along = tangent or traction.FRICTION_TANGENTS[0], along
     opts = model.rolling
     loop = start_loop(state, start, law, opts)
     converged, reason = False, None
@@ -58,13 +58,13 @@ def outer_iteration(model, disc, start, t_start, law, flow_factor=None, tangent=
         if it - loop.stage_start > opts.max_iterations:
             reason = (
                 f"not converged after rolling.max_iterations = {opts.max_iterations} iterations at "
-                f"contact.friction_coefficient = {state.mu:g} (last relative displacement change "
+                f"contact.friction_coefficient = {state.friction.mu:g} (last relative displacement change "
                 f"{loop.history[-1]['displacement_change']:.2e}, stick/slip changes {loop.out.slip_changes})"
             )
             break
         advance(ops, state, loop, it)
         reason = diverged(model, loop.out, it)
-        if reason and math.isfinite(state.mu) and state.along < ALONG_SLIDING[-1]:
+        if reason and math.isfinite(state.friction.mu) and state.friction.along < ALONG_SLIDING[-1]:
             # the near-Newton step of a sliding patch overshot: again from the start, damped along the slide
             log.warning("rolling %2d: the friction stage diverged; solving again from the start with the tire's "
                         "full stiffness along the sliding direction", it)  # fmt: skip
@@ -97,7 +97,7 @@ def start_loop(state, start, law, opts):
         state.march.rk4_allowed = law.slip is None
     if start is not None and law.slip is not None:  # a step in κ from a friction state: friction alone
         loop.stages = loop.stages[-1:]
-    state.mu = loop.stages.pop(0)
+    state.friction.mu = loop.stages.pop(0)
     return loop
 
 
@@ -128,7 +128,7 @@ def settle(ops, state, loop, it):
         and out.slip_changes == 0
         and small_enough(loop.rel, loop.remaining, opts.tolerance)
     )
-    if converged and state.pinning.pinned is not None and repin(ops, state, out):
+    if converged and state.contact.pinning.pinned is not None and repin(ops, state, out):
         return ""  # the pinned points had the wrong member of their cycle: on with another
     if converged and balanced(ops.model, out, ops.law) and out.info["integrator"] == opts.integrator:
         if not loop.stages:
@@ -154,8 +154,8 @@ def finish(ops, state, out, converged, reason, history, iterations, t_start):
     """The result of the last iterate, with its timings and what a later solve can start from."""
     state.timing.update(
         row_integration_s=state.march.seconds,
-        setup_s=state.system.setup_s,
-        solve_s=state.system.solve_s,
+        setup_s=state.contact.system.setup_s,
+        solve_s=state.contact.system.solve_s,
         total_s=time.perf_counter() - t_start,
     )
     if ops.law.friction:
@@ -163,8 +163,10 @@ def finish(ops, state, out, converged, reason, history, iterations, t_start):
     result = rolling_result(ops, state, out, converged, reason, history, iterations)
     r = ops.rubber
     operators = (rubber_key((r.bulk_modulus, instantaneous_shear_modulus(r))), ops.K, ops.assemble)
-    system = state.system.handover()
-    return result.but(start=Start("rolling", ops.disc, operators, system, state.active, out.x, state.march.ev_last))
+    system = state.contact.system.handover()
+    return result.but(
+        start=Start("rolling", ops.disc, operators, system, state.contact.active, out.x, state.march.ev_last)
+    )
 
 
 def failure(reason, out, opts, history):

@@ -14,14 +14,14 @@ log = logging.getLogger("skroll.rolling")
 
 def next_stage(state, stages, it):
     """Move to the next continuation stage: friction from the converged state of the last; its first iteration."""
-    log.info("rolling %2d: stage mu = %g converged; mu = %g from here", it, state.mu, stages[0])
-    state.mu = stages.pop(0)
-    state.slip, state.sliding = friction.SlipState(), None
+    log.info("rolling %2d: stage mu = %g converged; mu = %g from here", it, state.friction.mu, stages[0])
+    state.friction.mu = stages.pop(0)
+    state.friction.slip, state.friction.sliding = friction.SlipState(), None
     # implicit throughout: with rk4 iterations a warm step in κ ended 1.2 % off its Coulomb march
     state.march.rk4_allowed = False
     # the contact set decides afresh: a point with no consistent state under adhesion (a cornering
     # edge's exit) has one under Coulomb, and a pinning kept from adhesion would hold it on the wrong side
-    state.pinning, state.history = ContactPinning(), SetHistory()
+    state.contact.pinning, state.contact.history = ContactPinning(), SetHistory()
     return it
 
 
@@ -30,14 +30,14 @@ def repin(ops, state, out):
     (``ContactPinning.retry`` with the wrong-side pressure of the state, docs/model.md §8.4)."""
     overlap = ops.disc.tread.gap_shape + out.z[0] - ops.disc.normal @ out.u
     kn = ops.model.contact.normal_penalty
-    return state.pinning.retry(out.active, overlap, kn / max(out.p_n.max(), 1e-300))
+    return state.contact.pinning.retry(out.active, overlap, kn / max(out.p_n.max(), 1e-300))
 
 
 def pin_cycles(state, out, it):
     """A few points flip in and out for ever: pin them, the others go on deciding; report what it costs."""
-    members = state.history.cycle_members(out.active) if out.changes else None
+    members = state.contact.history.cycle_members(out.active) if out.changes else None
     if members is not None and members.any():
-        state.pinning.pin(members, out.active)
+        state.contact.pinning.pin(members, out.active)
         log.warning("rolling %2d: the contact set cycles (%d points flip); pinned from here", it, members.sum())
 
 

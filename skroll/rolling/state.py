@@ -50,8 +50,10 @@ class RollingOperators:
 
 
 @dataclass
-class RollingState:
-    """What the outer iteration changes: contact set, factorization, closure columns, the march, timings."""
+class ContactState:
+    """The contact set of the outer iteration and its solve: the set, its factorization, the sets met
+    (for cycles), the tread lines in contact with the closure columns solved for them, and the pinning
+    of a cycling set.  A struct."""
 
     active: np.ndarray
     system: ContactSystem
@@ -59,6 +61,14 @@ class RollingState:
     lines: np.ndarray = None  # tread lines in contact, for which ``columns`` hold
     columns: np.ndarray = None  # A⁻¹ [r_u0, T2ᵀ Wt φ, r_c_l, r_d_l] of the current set
     pinning: ContactPinning = field(default_factory=ContactPinning)  # the points of the set's cycles, kept
+
+
+@dataclass
+class FrictionStage:
+    """The continuation stage's friction (docs/model.md §9.3, §9.6): μ, the stick/slip partitions met,
+    the linearization and the tangent matrix's weights and coupling it was factorized with.  A struct."""
+
+    mu: float = math.inf  # the friction coefficient of the current continuation stage
     slip: friction.SlipState = field(default_factory=friction.SlipState)  # stick/slip partitions met
     sliding: np.ndarray = None  # the last march's partition
     coupling: tuple = None  # (Q2, Q3) the upstream coupling of the friction tangent, or None
@@ -69,8 +79,16 @@ class RollingState:
     linearization: tuple = None  # (partition, W2, W3, Q) of the friction stage, kept while it holds
     slide_direction: np.ndarray = None  # the last march's sliding directions (2, n_lines, n_along)
     reversed: np.ndarray = None  # the points whose sliding direction reversed at the last march
-    mu: float = math.inf  # the friction coefficient of the current continuation stage
-    march: ViscousMarch = None  # e^v(u), with its integrator choice and the ring's end state
+
+
+@dataclass
+class RollingState:
+    """What the outer iteration changes: the contact set, the friction stage, the march of e^v (its
+    integrator choice and a ring's end state) and the timings.  A struct."""
+
+    contact: ContactState
+    march: ViscousMarch
+    friction: FrictionStage = field(default_factory=FrictionStage)
     timing: dict = field(default_factory=dict)
 
 
@@ -120,11 +138,11 @@ def setup(model, disc, start, law, flow_factor=None):
     t_asm = time.perf_counter()
     disc.strain(np.zeros(disc.n_dofs))  # the shape-function gradients, once
     ops = RollingOperators(model, disc, rubber, K, assemble, axial, law)
-    state = RollingState(
+    contact = ContactState(
         active=initial_active_set(disc) if start is None else start.active,
         system=ContactSystem(disc, model.solver, None if start is None else start.system),
-        march=ViscousMarch(disc, rubber, model.rolling.integrator),
     )
+    state = RollingState(contact, march=ViscousMarch(disc, rubber, model.rolling.integrator))
     if start is not None:
         state.march.ev_last = start.ev_last
     state.timing = {

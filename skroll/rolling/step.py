@@ -67,17 +67,17 @@ def _frozen_contact(ops, state, x):
     if start:
         u, u0 = np.zeros(disc.n_dofs), 0.01 * (model.tire.outer_radius - model.tire.inner_radius)
         e = ev = np.zeros((6, disc.points.dx.size))
-        info, active, changes = {}, state.active, 0
+        info, active, changes = {}, state.contact.active, 0
     else:
         u, u0 = x[: disc.n_dofs], x[disc.n_dofs]
         e, ev, info = state.march(u)
         active = tread.gap_shape + u0 - C @ u > 0
-        active = state.pinning.apply(active)
-        changes = int((active != state.active).sum())
+        active = state.contact.pinning.apply(active)
+        changes = int((active != state.contact.active).sum())
     overlap = tread.gap_shape + u0 - C @ u
     if start:
         overlap = np.where(active, np.maximum(overlap, 1e-12), -1.0)
-    elif state.pinning.pinned is not None:  # the entry points of the set used, pinned points included
+    elif state.contact.pinning.pinned is not None:  # the entry points of the set used, pinned points included
         overlap = np.where(active, np.maximum(overlap, 1e-12), np.minimum(overlap, -1e-12))
     phi0, E = entry_points(overlap, tread.phi)
     lines = np.flatnonzero(np.isfinite(phi0))
@@ -93,22 +93,28 @@ def _frozen_tangential(ops, state, x, active, changes, lines, Wn, E, phi_rel):
     start = x is None
     Wt = ops.model.contact.tangential_penalty * tread.w * active
     W2, W3, P2, P3, Q, slip_changes = Wt, Wt, None, None, None, 0
-    friction_on = math.isfinite(state.mu) and not start
+    friction_on = math.isfinite(state.friction.mu) and not start
     if friction_on:  # the return mapping at x, linearised (docs/model.md §9.3)
         overlap = tread.gap_shape + x[disc.n_dofs] - disc.normal @ x[: disc.n_dofs]
         W2, W3, P2, P3, Q, slip_changes = friction_weights(ops, state, x, active, overlap, E, phi_rel)
-    refactor = state.lines is None or changes
+    refactor = state.contact.lines is None or changes
     if friction_on and not refactor:
-        refactor = not (np.array_equal(W2, state.weights[0]) and np.array_equal(W3, state.weights[1]))
+        refactor = not (np.array_equal(W2, state.friction.weights[0]) and np.array_equal(W3, state.friction.weights[1]))
     if refactor:  # the first iteration, a new set, or new friction weights: an update or a refactorization
         weights = (Wn, W2, W3) if ops.axial_closure else (Wn, W2)
-        state.system.factorize(ops.assemble(*weights), weights, [disc.normal, tread.T2, tread.T3][: len(weights)])
-        state.active, state.columns, state.weights = active, None, (W2, W3)
-        if state.lines is None or changes:
-            state.lines = lines
-    if refactor or not _same_coupling(Q, state.coupling):
-        state.columns, state.coupling, state.solve = None, Q, _coupled_solve(ops, state.system, Q)
-    if not np.array_equal(lines, state.lines):
+        state.contact.system.factorize(
+            ops.assemble(*weights), weights, [disc.normal, tread.T2, tread.T3][: len(weights)]
+        )
+        state.contact.active, state.contact.columns, state.friction.weights = active, None, (W2, W3)
+        if state.contact.lines is None or changes:
+            state.contact.lines = lines
+    if refactor or not _same_coupling(Q, state.friction.coupling):
+        state.contact.columns, state.friction.coupling, state.friction.solve = (
+            None,
+            Q,
+            _coupled_solve(ops, state.contact.system, Q),
+        )
+    if not np.array_equal(lines, state.contact.lines):
         raise ScopeError("a tread line entered or left the contact patch at a frozen active set")
     return W2, W3, P2, P3, Q, slip_changes
 
@@ -146,7 +152,7 @@ def _coupled_solve(ops, system, Q):
 
 def _tangential_forces(ops, state, W2, W3):
     """f2(v), f3(v): the nodal forces Tᵀ (W g + Q g) of a gap v in e2 (or in e3) alone (N)."""
-    tread, Q = ops.disc.tread, state.coupling
+    tread, Q = ops.disc.tread, state.friction.coupling
     T = None if Q is None else ops.stacked_tangential
     Qm = None if Q is None else Q[: T.shape[0], : T.shape[0]]  # the gaps T has (g2 alone in plane strain)
     n = tread.w.size
@@ -170,10 +176,10 @@ def _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start):
     to the column of s and R0 times it to u_a.
     """
     C, tread = ops.disc.normal, ops.disc.tread
-    system = state.solve or state.system
+    system = state.friction.solve or state.contact.system
     f2, f3 = _tangential_forces(ops, state, W2, W3)
     tan_a, R0 = ops.law.tan_alpha, ops.model.tire.outer_radius
-    lines = state.lines
+    lines = state.contact.lines
     if start:  # 3 right-hand sides instead of 2 + 2 n_lines (same iterates after it, to 1e-3 in the first change)
         r_s = f2(phi_rel)
         if tan_a:
@@ -181,14 +187,14 @@ def _frozen_set_solves(ops, state, r_a, Wn, W2, W3, phi0, phi_rel, start):
             r_a, r_s = r_a + R0 * tan_a * drift, r_s + tan_a * drift
         X = system(np.column_stack([r_a, C.T @ Wn, r_s]))
         return X[:, 0], X[:, 1:]
-    if state.columns is None:
+    if state.contact.columns is None:
         cols = [C.T @ Wn, f2(tread.phi.ravel())] + [f2((tread.line == k).astype(float)) for k in lines]
         if ops.axial_closure:
             cols += [f3((tread.line == k).astype(float)) for k in lines]
         if tan_a:
             cols.append(f3(tread.phi.ravel()))
-        state.columns = system(np.column_stack(cols))
-    columns, nl = state.columns, len(lines)
+        state.contact.columns = system(np.column_stack(cols))
+    columns, nl = state.contact.columns, len(lines)
     us = columns[:, 1] - columns[:, 2 : 2 + nl] @ phi0[lines]
     ua = system(r_a)
     if tan_a:  # A⁻¹ T3ᵀ W3 φ_rel = A⁻¹ T3ᵀ W3 φ − Σ_l φ0_l A⁻¹ r_d_l
