@@ -51,8 +51,16 @@ EPILOG = (
 
 
 def add_arguments(parser):
+    """The options of ``skroll calibrate``: scene, target, fit, then run and output."""
     parser.epilog = EPILOG
     add_scene_arguments(parser, base=True)
+    _add_target_arguments(parser)
+    _add_fit_arguments(parser)
+    _add_run_arguments(parser)
+
+
+def _add_target_arguments(parser):
+    """--loads and the target: --target, --band or --measured (one of them)."""
     parser.add_argument(
         "--loads",
         default=",".join(f"{v:g}" for v in DEFAULT_LOADS),
@@ -69,6 +77,10 @@ def add_arguments(parser):
         help="target band of F_R/F1, residual 0 inside (default 0.017:0.019, the measured band)",
     )
     group.add_argument("--measured", metavar="FILE.csv", help="CSV of measured (load_N, rolling_resistance_N)")
+
+
+def _add_fit_arguments(parser):
+    """What is fitted, in which ranges, how hard, and to which tolerance."""
     parser.add_argument(
         "--fit",
         default="epsilon0",
@@ -107,6 +119,10 @@ def add_arguments(parser):
         help="largest |ln residual| counted as meeting the target (default 0.05, about 5 %%, for --target and "
         "--measured; ln 1.01 for a band: inside it to 1 %%)",
     )
+
+
+def _add_run_arguments(parser):
+    """Where the evaluations run and where the outputs go."""
     parser.add_argument(
         "--write-anyway",
         action="store_true",

@@ -115,15 +115,31 @@ def march_slip(stick_gap, p_n, mu, kt, active=None, state=None):
     adhesion = np.isinf(mu)
     # the Coulomb bound; inf·0 would be nan on an unloaded active point
     bound = np.where(active, np.where(adhesion, np.inf, np.where(adhesion, 0.0, mu) * p_n), 0.0)
-    zero2 = np.zeros_like(g)
     if np.all(adhesion):
-        p_t = kt * g * active
-        out = SlipMarch(p_t, zero2, p_t, np.zeros(p_n.shape, bool), np.zeros(p_n.shape), -bound, bound, active)
+        out = _adhesion(g, kt, active, bound)
         return out, _record(state, out.sliding)
+    p_t, q, trial, sliding, work = _return_mapping(g, kt, active, bound, state)
+    excess = np.where(active, np.hypot(*trial) - bound, 0.0)
+    out = SlipMarch(p_t, q, trial, sliding, work, excess, bound, active)
+    return out, _record(state, sliding)
 
-    n_lines, n_along = p_n.shape
+
+def _adhesion(g, kt, active, bound):
+    """The ``SlipMarch`` of μ = inf everywhere: p_t = kt g on the active points, q = 0, no work."""
+    zero2 = np.zeros_like(g)
+    p_t = kt * g * active
+    return SlipMarch(p_t, zero2, p_t, np.zeros(g.shape[1:], bool), np.zeros(g.shape[1:]), -bound, bound, active)
+
+
+def _return_mapping(g, kt, active, bound, state):
+    """The radial return marched point by point along the lines: (p_t, q, trial, sliding, work).
+
+    A point pinned by ``state`` slides or sticks as prescribed (a prescribed slide
+    only where it is active and μ p_n is finite).
+    """
+    n_lines, n_along = g.shape[1:]  # = p_n.shape, checked by the caller
     p_t, q, trial = np.zeros_like(g), np.zeros_like(g), np.zeros_like(g)
-    sliding, work = np.zeros(p_n.shape, bool), np.zeros(p_n.shape)
+    sliding, work = np.zeros((n_lines, n_along), bool), np.zeros((n_lines, n_along))
     q_prev = np.zeros((2, n_lines))
     for k in range(n_along):
         on = active[:, k]
@@ -145,9 +161,7 @@ def march_slip(stick_gap, p_n, mu, kt, active=None, state=None):
         # W = p_t · Δq summed from the parallel factors (each ≥ 0): no cancellation, W ≥ 0 exactly
         work[:, k] = ratio * factor / kt * (pstar[0] ** 2 + pstar[1] ** 2)
         q_prev = q_k
-    excess = np.where(active, np.hypot(*trial) - bound, 0.0)
-    out = SlipMarch(p_t, q, trial, sliding, work, excess, bound, active)
-    return out, _record(state, sliding)
+    return p_t, q, trial, sliding, work
 
 
 def _record(state, sliding):

@@ -137,46 +137,29 @@ class UpdatedSolve:
 
     def __init__(self, base_solve, X, dw, *, keys=None, A=None, rtol=1e-10, max_rank=None):
         start = time.perf_counter()
-        X = sp.csr_matrix(X, dtype=float)
-        X.sort_indices()
-        dw = np.asarray(dw, dtype=float).ravel()
-        if X.shape[0] != dw.size:
-            raise ValueError(f"X has {X.shape[0]} rows but dw has {dw.size} entries")
-        keys = [_row_key(X, i) for i in range(X.shape[0])] if keys is None else list(keys)
-        if len(keys) != dw.size:
-            raise ValueError(f"{len(keys)} keys for {dw.size} rows")
-        if isinstance(base_solve, UpdatedSolve):
-            prior = base_solve
-            rows, w0 = dict(zip(prior.keys, prior._rows)), dict(zip(prior.keys, prior._dw))
-            Y_prior = dict(zip(prior.keys, prior._Y.T))
-            base_solve = prior.base
-        else:
-            rows, w0, Y_prior = {}, {}, {}
+        X, dw, keys = _checked_change(X, dw, keys)
+        rows, w0, Y_prior, base_solve = _prior_update(base_solve)
         self.base, self.rtol = base_solve, rtol
         self._inverse, A_base = _raw(base_solve)
         self.method = f"{getattr(base_solve, 'method', 'solve')}+woodbury"
-
-        # fold: Δw of one key add up; the row must be the same
-        scale = {k: abs(v) for k, v in w0.items()}
-        merged = dict(w0)
-        for i, k in enumerate(keys):
-            row = X.getrow(i)
-            if k in rows and not _same_row(rows[k], row):
-                raise ValueError(f"row {k!r} differs from the row of that key in the earlier update")
-            rows.setdefault(k, row)
-            merged[k] = merged.get(k, 0.0) + dw[i]
-            scale[k] = max(scale.get(k, 0.0), abs(dw[i]))
-        self.keys = [k for k in merged if abs(merged[k]) > DROP_TOL * scale[k]]
+        self.keys, self._rows, self._dw = _fold(rows, w0, X, dw, keys)
         self.rank = len(self.keys)
         if max_rank is not None and self.rank > max_rank:
             raise LowRankError(f"low-rank update of rank {self.rank} > max_rank = {max_rank}", "rank")
-        self._rows = [rows[k] for k in self.keys]
-        self._dw = np.array([merged[k] for k in self.keys], dtype=float)
         n = _size(base_solve, A_base, A, X)
         self._X = sp.vstack(self._rows, format="csr") if self.rank else sp.csr_matrix((0, n))
         self._d = np.sqrt(np.abs(self._dw))
+        self._solve_rows(Y_prior, n)
+        self._factor_capacitance()
+        self._matvec = _updated_matvec(A, A_base, self._X, self._dw)
+        self.checked = self._matvec is not None
+        self.iterations = []
+        self.solves = 0
+        self.solve_time_s = 0.0
+        self.setup_time_s = time.perf_counter() - start
 
-        # Y = A⁻¹ Xᵀ: new solves only for the rows not met before
+    def _solve_rows(self, Y_prior, n):
+        """Y = A⁻¹ Xᵀ: new solves only for the rows not met before."""
         self.base_columns = 0
         self._Y = np.empty((n, self.rank))
         new = [j for j, k in enumerate(self.keys) if k not in Y_prior]
@@ -186,25 +169,6 @@ class UpdatedSolve:
         if new:
             self._Y[:, new] = self._inverse(self._X[new].T.toarray())
             self.base_columns += len(new)
-        self._factor_capacitance()
-
-        # the A' the solves are checked against
-        if A is not None:
-            self._matvec = A if callable(A) and not sp.issparse(A) else sp.csr_matrix(A).dot
-        elif A_base is not None:
-            Xc, dwc = self._X, self._dw
-
-            def matvec(x):
-                return A_base @ x + Xc.T @ (dwc.reshape((-1,) + (1,) * (x.ndim - 1)) * (Xc @ x))
-
-            self._matvec = matvec
-        else:
-            self._matvec = None
-        self.checked = self._matvec is not None
-        self.iterations = []
-        self.solves = 0
-        self.solve_time_s = 0.0
-        self.setup_time_s = time.perf_counter() - start
 
     def _factor_capacitance(self):
         """LU of S = diag(sign Δw) + D X Y D, its conditioning and what it says of A'."""
@@ -277,6 +241,61 @@ class UpdatedSolve:
     def update(self, X, dw, **kwargs):
         """A further change on top of this one, folded into one update of the same base."""
         return UpdatedSolve(self, X, dw, **kwargs)
+
+
+def _checked_change(X, dw, keys):
+    """(X as sorted CSR, dw as a flat float vector, keys as a list), their sizes checked."""
+    X = sp.csr_matrix(X, dtype=float)
+    X.sort_indices()
+    dw = np.asarray(dw, dtype=float).ravel()
+    if X.shape[0] != dw.size:
+        raise ValueError(f"X has {X.shape[0]} rows but dw has {dw.size} entries")
+    keys = [_row_key(X, i) for i in range(X.shape[0])] if keys is None else list(keys)
+    if len(keys) != dw.size:
+        raise ValueError(f"{len(keys)} keys for {dw.size} rows")
+    return X, dw, keys
+
+
+def _prior_update(base_solve):
+    """(rows, Δw, Y columns by key, factorized base) of the update ``base_solve`` is, or empty ones."""
+    if not isinstance(base_solve, UpdatedSolve):
+        return {}, {}, {}, base_solve
+    prior = base_solve
+    rows, w0 = dict(zip(prior.keys, prior._rows)), dict(zip(prior.keys, prior._dw))
+    Y_prior = dict(zip(prior.keys, prior._Y.T))
+    return rows, w0, Y_prior, prior.base
+
+
+def _fold(rows, w0, X, dw, keys):
+    """The kept keys, their rows and net Δw after adding the change to the earlier ``rows``, ``w0``.
+
+    Δw of one key add up; the row must be the same; a net Δw below ``DROP_TOL`` of its
+    largest contribution drops the row.
+    """
+    scale = {k: abs(v) for k, v in w0.items()}
+    merged = dict(w0)
+    for i, k in enumerate(keys):
+        row = X.getrow(i)
+        if k in rows and not _same_row(rows[k], row):
+            raise ValueError(f"row {k!r} differs from the row of that key in the earlier update")
+        rows.setdefault(k, row)
+        merged[k] = merged.get(k, 0.0) + dw[i]
+        scale[k] = max(scale.get(k, 0.0), abs(dw[i]))
+    kept = [k for k in merged if abs(merged[k]) > DROP_TOL * scale[k]]
+    return kept, [rows[k] for k in kept], np.array([merged[k] for k in kept], dtype=float)
+
+
+def _updated_matvec(A, A_base, X, dw):
+    """x ↦ A' x for the solves to be checked against: ``A``'s, else A + Xᵀ diag(dw) X, else None."""
+    if A is not None:
+        return A if callable(A) and not sp.issparse(A) else sp.csr_matrix(A).dot
+    if A_base is None:
+        return None
+
+    def matvec(x):
+        return A_base @ x + X.T @ (dw.reshape((-1,) + (1,) * (x.ndim - 1)) * (X @ x))
+
+    return matvec
 
 
 def _row_key(X, i):

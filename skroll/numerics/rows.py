@@ -210,6 +210,92 @@ def _point_flow(dd, ee, ed, law, rubber):
     return g2 * f, material.flow_stiffness(f, excess, g2 * (ed - dd), rubber)
 
 
+def _row_steps(phi, start):
+    """Steps h_k as (n_phi, n_rows), the first from the fictitious point φ_0 − (φ_1 − φ_0)."""
+    n_rows, n_phi = phi.shape
+    steps = np.empty((n_phi, n_rows))
+    steps[1:] = (phi[:, 1:] - phi[:, :-1]).T
+    steps[0] = steps[1]
+    if start is not None:  # a closed ring: the march enters from the row's last point, 2π back
+        steps[0] = phi[:, 0] + 2.0 * np.pi - phi[:, -1]
+    if not np.all(steps > 0):
+        raise ValueError("phi must be strictly increasing along each row")
+    return steps
+
+
+def _entry_state(start, n_rows):
+    """(d, e_(k−1)) before the first step: zero at the fictitious point, else ``start``'s."""
+    if start is None:
+        return np.zeros((6, n_rows)), np.zeros((6, n_rows))
+    e_prev = np.ascontiguousarray(start[0], dtype=float)
+    return e_prev - start[1], e_prev
+
+
+def _march_points(e, steps, start, rubber, step, newton, out, dissipation):
+    """The steps of the march, e^v into ``out``: (stiffness h·λ per row, sweeps, max sweeps, converged)."""
+    n_phi, n_rows = steps.shape
+    law = _constants(rubber)
+    dot = double_dot
+    # state: d = e_(k−1) − e^v_(k−1), e_(k−1), and their products d:d, e:e, e:d
+    d, e_prev = _entry_state(start, n_rows)
+    dd, ee, ed = dot(d, d), dot(e_prev, e_prev), dot(e_prev, d)
+    stiffness = np.zeros(n_rows)
+    sweeps, max_sweeps, converged = 0, 0, True
+    for i in range(n_phi):
+        h = steps[i]
+        e_i = np.ascontiguousarray(e[:, :, i])
+        delta = e_i - e_prev
+        dD, DD, eD = dot(d, delta), dot(delta, delta), dot(e_prev, delta)
+        a0, lam = _point_flow(dd, ee, ed, law, rubber)
+        if dissipation is not None and i:
+            dissipation[:, i - 1] = law[0] * a0 * dd
+        stiffness = np.maximum(stiffness, h * lam)
+        if i:
+            stiffness = np.maximum(stiffness, steps[i - 1] * lam)
+        p, q, n, ok = step((dd, dD, DD, ee, ed, eD), a0, h, law, newton)
+        sweeps, max_sweeps, converged = sweeps + sum(n), max([max_sweeps] + n), converged and ok
+        # carry d = e_k − e^v_k itself: in stiff flow it is small, and e_k − e^v_k would cancel
+        d = p * d + q * delta
+        np.subtract(e_i, d, out=out[:, :, i])
+        # products for the next step from this one's (no new double-dot products needed)
+        dd, ee, ed = _norm2((dd, dD, DD), p, q), ee + 2.0 * eD + DD, p * (ed + dD) + q * (eD + DD)
+        e_prev = e_i
+    a_last, lam = _point_flow(dd, ee, ed, law, rubber)
+    stiffness = np.maximum(stiffness, steps[-1] * lam)
+    if dissipation is not None:
+        dissipation[:, -1] = law[0] * a_last * dd
+    return stiffness, sweeps, max_sweeps, converged
+
+
+def _march_info(integrator, stiffness, sweeps, max_sweeps, converged, max_newton, warn):
+    """The ``info`` of ``march`` from the march's tallies, warned about through the "skroll" logger."""
+    # Flag from 80 % of the limit: measured on rk4's own states, h·λ understates the stiffness of
+    # an overshooting march (docs/numerics.md#in-the-rolling-solve); an overflowed march has NaN
+    # stiffness and counts as beyond.
+    beyond = ~(stiffness <= RK4_FLAG_FRACTION * RK4_STABILITY_LIMIT)
+    info = {
+        "integrator": integrator,
+        "max_step_stiffness": float(stiffness.max()),
+        "rk4_stability_exceeded": bool(beyond.any()),
+        "rows_beyond_rk4_limit": int(beyond.sum()),
+        "newton_sweeps": sweeps,
+        "max_newton_sweeps": max_sweeps,
+        "newton_converged": converged,
+    }
+    if not converged:
+        log.warning("rows: implicit stage Newton iteration not converged in %d sweeps somewhere", max_newton)
+    if warn and integrator == "rk4" and info["rk4_stability_exceeded"]:
+        log.warning(
+            "rows: RK4 step stiffness h·λ up to %.3g is past 80 %% of the stability limit %.4g on %d of %d "
+            "rows; the viscous strain may be wrong (use integrator='implicit' or finer steps)",
+            info["max_step_stiffness"],
+            RK4_STABILITY_LIMIT,
+            info["rows_beyond_rk4_limit"],
+            stiffness.size,
+        )
+    return info
+
+
 def march(
     e,
     phi,
@@ -262,75 +348,11 @@ def march(
     n_rows, n_phi = phi.shape
     if e.shape != (6, n_rows, n_phi) or n_phi < 2:
         raise ValueError(f"e must be (6, n_rows, n_phi) with n_phi >= 2 matching phi {phi.shape}, got {e.shape}")
-    # steps h_k as (n_phi, n_rows), the first from the fictitious point φ_0 − (φ_1 − φ_0)
-    steps = np.empty((n_phi, n_rows))
-    steps[1:] = (phi[:, 1:] - phi[:, :-1]).T
-    steps[0] = steps[1]
-    if start is not None:  # a closed ring: the march enters from the row's last point, 2π back
-        steps[0] = phi[:, 0] + 2.0 * np.pi - phi[:, -1]
-    if not np.all(steps > 0):
-        raise ValueError("phi must be strictly increasing along each row")
+    steps = _row_steps(phi, start)
     if out is None:
         out = np.moveaxis(np.empty((n_phi, 6, n_rows)), 0, 2)
-    step, law, newton = _STEPS[integrator], _constants(rubber), (newton_tol, max_newton)
-    dot = double_dot
-    # state: d = e_(k−1) − e^v_(k−1), e_(k−1), and their products d:d, e:e, e:d
-    if start is None:
-        d, e_prev = np.zeros((6, n_rows)), np.zeros((6, n_rows))
-    else:
-        e_prev = np.ascontiguousarray(start[0], dtype=float)
-        d = e_prev - start[1]
-    dd, ee, ed = dot(d, d), dot(e_prev, e_prev), dot(e_prev, d)
-    stiffness = np.zeros(n_rows)
-    sweeps, max_sweeps, converged = 0, 0, True
-    for i in range(n_phi):
-        h = steps[i]
-        e_i = np.ascontiguousarray(e[:, :, i])
-        delta = e_i - e_prev
-        dD, DD, eD = dot(d, delta), dot(delta, delta), dot(e_prev, delta)
-        a0, lam = _point_flow(dd, ee, ed, law, rubber)
-        if dissipation is not None and i:
-            dissipation[:, i - 1] = law[0] * a0 * dd
-        stiffness = np.maximum(stiffness, h * lam)
-        if i:
-            stiffness = np.maximum(stiffness, steps[i - 1] * lam)
-        p, q, n, ok = step((dd, dD, DD, ee, ed, eD), a0, h, law, newton)
-        sweeps, max_sweeps, converged = sweeps + sum(n), max([max_sweeps] + n), converged and ok
-        # carry d = e_k − e^v_k itself: in stiff flow it is small, and e_k − e^v_k would cancel
-        d = p * d + q * delta
-        np.subtract(e_i, d, out=out[:, :, i])
-        # products for the next step from this one's (no new double-dot products needed)
-        dd, ee, ed = _norm2((dd, dD, DD), p, q), ee + 2.0 * eD + DD, p * (ed + dD) + q * (eD + DD)
-        e_prev = e_i
-    a_last, lam = _point_flow(dd, ee, ed, law, rubber)
-    stiffness = np.maximum(stiffness, steps[-1] * lam)
-    if dissipation is not None:
-        dissipation[:, -1] = law[0] * a_last * dd
-    # Flag from 80 % of the limit: measured on rk4's own states, h·λ understates the stiffness of
-    # an overshooting march (docs/numerics.md#in-the-rolling-solve); an overflowed march has NaN
-    # stiffness and counts as beyond.
-    beyond = ~(stiffness <= RK4_FLAG_FRACTION * RK4_STABILITY_LIMIT)
-    info = {
-        "integrator": integrator,
-        "max_step_stiffness": float(stiffness.max()),
-        "rk4_stability_exceeded": bool(beyond.any()),
-        "rows_beyond_rk4_limit": int(beyond.sum()),
-        "newton_sweeps": sweeps,
-        "max_newton_sweeps": max_sweeps,
-        "newton_converged": converged,
-    }
-    if not converged:
-        log.warning("rows: implicit stage Newton iteration not converged in %d sweeps somewhere", max_newton)
-    if warn and integrator == "rk4" and info["rk4_stability_exceeded"]:
-        log.warning(
-            "rows: RK4 step stiffness h·λ up to %.3g is past 80 %% of the stability limit %.4g on %d of %d "
-            "rows; the viscous strain may be wrong (use integrator='implicit' or finer steps)",
-            info["max_step_stiffness"],
-            RK4_STABILITY_LIMIT,
-            info["rows_beyond_rk4_limit"],
-            n_rows,
-        )
-    return out, info
+    flow = _march_points(e, steps, start, rubber, _STEPS[integrator], (newton_tol, max_newton), out, dissipation)
+    return out, _march_info(integrator, *flow, max_newton, warn)
 
 
 def march_ring(e, phi, rubber, integrator, ev_last, passes, warn=True, dissipation=None):
