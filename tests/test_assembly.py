@@ -6,6 +6,7 @@ import scipy.sparse as sp
 from skfem import MeshHex
 
 from skroll.model import resolve
+from skroll.numerics import material
 from skroll.numerics.assembly import (
     element_dofs,
     element_gradients,
@@ -15,6 +16,7 @@ from skroll.numerics.assembly import (
     strain,
     weighted_gram,
 )
+from skroll.numerics.material import Rubber
 from skroll.numerics.mesh import build_mesh
 from skroll.numerics.tensor import VOIGT, VOIGT_WEIGHT, to_tensor, to_voigt
 from skroll.scene import load_scene
@@ -62,15 +64,16 @@ def test_internal_force_is_the_adjoint_of_the_strain(distorted, volumetric):
 
 @pytest.mark.parametrize("volumetric", ["full", "bbar"])
 def test_stiffness_equals_the_internal_force_of_the_strain(distorted, volumetric):
-    """K u = f(σ(ε(u))): the batched element matrices against the matrix-free evaluation."""
+    """K u = f(σ(ε(u))): the batched element matrices against the matrix-free evaluation of the law
+    (``material.stress`` with e^v = 0 and G* = 0: the stiffness is the tangent of the one law)."""
     K_mod, G = 108.0, 3.9
     basis = quadrature_basis(distorted, 2)
     K = stiffness(basis, K_mod, G, volumetric)
     u = np.random.default_rng(3).normal(size=K.shape[0])
-    eps = to_tensor(strain(*points(basis), u, volumetric))
-    theta = np.trace(eps)
-    sigma = K_mod * theta * np.eye(3)[:, :, None] + 2 * G * (eps - theta * np.eye(3)[:, :, None] / 3)
-    f = internal_force(*points(basis), to_voigt(sigma), K.shape[0], volumetric)
+    eps = strain(*points(basis), u, volumetric)
+    elastic = Rubber(K_mod, G, 0.0, 1.0, 1.0, 0.0, 0.01)
+    sigma = material.stress(eps, np.zeros_like(eps), elastic)
+    f = internal_force(*points(basis), sigma, K.shape[0], volumetric)
     assert np.allclose(K @ u, f, rtol=1e-10, atol=1e-10 * np.abs(f).max())
     assert abs(K - K.T).max() < 1e-10 * abs(K).max()
 

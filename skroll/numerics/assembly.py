@@ -94,7 +94,8 @@ def internal_force(grad, dx, dofs, stress, n_dofs, volumetric="full"):
 
 
 def stiffness(basis, bulk_modulus, shear_modulus, volumetric="full"):
-    """Stiffness matrix (N/mm) of σ = K Θ I + 2 G e, e = dev ε.
+    """Stiffness matrix (N/mm) of σ = K Θ I + 2 G e, e = dev ε: the tangent of ``material.stress`` with e^v
+    frozen, in closed form per element (tests/test_assembly.py checks K u against the law's forces).
 
     K_e = Σ_q dx [G (∇N_a·∇N_b δ_ij + ∂_j N_a ∂_i N_b) − ⅔ G ∂_i N_a ∂_j N_b]
           + K Θ-term, the Θ-term being Σ_q dx ∂_i N_a ∂_j N_b (full) or
