@@ -263,13 +263,8 @@ class Result:
 
 
 @dataclass(frozen=True)
-class StaticResult(Result):
-    """The immovable tire pressed on the drum: mode ("static"), converged and, if not, its reason; the model
-    solved (written as "scene"); the mesh size; load_N (the load carried, N) and approach_mm (u0, mm); the
-    contact patch and central profile; the solver's cost; the quality gate; with ``--accuracy`` the
-    error_estimate (``studies.accuracy``).  The fields: displacement u (mm) and contact pressure at the
-    nodes (point_data), element-mean stress (cell_data), on ``sector``; ``start``: what a later solve on the
-    same geometry can start from (``numerics.active_set.Start``)."""
+class _Answers(Result):
+    """The fields both results begin with, in results.json's order."""
 
     mode: str
     converged: bool
@@ -280,6 +275,17 @@ class StaticResult(Result):
     approach_mm: float = None
     contact: Contact = field(default=None, metadata={"record": Contact})
     profile: Profile = field(default=None, metadata={"record": Profile})
+
+
+@dataclass(frozen=True)
+class StaticResult(_Answers):
+    """The immovable tire pressed on the drum: mode ("static"), converged and, if not, its reason; the model
+    solved (written as "scene"); the mesh size; load_N (the load carried, N) and approach_mm (u0, mm); the
+    contact patch and central profile; the solver's cost; the quality gate; with ``--accuracy`` the
+    error_estimate (``studies.accuracy``).  The fields: displacement u (mm) and contact pressure at the
+    nodes (point_data), element-mean stress (cell_data), on ``sector``; ``start``: what a later solve on the
+    same geometry can start from (``numerics.active_set.Start``)."""
+
     solver: StaticSolverStats = field(default=None, metadata={"record": StaticSolverStats})
     quality: Quality = field(default=None, metadata={"record": Quality})
     error_estimate: dict = field(default=None, metadata=OPTIONAL)
@@ -290,22 +296,13 @@ class StaticResult(Result):
 
 
 @dataclass(frozen=True)
-class RollingResult(Result):
+class RollingResult(_Answers):
     """Steady rolling: the static result's fields and the rolling answers (rolling) and tangential ones
     (traction); after a heat solve, the thermal summary (``thermal.heating``) and the flow factor 1/a_T
     at the points the hot state was solved with (flow_factor, (n_points,)); with ``--accuracy`` the
     error_estimate.  point_data adds the tread's sliding displacement and tangential traction with friction;
     cell_data the viscous strain and heat source (W/m³)."""
 
-    mode: str
-    converged: bool
-    reason: str = field(default=None, metadata=OPTIONAL)
-    model: object = field(default=None, metadata={"key": "scene"})
-    mesh: MeshSize = field(default=None, metadata={"record": MeshSize})
-    load_N: float = None
-    approach_mm: float = None
-    contact: Contact = field(default=None, metadata={"record": Contact})
-    profile: Profile = field(default=None, metadata={"record": Profile})
     rolling: Rolling = field(default=None, metadata={"record": Rolling})
     traction: Traction = field(default=None, metadata={"record": Traction})
     solver: RollingSolverStats = field(default=None, metadata={"record": RollingSolverStats})
