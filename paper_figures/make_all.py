@@ -94,33 +94,7 @@ def _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, executor=
     if calibrated:
         reference = as_scene(base, UNCALIBRATED)
         data["uncalibrated"] = {"overrides": UNCALIBRATED, "source": UNCALIBRATED_SOURCE}
-        loads = SMOKE_CAL_LOADS if smoke else CAL_LOADS
-        cal_dir = out_dir / "calibration"
-        report = calibrate(
-            base,
-            loads=loads,
-            fit=CAL_FIT,
-            jobs=jobs,
-            work_dir=cal_dir,
-            max_evaluations=3 if smoke else 20,
-            progress=not quiet,
-            executor=executor,
-        )
-        scene_file = write_outputs(report, cal_dir)
-        data["calibration"] = {k: v for k, v in report.items() if k not in ("scene", "history")}
-        data["calibration"]["history_coefficients"] = [
-            [f / load for f, load in zip(h["F_R_N"], loads)] for h in report["history"]
-        ]
-        data["calibration"]["scene_file"] = str(scene_file)
-        data["calibration"]["command"] = (
-            "skroll calibrate --fit "
-            + ",".join(CAL_FIT)
-            + " --loads "
-            + ",".join(f"{v:g}" for v in loads)
-            + f" --out {_rel(cal_dir)}"
-            + (_smoke_sets() if smoke else "")
-        )
-        base = report["scene"]
+        base = _calibrate_step(base, data, smoke, out_dir, jobs, quiet, executor)
     common.STATS.update(points=0, solved=0, shared=0, rolling_solve_times_s=[])
     steps = {
         name: (module.main, {"smoke": smoke, "out_dir": out_dir, "scene": base, "jobs": jobs, "quiet": quiet})
@@ -146,6 +120,38 @@ def _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, executor=
         slim[name] = {k: v for k, v in data[name].items() if k != "scene"}
     write_json(out_dir / "summary.json", slim, indent=1)
     return data
+
+
+def _calibrate_step(base, data, smoke, out_dir, jobs, quiet, executor):
+    """Step 1: fit ε0 and G* (``CAL_FIT``) at ``CAL_LOADS``; puts its report in data["calibration"] and
+    returns the calibrated scene."""
+    loads = SMOKE_CAL_LOADS if smoke else CAL_LOADS
+    cal_dir = out_dir / "calibration"
+    report = calibrate(
+        base,
+        loads=loads,
+        fit=CAL_FIT,
+        jobs=jobs,
+        work_dir=cal_dir,
+        max_evaluations=3 if smoke else 20,
+        progress=not quiet,
+        executor=executor,
+    )
+    scene_file = write_outputs(report, cal_dir)
+    data["calibration"] = {k: v for k, v in report.items() if k not in ("scene", "history")}
+    data["calibration"]["history_coefficients"] = [
+        [f / load for f, load in zip(h["F_R_N"], loads)] for h in report["history"]
+    ]
+    data["calibration"]["scene_file"] = str(scene_file)
+    data["calibration"]["command"] = (
+        "skroll calibrate --fit "
+        + ",".join(CAL_FIT)
+        + " --loads "
+        + ",".join(f"{v:g}" for v in loads)
+        + f" --out {_rel(cal_dir)}"
+        + (_smoke_sets() if smoke else "")
+    )
+    return report["scene"]
 
 
 def _in_turn(steps):
@@ -250,21 +256,9 @@ def _ratio_study_text(study):
     return "; ".join(parts), min(ratios), max(ratios), toward
 
 
-def reproduction_markdown(data, where):
-    """The REPRODUCTION.md text: one row per docs/model.md §7 result, every number taken from data."""
-    smoke = data["smoke"]
-    flag = " --smoke" if smoke else ""
-    f3, f4, f5, fd = data["fig3"], data["fig4"], data["fig5"], data["drum_radius"]
-    mesh = f3["mesh"]
-    scene = f3["scene"]
-    u5 = f5.get("reference")
-    u3 = f3.get("rolling_reference")
-    rows = []
-
-    def row(result, paper, skroll, command, mesh_text, sentence):
-        rows.append(f"| {result} | {paper} | {skroll} | `{command}` | {mesh_text} | {sentence} |")
-
-    # 1. peak pressure toward the inlet: the converged central-section measures
+def _pressure_row(data, ctx):
+    """Row 1 of REPRODUCTION.md: peak pressure toward the inlet: the converged central-section measures."""
+    f3, mesh, scene, u3, flag = (ctx[k] for k in ("f3", "mesh", "scene", "u3", "flag"))
     r, s, rf = f3["rolling"], f3["static"], f3["rolling_finer"]
     change_peak = rf["central_peak_pressure_MPa"] / r["central_peak_pressure_MPa"] - 1
     change_centroid = rf["pressure_centroid_x2_mm"] / r["pressure_centroid_x2_mm"] - 1
@@ -280,7 +274,7 @@ def reproduction_markdown(data, where):
     half_width = 0.5 * scene["tire"]["tread_width"]
     corner = abs(r["patch_peak_x3_mm"]) > 0.9 * half_width
     where_patch = "at the tread corner" if corner else "at"
-    row(
+    return _row(
         "Rolling (60 km/h, 11.5 kN) moves the peak pressure toward the inlet, compared with the immovable tire "
         "on a flat plate (fig. 3)",
         "toward the inlet",
@@ -318,9 +312,12 @@ def reproduction_markdown(data, where):
             else ""
         ),
     )
-    # 2. adhesion at inlet and outlet, point by point, against μ
-    mu = f3["rolling_mu"]
-    study = data.get("ratio_study")
+
+
+def _adhesion_row(data, ctx):
+    """Row 2 of REPRODUCTION.md: adhesion at inlet and outlet, point by point, against μ."""
+    f3, mesh, u3, flag, study, where = (ctx[k] for k in ("f3", "mesh", "u3", "flag", "study", "where"))
+    r, mu = f3["rolling"], f3["rolling_mu"]
     mu08 = None
     if study:
         mu08 = next((v for v in study["variants"] if v["key"] == "coulomb_0.8" and "drum" in v), None)
@@ -335,7 +332,7 @@ def reproduction_markdown(data, where):
     slid = (mu["sliding_fraction"] or 0.0) > 0 or (
         mu08 is not None and (mu08["drum"]["friction_sliding_fraction"] or 0) > 0
     )
-    row(
+    return _row(
         "Circumferential adhesion stress at the inlet and outlet is of the same order as the pressure there (fig. 3)",
         "same order; sliding likely at inlet and outlet",
         f"local abs(p_t2)/p_n at the first {len(r['inlet_edge'])} contact points of the central line "
@@ -356,8 +353,13 @@ def reproduction_markdown(data, where):
         + ", so the paper's inlet sliding is not found. The adhesion edge values are point values at a stick "
         "singularity and depend on the mesh; the sliding zone of the Coulomb solve is the physical statement.",
     )
-    # 3. static footprint vs pressure mat
-    row(
+
+
+def _footprint_row(data, ctx):
+    """Row 3 of REPRODUCTION.md: static footprint vs pressure mat."""
+    f3, mesh, flag = (ctx[k] for k in ("f3", "mesh", "flag"))
+    s = f3["static"]
+    return _row(
         "The computed static footprint (immovable tire, flat plate, 11.5 kN) matched a pressure-mat measurement",
         "matched the measurement (no numbers given)",
         f"central peak {s['central_peak_pressure_MPa']:.3f} MPa, contact length {s['contact_length_mm']:.1f} mm, "
@@ -369,7 +371,11 @@ def reproduction_markdown(data, where):
         "Not comparable: the paper gives no measured numbers and skroll has no mat data; the profile is smooth, "
         "symmetric and carries the load exactly (load control).",
     )
-    # 4. speed: an assumption, and what heating adds
+
+
+def _speed_row(data, ctx):
+    """Row 4 of REPRODUCTION.md: speed: an assumption, and what heating adds."""
+    f4, mesh, flag = (ctx[k] for k in ("f4", "mesh", "flag"))
     rise = max(f4["speed_rise"].values())
     speeds = sorted({x["speed_kmh"] for x in f4["rows"]})
     loads4 = sorted({x["load_N"] for x in f4["rows"]})
@@ -392,7 +398,7 @@ def reproduction_markdown(data, where):
             "heating makes F_R speed-dependent, in the direction opposite to the measured rise (with the generic WLF "
             "constants, not the compound's)."
         )
-    row(
+    return _row(
         f"F_R almost independent of speed from {speeds[0]:g} to {speeds[-1]:g} km/h (fig. 4)",
         "measured rise < 10 %",
         f"cold: rise {_pct(rise)} at every load ({', '.join(f'{v / 1000:g}' for v in loads4)} kN){hot_text}",
@@ -401,9 +407,12 @@ def reproduction_markdown(data, where):
         "Not a prediction: speed independence is an assumption of the model, as of the paper's (B ∝ ω, so B/ω and "
         "with it the steady flow law do not depend on the speed); only ω and P scale with it." + hot_sentence,
     )
-    # 5. straight line
+
+
+def _straight_line_row(data, ctx):
+    """Row 5 of REPRODUCTION.md: straight line."""
+    f5, mesh, u5, flag, loads5 = (ctx[k] for k in ("f5", "mesh", "u5", "flag", "loads5"))
     fit = f5["fits"].get("F_R_drum_N", {})
-    loads5 = [x["load_N"] for x in f5["rows"]]
     straight = fit.get("r2", 0) > 0.99
 
     def line(fits):
@@ -413,7 +422,7 @@ def reproduction_markdown(data, where):
             f"R² = {g.get('r2', math.nan):.4f}"
         )
 
-    row(
+    return _row(
         "F_R against F1 is close to a straight line (fig. 5)",
         "close to a straight line",
         f"linear fit on the drum, {loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN: "
@@ -429,11 +438,14 @@ def reproduction_markdown(data, where):
             else "Curved: F_R grows faster than linearly with F1 over this range."
         ),
     )
-    # 6. coefficient band
+
+
+def _band_row(data, ctx):
+    """Row 6 of REPRODUCTION.md: coefficient band."""
+    f5, mesh, u5, flag, cal, loads5 = (ctx[k] for k in ("f5", "mesh", "u5", "flag", "cal", "loads5"))
     coeffs = [x["coefficient_drum"] for x in f5["rows"]]
     mlo, mhi = common.PAPER["measured_band"]
     clo, chi = common.PAPER["computed_band"]
-    cal = data.get("calibration")
     cal_loads = set(cal["loads_N"]) if cal else set()
 
     def band(rows_):
@@ -444,7 +456,7 @@ def reproduction_markdown(data, where):
     uc = [x["coefficient_drum"] for x in u5["rows"]] if u5 else []
     outside = [x["load_N"] for x in f5["rows"] if not mlo <= round(x["coefficient_drum"], 4) <= mhi]
     below = max((mlo - c for c in coeffs), default=0.0)
-    row(
+    return _row(
         "F_R/F1 on the 1000 mm drum (fig. 5)",
         f"measured {mlo}–{mhi}, computed {clo}–{chi}: the paper's computed values lie below its measurements",
         f"over {loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN: "
@@ -470,9 +482,14 @@ def reproduction_markdown(data, where):
             else "Uncalibrated: compare with the paper's computed band."
         ),
     )
-    # 7. flat-road ratio, and the study of the gap
+
+
+def _flat_road_row(data, ctx):
+    """Row 7 of REPRODUCTION.md: flat-road ratio, and the study of the gap."""
+    f5, mesh, u5, flag, study, where, q, loads5 = (
+        ctx[k] for k in ("f5", "mesh", "u5", "flag", "study", "where", "q", "loads5")
+    )
     ratios = [x["flat_over_drum"] for x in f5["rows"]]
-    q = f5["flat_over_drum_at_max_load"]
     uq = u5["rows"][-1]["flat_over_drum"] if u5 and u5["rows"] else None
     study_text, study_sentence = "", ""
     if study:
@@ -488,7 +505,7 @@ def reproduction_markdown(data, where):
             "explained by the element, the integrator, the formula for F_R, the sector, friction or the rubber "
             "parameters along the calibration's valley; its cause is not identified."
         )
-    row(
+    return _row(
         "Flat-road correction F_R∞/F_R at Rd = 1000 mm (fig. 5, drum_radius)",
         f"≈ {common.PAPER['flat_over_drum']} (Clark √(Rd/(Rd+R0)) = {f5['clark_ratio']:.3f})",
         f"at {loads5[-1] / 1000:g} kN: "
@@ -507,11 +524,15 @@ def reproduction_markdown(data, where):
         )
         + study_sentence,
     )
-    # 8. drum radius
+
+
+def _drum_radius_row(data, ctx):
+    """Row 8 of REPRODUCTION.md: drum radius."""
+    fd, mesh, flag = (ctx[k] for k in ("fd", "mesh", "flag"))
     frs = [x["F_R_N"] for x in fd["rows"]]
     radii = [x["drum_radius_mm"] for x in fd["rows"]]
     falls = all(a > b for a, b in zip(frs, frs[1:]))
-    row(
+    return _row(
         "F_R decreases as the drum radius grows (drum_radius)",
         "decreases",
         "calibrated: F_R = "
@@ -529,9 +550,13 @@ def reproduction_markdown(data, where):
             else "Disagrees: not monotone on this mesh."
         ),
     )
-    # 9. compression
+
+
+def _compression_row(data, ctx):
+    """Row 9 of REPRODUCTION.md: compression."""
+    f5, mesh, u5, flag, loads5 = (ctx[k] for k in ("f5", "mesh", "u5", "flag", "loads5"))
     comp = f5["max_compression_fraction"]
-    row(
+    return _row(
         "Compression u0 at the largest load within 8 % of the rubber thickness",
         "≤ 8 %",
         f"at {loads5[-1] / 1000:g} kN on the drum: "
@@ -540,7 +565,11 @@ def reproduction_markdown(data, where):
         mesh,
         "Agrees: small strains, as the model assumes." if comp <= 0.08 else "Exceeds the paper's working range.",
     )
-    # 10. calibration: what was fitted to what
+
+
+def _calibration_row(data, ctx):
+    """Row 10 of REPRODUCTION.md: calibration: what was fitted to what."""
+    cal = ctx["cal"]
     if cal:
         symbol = {
             "rubber.epsilon0": "ε0",
@@ -554,7 +583,7 @@ def reproduction_markdown(data, where):
         bnd = cal["target"].get("band")
         goal = f"the measured band {bnd[0]:g}–{bnd[1]:g}" if bnd else "the measured coefficient"
         un = data["uncalibrated"]
-        row(
+        return _row(
             f"Calibration: {' and '.join(symbol[k] for k in cal['fitted'])} fitted to {goal} of F_R/F1 on the drum "
             "at " + ", ".join(f"{v / 1000:g}" for v in cal["loads_N"]) + " kN (ε0 is not given by the paper; its "
             "material values are approximate, to be refined when tuning)",
@@ -583,10 +612,14 @@ def reproduction_markdown(data, where):
                 + " at those loads."
             ),
         )
-    # 11. accuracy and cost
+
+
+def _cost_row(data, ctx):
+    """Row 11 of REPRODUCTION.md: accuracy and cost."""
+    f5, mesh, smoke, q = (ctx[k] for k in ("f5", "mesh", "smoke", "q"))
     ebe = [x["energy_balance_error_drum"] for x in f5["rows"]] + [x["energy_balance_error_flat"] for x in f5["rows"]]
     times = data["points"]["rolling_solve_times_s"]
-    row(
+    return _row(
         "Mesh, sector ±π/3 and kn = kt = 2000 MPa/mm are the paper's choices, not requirements; what matters is "
         "the converged answer and its cost",
         "8-node hex, ±π/3, kn = kt = 2000 MPa/mm",
@@ -602,6 +635,64 @@ def reproduction_markdown(data, where):
             else f"; here it is at most {_pct(max(ebe))}, against a {_pct(abs(q / 0.75 - 1))} gap between skroll's and "
             "the paper's F_R∞/F_R."
         ),
+    )
+
+
+def _row(result, paper, skroll, command, mesh_text, sentence):
+    """One line of the REPRODUCTION.md table."""
+    return f"| {result} | {paper} | {skroll} | `{command}` | {mesh_text} | {sentence} |"
+
+
+#: the table's rows, in order: each computes its numbers from make_all's data (None: no row)
+ROWS = (
+    _pressure_row,
+    _adhesion_row,
+    _footprint_row,
+    _speed_row,
+    _straight_line_row,
+    _band_row,
+    _flat_road_row,
+    _drum_radius_row,
+    _compression_row,
+    _calibration_row,
+    _cost_row,
+)
+
+
+def _context(data, where):
+    """What the rows share: the figures' data, the reference (uncalibrated) runs, the studies read."""
+    smoke = data["smoke"]
+    f3, f5 = data["fig3"], data["fig5"]
+    return {
+        "smoke": smoke,
+        "flag": " --smoke" if smoke else "",
+        "f3": f3,
+        "f4": data["fig4"],
+        "f5": f5,
+        "fd": data["drum_radius"],
+        "mesh": f3["mesh"],
+        "scene": f3["scene"],
+        "u5": f5.get("reference"),
+        "u3": f3.get("rolling_reference"),
+        "study": data.get("ratio_study"),
+        "cal": data.get("calibration"),
+        "q": f5["flat_over_drum_at_max_load"],
+        "loads5": [x["load_N"] for x in f5["rows"]],
+        "where": where,
+    }
+
+
+def reproduction_markdown(data, where):
+    """The REPRODUCTION.md text: one row per docs/model.md §7 result, every number taken from data."""
+    ctx = _context(data, where)
+    rows = [text for text in (make(data, ctx) for make in ROWS) if text is not None]
+    return _page(data, ctx, rows)
+
+
+def _page(data, ctx, rows):
+    """The page around the table: how it was made, the scene, the figures (the template)."""
+    f3, f4, f5, fd, mesh, scene, cal, study, where, smoke = (
+        ctx[k] for k in ("f3", "f4", "f5", "fd", "mesh", "scene", "cal", "study", "where", "smoke")
     )
 
     figs = "\n".join(f"- `{_rel(d['png'], where)}` (data `{_rel(d['csv'], where)}`)" for d in (f3, f4, f5, fd))
