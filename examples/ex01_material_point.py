@@ -74,6 +74,15 @@ loop area.  The march flags both cases (``rk4_stability_exceeded``: max
 the 15 % error does not pass silently; the loop-area identity is a second,
 independent check that catches it.  The implicit integrator is right at every
 step size (the flag concerns RK4 only and is printed "n/a" for it).
+
+Full run and ``--fast``: the numbers above are the full run's. ``--fast`` marches 4 cycles of 100
+steps (not 6 of 200), 4 values of ε0 (not 19) and the stiff case at 200 steps per cycle only
+(reference 800, not 1600): its loss-peak ε0 and amplitude exponents come from 4 points and differ
+from the numbers above, and the h² study is not run. It prints the identity to 6.6·10⁻⁴ (100 steps
+per cycle), the loss peak at ε0 = 0.1 for every amplitude (the coarse 4-point grid), exponents 1.58
+and 2.90, and RK4 wrong by −15 % at 200 steps. The tests (tests/test_examples.py) run ``--fast``; on
+the shared 2-core machine ``PYTHONPATH=. python examples/ex01_material_point.py --fast`` took 16 s
+(measured once, 2026-12-22).
 """
 
 from dataclasses import replace
@@ -132,6 +141,13 @@ def shear_cycles(
     }
 
 
+#: the first line --fast prints
+FAST_NOTE = (
+    "--fast: 4 cycles of 100 steps, 4 values of eps0 (not 19), stiff case at 200 steps/cycle only: the "
+    "peaks and exponents below differ from the docstring's numbers, which are the full run's."
+)
+
+
 def main(fast=False):
     """Loss per cycle: identity, against eps0, against amplitude, and the stiff case; returns a dict."""
     amplitudes = [0.01, 0.02, 0.05, 0.1]
@@ -186,22 +202,35 @@ def main(fast=False):
         "amplitude_exponent": {str(k): float(v) for k, v in slope.items()},
         "stiff_reference_loop_MPa": float(reference),
         "stiff": stiff,
+        "stiff_case": {"epsilon0": stiff_eps0, "gamma_a": gamma_a},
     }
+    report(out, fast)
+    return out
+
+
+def report(out, fast=False):
+    """Print the numbers of :func:`main`'s dict (under --fast, say which differ from the docstring's)."""
+    if fast:
+        print(FAST_NOTE)
     print(f"paper's rubber, eps0 = {RUBBER.epsilon0}: energy lost per cycle (MPa = N mm/mm^3)")
-    for g, w, d in zip(amplitudes, base["loop"], base["dissipation"]):
+    for g, w, d in zip(out["amplitudes"], out["loop_area_MPa"], out["dissipation_MPa"]):
         print(f"  gamma_a = {g:5.3f}: loop area {w:.5e}, dissipation {d:.5e}, rel. diff {abs(w - d) / d:.1e}")
-    print(f"  identity loop = dissipation + stored change: max rel. error {identity.max():.1e}")
-    print("loss per cycle peaks at eps0 =", ", ".join(f"{e:.3g} (gamma_a {g})" for e, g in zip(peak_eps0, amplitudes)))
-    print("loss ~ gamma_a^k:", ", ".join(f"k = {v:.2f} at eps0 = {k}" for k, v in slope.items()))
-    print(f"stiff case eps0 = {stiff_eps0}, gamma_a = {gamma_a}: reference loss {reference:.5e} MPa")
-    for s in stiff:
+    print(f"  identity loop = dissipation + stored change: max rel. error {out['identity_error']:.1e}")
+    peaks = zip(out["epsilon0_of_peak_loss"], out["amplitudes"])
+    print("loss per cycle peaks at eps0 =", ", ".join(f"{e:.3g} (gamma_a {g})" for e, g in peaks))
+    print("loss ~ gamma_a^k:", ", ".join(f"k = {v:.2f} at eps0 = {k}" for k, v in out["amplitude_exponent"].items()))
+    case = out["stiff_case"]
+    print(
+        f"stiff case eps0 = {case['epsilon0']}, gamma_a = {case['gamma_a']}: reference loss "
+        f"{out['stiff_reference_loop_MPa']:.5e} MPa"
+    )
+    for s in out["stiff"]:
         print(
             f"  {s['steps_per_cycle']:4d} steps/cycle {s['integrator']:8s}: loss {s['loop']:.4e} "
             f"(error {100 * s['loss_error']:+8.2f} %), dissipation {s['dissipation']:.4e}, "
             f"max h*lambda {s['max_step_stiffness']:6.2f}, rk4 flag: "
             + (str(s["rk4_stability_exceeded"]) if s["integrator"] == "rk4" else "n/a")
         )
-    return out
 
 
 if __name__ == "__main__":

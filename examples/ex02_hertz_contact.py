@@ -55,6 +55,14 @@ unpreconditioned iterative solver would feel κ directly.
 The errors are plotted with their sign (FE − Hertz)/Hertz on a symmetric-log
 axis: on a plot of |error| every sign change looks like a dip toward zero, an
 accuracy that no neighbouring k_n has.
+
+Full run and ``--fast``: the numbers above are the full run's. ``--fast`` solves a mesh of 32 × 12
+(not 64 × 24) at k_n = 20, 2000 and 2·10⁵ MPa/mm only (not 9 values) and skips the cost study (κ,
+AMG-CG iterations): its errors are those of the coarser mesh and differ from the numbers above. It
+prints, at k_n = 2000 MPa/mm, −0.30 % on a and +0.33 % on p0 with the nodal rule, −2.35 % on a with
+the Gauss rule. The tests (tests/test_examples.py) run ``--fast``; on the shared 2-core machine
+``PYTHONPATH=. python examples/ex02_hertz_contact.py --fast`` took 5.0 s (measured once,
+2026-12-22).
 """
 
 import numpy as np
@@ -126,6 +134,13 @@ def condition_number(sc, result):
     return float(lmax / lmin)
 
 
+#: the first line --fast prints
+FAST_NOTE = (
+    "--fast: mesh 32 x 12 (not 64 x 24), kn = 20, 2e3, 2e5 only, no cost study: the errors below differ "
+    "from the docstring's numbers, which are the full run's."
+)
+
+
 def main(fast=False):
     """Hertz against the penalty for a sweep of kn; returns the key numbers as a dict."""
     a, p0 = hertz()
@@ -177,11 +192,21 @@ def main(fast=False):
         "sweep": sweep,
         "cost": cost,
     }
+    report(out, fast)
+    return out
+
+
+def report(out, fast=False):
+    """Print the numbers of :func:`main`'s dict (under --fast, say which differ from the docstring's)."""
+    if fast:
+        print(FAST_NOTE)
+    gap = out["hertz_half_width_mm"] ** 2 / (2 * R)
     print(
-        f"Hertz: a = {a:.4f} mm, p0 = {p0:.4f} MPa, gap scale a^2/2R = {a * a / (2 * R):.4f} mm "
+        f"Hertz: a = {out['hertz_half_width_mm']:.4f} mm, p0 = {out['hertz_peak_MPa']:.4f} MPa, "
+        f"gap scale a^2/2R = {gap:.4f} mm "
         f"(G = {G}, nu = {NU}, P' = {LOAD / WIDTH} N/mm, R = {R} mm)"
     )
-    for quadrature, rows in sweep.items():
+    for quadrature, rows in out["sweep"].items():
         print(f"{quadrature} contact quadrature:")
         for s in rows:
             print(
@@ -190,12 +215,11 @@ def main(fast=False):
                 f"p0 {s['peak_MPa']:.4f} MPa ({100 * s['peak_error']:+6.2f} %), "
                 f"penetration p0/kn {s['penetration_mm']:.2e} mm, active-set its {s['active_set_iterations']}"
             )
-    for c in cost:
+    for c in out["cost"]:
         print(
             f"  kn = {c['kn']:9.4g}: AMG-CG iterations per solve {c['cg_iterations_per_solve']:6.1f}, "
             f"condition number {c['condition_number']:.2e}"
         )
-    return out
 
 
 if __name__ == "__main__":

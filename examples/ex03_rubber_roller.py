@@ -54,6 +54,14 @@ takes under a second); the energy balance
 stored energy leaving the sector, against the drum's drag) is reported as the
 error indicator.  At the extreme ends of the sweep it grows, because F_R
 itself becomes small beside the discretisation error of the drum drag.
+
+Full run and ``--fast``: the full run solves the footprints and the rolling case on the fine mesh
+(80 × 12) and sweeps 17 values of B/ω (on the coarse mesh, 40 × 8); ``--fast`` solves everything on
+the coarse mesh and sweeps 4 values of B/ω, so its lengths, peaks and flank exponents (from the end
+pairs of 4 points) differ from the full run's. It prints flank exponents +0.96 (slow) and −0.49
+(fast) from the end pairs of its 4 points. The tests (tests/test_examples.py) run ``--fast``; on the
+shared 2-core machine ``PYTHONPATH=. python examples/ex03_rubber_roller.py --fast`` took 5.0 s
+(measured once, 2026-12-22).
 """
 
 import numpy as np
@@ -86,6 +94,13 @@ def centroid(result):
     """Pressure centroid of the central profile, x2 (mm); the inlet is at negative x2."""
     x, p = np.array(result["profile"]["x2_mm"]), np.array(result["profile"]["pressure_MPa"])
     return float((x * p).sum() / p.sum())
+
+
+#: the first line --fast prints
+FAST_NOTE = (
+    "--fast: coarse mesh (40 x 8) for the footprints too, 4 values of B/omega (not 17): lengths, peaks "
+    "and flank exponents below differ from the full run's."
+)
 
 
 def main(fast=False):
@@ -142,6 +157,14 @@ def main(fast=False):
         "max_inside": 0 < k < len(F_R) - 1,
         "flank_exponents": [float(s) for s in slopes],
     }
+    report(out, fast)
+    return out
+
+
+def report(out, fast=False):
+    """Print the numbers of :func:`main`'s dict (under --fast, say which differ from the docstring's)."""
+    if fast:
+        print(FAST_NOTE)
     s, si, r = out["static"], out["static_instantaneous"], out["rolling"]
     print("plane-strain roller R0 = 100, Ri = 80, width 100 mm, 500 N on a 300 mm drum, paper's rubber")
     print(
@@ -160,13 +183,14 @@ def main(fast=False):
         f"slip {r['slip_mm_per_rad']:.4f} mm/rad, {r['iterations']} iterations"
     )
     print("rolling resistance against B/omega (coarse mesh):")
+    F_R, b_over_omega, slopes = out["rolling_resistance_N"], out["b_over_omega"], out["flank_exponents"]
+    k = int(np.argmax(F_R))
     for b, f, e in zip(b_over_omega, F_R, out["energy_balance_error"]):
         print(f"  B/w = {b:9.3g} MPa^-2: F_R = {f:9.5f} N  (energy balance error {100 * e:5.2f} %)")
     print(
         f"  maximum {F_R[k]:.4f} N at B/w = {b_over_omega[k]:.3g} (strictly inside: {out['max_inside']}); "
         f"flank exponents {slopes[0]:+.3f} (slow) and {slopes[1]:+.3f} (fast)"
     )
-    return out
 
 
 if __name__ == "__main__":

@@ -48,6 +48,11 @@ the tire dissipates 3.2 kW at 60 km/h.  The centroid is quoted, not the
 peak: the peak's position is fixed only to a node spacing (3.9 mm here) and
 moves with the mesh, while the centroid, an integral of the profile,
 converges.
+
+Full run and ``--fast``: ``--fast`` changes nothing (the mesh is already the coarse one): the
+numbers above are those of both modes. The tests (tests/test_examples.py) run ``--fast``; on the
+shared 2-core machine ``PYTHONPATH=. python examples/ex04_solid_tire.py --fast`` took 3.1 s
+(measured once, 2026-12-22).
 """
 
 import numpy as np
@@ -140,6 +145,10 @@ def pressure_centroid(result):
     return float(np.trapezoid(pn * x, x) / np.trapezoid(pn, x))
 
 
+#: the first line --fast prints
+FAST_NOTE = "--fast changes nothing here: the numbers below are the docstring's."
+
+
 def main(fast=False, results=None):
     """Footprints, rolling contact, central-row strain and heat of the paper's tire; returns a dict.
 
@@ -183,6 +192,16 @@ def main(fast=False, results=None):
         "heat_source_max_W_m3": float(rolling.cell_data["heat_source_W_m3"].max()),
         "heat_total_W": heat_W,
     }
+    report(out, fast)
+    res["row"] = (phi, e, ev)
+    return out
+
+
+def report(out, fast=False):
+    """Print the numbers of :func:`main`'s dict (under --fast, say that nothing changes)."""
+    if fast:
+        print(FAST_NOTE)
+    diff = out["recomputed_viscous_strain_difference"]
     print("paper's tire, 11.5 kN, 60 km/h, coarse 3D mesh (24 x 4 x 3 elements, half model)")
     for key, label in (
         ("static_flat", "static, flat plate"),
@@ -212,11 +231,9 @@ def main(fast=False, results=None):
         f"{out['row_viscous_strain_at_outlet']:.2e}; recomputed march vs solver field: {diff:.1e}"
     )
     print(
-        f"  heat source: max {out['heat_source_max_W_m3'] / 1e3:.1f} kW/m^3, integral {heat_W:.1f} W "
+        f"  heat source: max {out['heat_source_max_W_m3'] / 1e3:.1f} kW/m^3, integral {out['heat_total_W']:.1f} W "
         f"(F_R V = {r['dissipated_power_W']:.1f} W)"
     )
-    res["row"] = (phi, e, ev)
-    return out
 
 
 if __name__ == "__main__":

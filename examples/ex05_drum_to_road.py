@@ -17,10 +17,14 @@ this ratio for their solid tire and found about 0.75 for Rd = 1000 mm,
 against Clark's 0.87: the solid tire is more sensitive to the drum's
 curvature than the formula suggests.  The paper states no ε0; this example
 uses skroll's default ε0 = 0.01 with the paper's G* = 3.2 MPa.  The ratio
-hardly depends on that choice: along the calibration's valley (pairs of ε0
-and G* that fit the measured coefficient band) it stays within 0.813–0.816 on
-the default mesh (``python benchmarks/ratio_study.py``,
-benchmarks/results/ratio_study.md).
+hardly depends on that choice: on the default mesh it is 0.815 with it, 0.816
+with the calibrated pair (fitted to the measured band 0.017–0.019), and
+0.813–0.816 for G* = 3.2, 4 and 5 MPa each with the ε0 fitted to the paper's
+*computed* band 0.015–0.018 — pairs that fit the computed band (G* = 4 and 5;
+G* = 3.2 misses it at the light loads), not the measured one: G* = 5 lies
+below the measured band at every load (``python benchmarks/ratio_study.py``,
+benchmarks/results/ratio_study.md, at commit c346b27;
+benchmarks/results/calibration_parameters.md).
 
 What the example computes, with the paper's tire and rubber (example 4) on
 the coarse 3D mesh:
@@ -46,6 +50,13 @@ drum drag :math:`M_d/R_d` and the energy balance error are printed beside
 it as the accuracy check of each solve.  The fine zone of the mesh,
 ±0.15 rad, covers the longest contact of the study (the road at 16 kN,
 ≈ ±0.11 rad).
+
+Full run and ``--fast``: the numbers above are the full run's (5 loads, 5 drum radii). ``--fast``
+solves 2 loads, 7 and 16 kN, and no other drum radius: its exponent comes from those 2 points, and
+its reference load is the second, 16 kN, so the F_R∞/F_R it prints is at 16 kN on the 1000 mm drum,
+not at 11.5 kN. It prints k = 1.39 on the drum and 1.37 on the road (from 7 and 16 kN) and F_R∞/F_R
+= 0.813 at 16 kN. The tests (tests/test_examples.py) run ``--fast``; on the shared 2-core machine
+``PYTHONPATH=. python examples/ex05_drum_to_road.py --fast`` took 3.4 s (measured once, 2026-12-22).
 """
 
 import numpy as np
@@ -79,6 +90,14 @@ def rolling_resistance(drum_radius, load):
 def clark(drum_radius, outer_radius=R0):
     """Clark's drum-to-road factor sqrt(Rd/(Rd + R0))."""
     return np.sqrt(drum_radius / (drum_radius + outer_radius))
+
+
+#: the first line --fast prints
+FAST_NOTE = (
+    "--fast: loads 7 and 16 kN only, no other drum radius; the exponent is from 2 points and the "
+    "correction is at 16 kN, not 11.5 kN: these differ from the docstring's numbers, which are the full "
+    "run's."
+)
 
 
 def main(fast=False):
@@ -120,6 +139,8 @@ def main(fast=False):
         "ratio_at_1000": road_ref / on_radius[1000.0]["F_R_N"],
         "clark_at_1000": float(clark(1000.0)),
     }
+    if fast:
+        print(FAST_NOTE)
     print("paper's tire on the coarse 3D mesh, 60 km/h")
     for name, cases in (("drum 1000 mm", drum), ("flat road", road)):
         for c in cases:

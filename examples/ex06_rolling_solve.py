@@ -44,6 +44,11 @@ s = 5.74 mm/rad; the entry angles of the four tread lines lie within about one n
 displaced backwards against the flow) and d_l grows toward the tread edge (the compressed rubber
 bulges outward), and each c_l equals the displacement u2 the solve gives at that line's entry.
 
+Full run and ``--fast``: ``--fast`` changes nothing (the mesh is already the coarse one): the
+numbers above are those of both modes. The tests (tests/test_examples.py) run ``--fast``; on the
+shared 2-core machine ``PYTHONPATH=. python examples/ex06_rolling_solve.py --fast`` took 3.5 s
+(measured once, 2026-12-22).
+
     python examples/ex06_rolling_solve.py [--fast]
 """
 
@@ -158,19 +163,10 @@ def main(fast=False):
     return out
 
 
-def plot(out, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    result = out["result"]
-    sector = result.sector
-    fig = plt.figure(figsize=(14, 9.5))
-    grid = fig.add_gridspec(2, 3)
-
+def _mesh_panel(ax, out):
+    """(a) the mesh at the mid-plane, element rows coloured, in the axle frame."""
+    sector = out["result"].sector
     # (a) the mesh at the mid-plane, element rows coloured, in the axle frame
-    ax = fig.add_subplot(grid[0, 0])
     p = sector.mesh.p
     n_r, n_phi = len(sector.r), len(sector.phi)
     iz = 0
@@ -201,8 +197,13 @@ def plot(out, path):
     ax.legend(fontsize=8, loc="lower center")
     ax.set_aspect("equal")
 
+
+def _footprint_panel(fig, ax, out):
+    """(b) the footprint with the entry angle per tread line; returns the x3 of the lines."""
+    result = out["result"]
+    sector, p, R0 = result.sector, result.sector.mesh.p, out["scene"]["tire"]["outer_radius"]
+    n_r, n_phi = len(sector.r), len(sector.phi)
     # (b) the footprint with the entry angle per tread line
-    ax = fig.add_subplot(grid[0, 1])
     ir = n_r - 1
     izz, ipp = np.meshgrid(np.arange(len(sector.xi)), np.arange(n_phi), indexing="ij")
     tnodes = sector.node(np.full_like(izz, ir), ipp, izz)
@@ -220,9 +221,11 @@ def plot(out, path):
     )
     ax.legend(fontsize=8, loc="upper right")
     fig.colorbar(im, ax=ax, orientation="horizontal", label="contact pressure (MPa)", shrink=0.9)
+    return x3_lines
 
+
+def _closure_panel(ax, out, x3_lines):
     # (c) the closure unknowns per line
-    ax = fig.add_subplot(grid[0, 2])
     c, d, u2e = (np.asarray(out[k]) for k in ("c_mm", "d_mm", "u2_at_entry_mm"))
     ax.plot(x3_lines, c, "o-", color="C0", label="$c_l$ (mm), circumferential")
     ax.plot(x3_lines, u2e, "x", color="k", ms=9, label="$u_2(\\varphi_{0,l})$ of the displacement (mm)")
@@ -235,8 +238,10 @@ def plot(out, path):
     )
     ax.legend(fontsize=8)
 
+
+def _history_panel(ax, out):
+    """(d) the outer iteration's history; returns the changes and F_R per iteration."""
     # (d) the outer iteration's history
-    ax = fig.add_subplot(grid[1, :2])
     its = np.arange(1, out["iterations"] + 1)
     change = np.asarray(out["displacement_change"])
     rk4 = np.asarray(out["rk4_march"] + [False] * (len(its) - len(out["rk4_march"])))[: len(its)]
@@ -259,9 +264,11 @@ def plot(out, path):
     lines2, labels2 = twin.get_legend_handles_labels()
     ax.legend(lines1 + lines2, labels1 + labels2, fontsize=8, loc="upper right")
     ax.set_title("the outer fixed point: march $e^v$, contact set and entries, bordered solve, Anderson", fontsize=10)
+    return change, fr
 
+
+def _settle_panel(ax, change, fr):
     # (e) F_R against the change: how the answer settles
-    ax = fig.add_subplot(grid[1, 2])
     err = np.abs(fr[1:-1] / fr[-1] - 1)
     ax.loglog(change[1:-1], np.maximum(err, 1e-12), "o-", color="C3")
     ax.set(
@@ -270,6 +277,21 @@ def plot(out, path):
         title="F_R error against the iteration's change",
     )
     ax.grid(alpha=0.3, which="both")
+
+
+def plot(out, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(14, 9.5))
+    grid = fig.add_gridspec(2, 3)
+    _mesh_panel(fig.add_subplot(grid[0, 0]), out)
+    x3_lines = _footprint_panel(fig, fig.add_subplot(grid[0, 1]), out)
+    _closure_panel(fig.add_subplot(grid[0, 2]), out, x3_lines)
+    change, fr = _history_panel(fig.add_subplot(grid[1, :2]), out)
+    _settle_panel(fig.add_subplot(grid[1, 2]), change, fr)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
