@@ -162,6 +162,61 @@ def write_table(path, header, rows):
     return path
 
 
+def quality(summary):
+    """(trusted, reasons) of one solve from its summary's quality gate (``summary["quality"]``):
+    trusted 1 or 0, the reasons of a failed gate joined by "; " (empty when trusted)."""
+    q = summary.get("quality") or {}
+    return int(bool(q.get("trusted"))), "; ".join(q.get("reasons") or [])
+
+
+#: the legend entry of the open markers every figure draws for solves that failed the quality gate
+UNTRUSTED_LABEL = "open marker: solve not trusted (failed the quality gate; reasons in the CSV)"
+
+
+def plot_marked(ax, x, y, trusted, fmt, color, label=None, **kw):
+    """ax.plot(x, y, fmt) with filled markers at trusted points and open ones (white face) at the others;
+    returns whether any point is untrusted (then add ``UNTRUSTED_LABEL`` to the legend: :func:`legend_untrusted`)."""
+    ax.plot(x, y, fmt, color=color, label=label, **kw)
+    bad = [(a, b) for a, b, t in zip(x, y, trusted) if not t]
+    if bad:
+        marker = "".join(c for c in fmt if c not in "-.: ") or "o"
+        ax.plot(*zip(*bad), marker, ls="none", color=color, mfc="white", ms=kw.get("ms", 6) + 2, mew=1.5)
+    return bool(bad)
+
+
+def legend_untrusted(ax, any_untrusted):
+    """The legend's entry on the quality gate: the open-marker entry if any point of ax is untrusted, else
+    a line saying that every point passed it."""
+    if any_untrusted:
+        ax.plot([], [], "o", color="k", mfc="white", label=UNTRUSTED_LABEL)
+    else:
+        ax.plot([], [], " ", label="every point trusted (quality gate passed)")
+
+
+#: names of the rubber parameter sets by (ε0, G* in MPa); make_all adds the calibrated one
+RUBBER_NAMES = {
+    (0.01, 3.2): "shipped defaults (skroll's ε0 = 0.01, the paper's G*)",
+    (0.003578, 3.2): "the paper's G*, ε0 fitted to the paper's computed band",
+}
+
+
+def rubber_set(scene):
+    """The name of the scene's rubber parameter set (``RUBBER_NAMES``), else "as given by the scene"."""
+    r = scene["rubber"]
+    key = (round(r["epsilon0"], 6), round(r["viscous_shear_modulus"], 6))
+    return RUBBER_NAMES.get(key, "as given by the scene")
+
+
+def rubber_label(scene, name=None):
+    """The caption line naming a figure's rubber: the parameter set and its G, G*, ε0 (and B/ω)."""
+    r = scene["rubber"]
+    name = rubber_set(scene) if name is None else name
+    return (
+        f"rubber: {name}, G = {r['shear_modulus']:g} MPa, G* = {r['viscous_shear_modulus']:.4g} MPa, "
+        f"ε0 = {r['epsilon0']:.4g}, B/ω = {r['b_over_omega']:.4g} MPa⁻²"
+    )
+
+
 def fmt_radius(rd):
     return "∞ (flat road)" if math.isinf(rd) else f"{rd:g} mm"
 

@@ -5,7 +5,9 @@ assumption, so each load is solved once, at the scene's speed, and its rows at t
 follow from it (ω ∝ V, P = F_R·V: :func:`cold_rows`).  With self-heating
 (``skroll.thermal.heating.steady_heating``, docs/model.md §10) the steady temperature of the section rises
 with the speed and lowers the flow coefficient: the hot F_R at the largest load over the same
-speeds.  Writes fig4.png and fig4.csv.
+speeds.  The grey wedges are the paper's measured limit (a rise < 10 % from 30 to 70 km/h) drawn on
+skroll's own 30 km/h value of each load: the paper gives no measured F_R to draw.  Every point is
+marked by its solve's quality gate (``trusted`` column, open markers).  Writes fig4.png and fig4.csv.
 
     python paper_figures/fig4.py [--smoke] [--out DIR] [--scene FILE]
 """
@@ -33,7 +35,8 @@ CAPTION = (
     "rolling, speed only scales ω and the dissipated power P = F_R·V, and the computed F_R is "
     "speed-independent by assumption, not by prediction. The measured rise (< 10 % from 30 to 70 km/h) is "
     "outside what this assumption can show. Hot: the steady self-heated state (default [thermal] section, "
-    "WLF shift of B/ω), whose temperature grows with P."
+    "WLF shift of B/ω), whose temperature grows with P. The grey wedges are the paper's limit (+10 % from 30 to "
+    "70 km/h) drawn on skroll's own 30 km/h value of each load: the paper gives no measured F_R to compare with."
 )
 CSV_COLUMNS = [
     "state",
@@ -46,7 +49,11 @@ CSV_COLUMNS = [
     "energy_balance_error",
     "peak_temperature_C",
     "mean_temperature_C",
+    "trusted",
+    "untrusted_reasons",
 ]
+#: the legend entry of the grey wedges: the paper's limit, drawn on skroll's values
+BAND_LABEL = "paper's measured limit, rise < 10 % (30–70 km/h),\ndrawn on skroll's own 30 km/h value"
 #: the CSV columns the plot draws (tests/test_paper_figures.py checks them)
 PLOTTED = ["state", "load_N", "speed_kmh", "F_R_N", "peak_temperature_C"]
 
@@ -70,6 +77,8 @@ def hot_curve(base, load, speeds, quiet=True):
                 "omega_rad_s": float(r["omega_rad_s"]),
                 "energy_balance_error": float(r["energy_balance_error"]),
                 "coupling_iterations": t["coupling_iterations"],
+                "trusted": common.quality(h.result.summary)[0],
+                "untrusted_reasons": common.quality(h.result.summary)[1],
             }
         )
         if not quiet:
@@ -78,8 +87,8 @@ def hot_curve(base, load, speeds, quiet=True):
 
 
 def cold_rows(solved, speeds, speed):
-    """Rows (load, V, F_R, F_R/F1, P, ω, energy-balance error) at every speed V of speeds from the cold
-    solves (sweep rows) at one speed per load.
+    """Rows (load, V, F_R, F_R/F1, P, ω, energy-balance error, trusted, reasons) at every speed V of speeds
+    from the cold solves (sweep rows) at one speed per load (trusted, reasons: that solve's quality gate).
 
     Cold, the solve does not depend on the speed: B/ω is held fixed (B ∝ ω) and the steady problem is
     posed in the rotation angle, so u, e^v, F_R and the energy balance are those of any speed; the
@@ -89,10 +98,11 @@ def cold_rows(solved, speeds, speed):
     rows = []
     for r in solved:
         omega = r["summary"]["rolling"]["omega_rad_s"]
+        trusted, reasons = common.quality(r["summary"])
         for v in speeds:
             power = r["F_R"] * (v * KMH) * 1e-3  # as skroll/post.py: F_R · V (N · mm/s · 1e-3 = W)
             rows.append((r["operation.load"], v, r["F_R"], r["coefficient"], power, omega * v / speed,
-                         r["energy_balance_error"]))  # fmt: skip
+                         r["energy_balance_error"], trusted, reasons))  # fmt: skip
     return rows
 
 
@@ -118,6 +128,65 @@ def _hot_in_parallel(base, load, speeds, jobs, quiet):
     return lambda: [row for part in parts for row in part]
 
 
+def _write_csv(out_dir, rows, hot_rows, hot_load):
+    nan = float("nan")
+    hot_keys = ("F_R_hot_N", "coefficient_hot", "dissipated_power_W", "omega_rad_s", "energy_balance_error",
+                "peak_temperature_C", "mean_temperature_C", "trusted", "untrusted_reasons")  # fmt: skip
+    return common.write_table(
+        out_dir / "fig4.csv",
+        CSV_COLUMNS,
+        [("cold", *r[:7], nan, nan, *r[7:]) for r in rows]
+        + [("hot", hot_load, h["speed_kmh"], *(h[k] for k in hot_keys)) for h in hot_rows],
+    )
+
+
+def _plot(base, series, hot_rows, hot_load, rise, speeds, out_dir):
+    """fig4.png: cold F_R per load over speed, the wedges of the paper's limit on skroll's values, hot F_R."""
+    import textwrap
+
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(10, 5.8))
+    bad = False
+    for k, (load, pts) in enumerate(sorted(series.items())):
+        pts.sort()
+        bad |= common.plot_marked(ax, [p[0] for p in pts], [p[1] for p in pts], [p[2] for p in pts], "o-",
+                                  f"C{k}", label=f"cold, F1 = {load / 1000:g} kN")  # fmt: skip
+        # the paper's measured limit of speed dependence, drawn on skroll's own 30 km/h value: +10 %
+        f30 = pts[0][1]
+        ax.fill_between([pts[0][0], pts[-1][0]], [f30, f30], [f30, f30 * 1.10], color="0.5", alpha=0.2, lw=0)
+    if hot_rows:
+        k = sorted(series).index(hot_load)
+        v = [h["speed_kmh"] for h in hot_rows]
+        bad |= common.plot_marked(ax, v, [h["F_R_hot_N"] for h in hot_rows], [h["trusted"] for h in hot_rows], "D--",
+                                  f"C{k}", label=f"hot (self-heated, steady), F1 = {hot_load / 1000:g} kN")  # fmt: skip
+        for h in hot_rows:
+            ax.annotate(f"{h['peak_temperature_C']:.0f} °C", (h["speed_kmh"], h["F_R_hot_N"]),
+                        textcoords="offset points", xytext=(0, -13), ha="center", fontsize=8)  # fmt: skip
+    ax.set_xlabel("drum surface speed V (km/h)")
+    ax.set_ylabel("rolling resistance $F_R$ (N)")
+    ax.set_xlim(min(speeds) - 3, max(speeds) + 3)
+    ax.set_ylim(bottom=0)
+    ax.set_title(
+        f"Fig. 4: $F_R$ against speed, drum $R_d$ = {common.fmt_radius(base['drum']['radius'])}; "
+        f"largest cold rise {100 * max(rise.values()):.2f} %",
+        fontsize=9,
+    )
+    ax.fill_between([], [], [], color="0.5", alpha=0.2, lw=0, label=BAND_LABEL)
+    if hot_rows:
+        ax.plot([], [], " ", label="numbers: peak temperature of the section (°C)")
+    common.legend_untrusted(ax, bad)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    ax.grid(alpha=0.3)
+    text = CAPTION + f" Mesh {common.mesh_label(base)}; {common.rubber_label(base)}."
+    fig.text(0.01, 0.01, "\n".join(textwrap.wrap(text, 150)), fontsize=8)
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
+    png = out_dir / "fig4.png"
+    fig.savefig(png, dpi=130)
+    plt.close(fig)
+    return png
+
+
 def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=False, hot=True):
     """Run fig4; returns {"rows": [...], "speed_rise": {load: (max−min)/min}, "hot": [...], ...} and the paths.
 
@@ -131,79 +200,21 @@ def main(smoke=False, out_dir=common.DEFAULT_OUT, scene=None, jobs=None, quiet=F
     rows = cold_rows(ok, speeds, base["operation"]["speed_kmh"])
     with common.waiting():
         hot_rows = hot_rows()
-    nan = float("nan")
-    csv_path = common.write_table(
-        out_dir / "fig4.csv",
-        CSV_COLUMNS,
-        [("cold", *r, nan, nan) for r in rows]
-        + [
-            (
-                "hot",
-                max(loads),
-                h["speed_kmh"],
-                h["F_R_hot_N"],
-                h["coefficient_hot"],
-                h["dissipated_power_W"],
-                h["omega_rad_s"],
-                h["energy_balance_error"],
-                h["peak_temperature_C"],
-                h["mean_temperature_C"],
-            )
-            for h in hot_rows
-        ],
-    )
+    csv_path = _write_csv(out_dir, rows, hot_rows, max(loads))
     series = {}
-    for load, speed, fr, *_ in rows:
-        series.setdefault(load, []).append((speed, fr))
+    for load, speed, fr, *rest in rows:
+        series.setdefault(load, []).append((speed, fr, rest[4]))
     rise = {
-        load: (max(f for _, f in pts) - min(f for _, f in pts)) / min(f for _, f in pts) for load, pts in series.items()
+        load: (max(p[1] for p in pts) - min(p[1] for p in pts)) / min(p[1] for p in pts) for load, pts in series.items()
     }
-
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(10, 5.6))
-    for k, (load, pts) in enumerate(sorted(series.items())):
-        pts.sort()
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=f"C{k}", label=f"cold, F1 = {load / 1000:g} kN")
-        # the paper's measured band of speed dependence: within +10 % of the 30 km/h value
-        f30 = pts[0][1]
-        ax.fill_between([pts[0][0], pts[-1][0]], [f30, f30], [f30, f30 * 1.10], color="0.5", alpha=0.2, lw=0)
-    if hot_rows:
-        k = sorted(series).index(max(loads))
-        v = [h["speed_kmh"] for h in hot_rows]
-        ax.plot(v, [h["F_R_hot_N"] for h in hot_rows], "D--", color=f"C{k}", mfc="white",
-                label=f"hot (self-heated, steady), F1 = {max(loads) / 1000:g} kN")  # fmt: skip
-        for h in hot_rows:
-            ax.annotate(f"{h['peak_temperature_C']:.0f} °C", (h["speed_kmh"], h["F_R_hot_N"]),
-                        textcoords="offset points", xytext=(0, -13), ha="center", fontsize=8)  # fmt: skip
-    ax.set_xlabel("drum surface speed V (km/h)")
-    ax.set_ylabel("rolling resistance $F_R$ (N)")
-    ax.set_xlim(min(speeds) - 3, max(speeds) + 3)
-    ax.set_ylim(bottom=0)
-    ax.set_title(
-        f"Fig. 4: $F_R$ against speed, drum $R_d$ = {common.fmt_radius(base['drum']['radius'])}; "
-        f"largest cold rise {100 * max(rise.values()):.2f} %",
-        fontsize=9,
-    )
-    band = "paper: measured rise < 10 % above the 30 km/h value"
-    ax.fill_between([], [], [], color="0.5", alpha=0.2, lw=0, label=band)
-    if hot_rows:
-        ax.plot([], [], " ", label="numbers: peak temperature of the section (°C)")
-    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    ax.grid(alpha=0.3)
-    import textwrap
-
-    fig.text(0.01, 0.01, "\n".join(textwrap.wrap(CAPTION + f" Mesh {common.mesh_label(base)}.", 150)), fontsize=8)
-    fig.tight_layout(rect=(0, 0.12, 1, 1))
-    png = out_dir / "fig4.png"
-    fig.savefig(png, dpi=130)
-    plt.close(fig)
+    png = _plot(base, series, hot_rows, max(loads), rise, speeds, out_dir)
+    names = ["load_N", "speed_kmh", "F_R", "coefficient", "power_W", "omega", "ebe", "trusted"]
     return {
         "png": str(png),
         "csv": str(csv_path),
         "mesh": common.mesh_label(base),
         "scene": base,
-        "rows": [dict(zip(["load_N", "speed_kmh", "F_R", "coefficient", "power_W", "omega", "ebe"], r)) for r in rows],
+        "rows": [dict(zip(names, r)) for r in rows],
         "failed": [r["point"] for r in failed],
         "plotted": PLOTTED,
         "hot": hot_rows,

@@ -1,18 +1,21 @@
 """Regenerate every result of the paper (docs/model.md §7) with one command:
 
-    python paper_figures/make_all.py            # full: default mesh, about 2 min on 2 cores
+    python paper_figures/make_all.py            # full: default mesh, 3–4 min on the shared 2 cores
     python paper_figures/make_all.py --smoke    # coarse mesh, few points (what the tests run)
 
 Steps: (1) ``skroll calibrate --fit epsilon0,viscous_shear_modulus``: ε0 and G* fitted so that the
 drum's F_R/F1 at 6, 8.5 and 11.5 kN lies in the paper's measured band 0.017–0.019 (ε0 alone cannot
 reach it at the light loads, and the paper calls its material values approximate, to be refined
 when tuning: benchmarks/results/calibration_parameters.md); (2) fig3, fig4, fig5 and drum_radius on
-the calibrated scene, and figs. 3 and 5 also on the uncalibrated one, the paper's G* = 3.2 MPa with
-the ε0 that fits best with it (``UNCALIBRATED``); ``--uncalibrated`` skips the calibration and runs
-the figures on the scene as given; (3) paper_figures/REPRODUCTION.md, a table with one row per
-result of docs/model.md §7 whose numbers come from this run, except the F_R∞/F_R study, read from
-the committed benchmarks/results/ratio_study.json (``python benchmarks/ratio_study.py``), and
-summary.json.  Outputs go to paper_figures/output/ (``--out DIR``); the per-point sweep directories
+the calibrated scene; fig. 5 also on the computed-band fit (the paper's G* = 3.2 MPa with the ε0
+fitted to the paper's computed band 0.015–0.018: ``UNCALIBRATED``, tuned too, to the paper's
+computation) and on the shipped rubber (the paper's G* with skroll's default ε0 = 0.01), fig. 3's
+rolling case also on the computed-band fit (quoted, not drawn); ``--uncalibrated`` skips the
+calibration and runs the figures on the scene as given; (3) paper_figures/REPRODUCTION.md, a table with one row per
+result of docs/model.md §7 whose numbers come from this run, except the F_R∞/F_R candidates, read from
+the committed benchmarks/results/ratio_study.json (``python benchmarks/ratio_study.py``; the page
+names its commit and date), and summary.json.  Every solve's quality gate is in the CSVs (``trusted``)
+and the figures (open markers); the page counts the untrusted ones.  Outputs go to paper_figures/output/ (``--out DIR``); the per-point sweep directories
 under OUT/runs/ make a rerun solve only what changed.  Every step runs on one pool of worker
 processes, the figure steps overlapped (each queues its solves while the ones before still solve),
 and a scene two figures share is solved once (``common.SOLVED``): benchmarks/results/make_all_time.md.
@@ -25,6 +28,7 @@ import math
 import os
 import platform
 import re
+import subprocess
 import sys
 import threading
 import time
@@ -50,13 +54,17 @@ COMMAND = "python paper_figures/make_all.py"
 CAL_LOADS = [6000.0, 8500.0, 11500.0]
 SMOKE_CAL_LOADS = [11500.0]  # one load: the smoke run checks the plumbing, not the fit
 CAL_FIT = ("epsilon0", "viscous_shear_modulus")
-#: the uncalibrated rubber: the paper's G* with the ε0 of the widest margin inside the paper's computed band
+#: the "uncalibrated" rubber, tuned too: the paper's G* with the ε0 of the widest margin inside the paper's
+#: *computed* band 0.015–0.018 (named "computed-band fit" on the page and in the figures)
 UNCALIBRATED = {"rubber.epsilon0": 0.003578, "rubber.viscous_shear_modulus": 3.2}
 UNCALIBRATED_SOURCE = (
     "benchmarks/results/calibration_parameters.md, default mesh: with G* = 3.2 MPa the ε0 of the widest margin "
     "inside 0.015–0.018 at 5–11.5 kN"
 )
+#: the name of UNCALIBRATED on the page
+REF = "computed-band fit"
 RATIO_STUDY = common.REPO / "benchmarks" / "results" / "ratio_study.json"
+CAL_PARAMETERS = common.REPO / "benchmarks" / "results" / "calibration_parameters.md"
 
 
 def main(
@@ -90,11 +98,13 @@ def _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, executor=
     out_dir.mkdir(parents=True, exist_ok=True)
     base = common.base_scene(scene, smoke)
     data = {"command": COMMAND + (" --smoke" if smoke else ""), "smoke": smoke}
-    reference = None
+    reference = shipped = None
     if calibrated:
-        reference = as_scene(base, UNCALIBRATED)
+        reference, shipped = as_scene(base, UNCALIBRATED), base
         data["uncalibrated"] = {"overrides": UNCALIBRATED, "source": UNCALIBRATED_SOURCE}
         base = _calibrate_step(base, data, smoke, out_dir, jobs, quiet, executor)
+        key = (round(base["rubber"]["epsilon0"], 6), round(base["rubber"]["viscous_shear_modulus"], 6))
+        common.RUBBER_NAMES.setdefault(key, "calibrated to the measured band (make_all)")
     common.STATS.update(points=0, solved=0, shared=0, rolling_solve_times_s=[])
     steps = {
         name: (module.main, {"smoke": smoke, "out_dir": out_dir, "scene": base, "jobs": jobs, "quiet": quiet})
@@ -102,6 +112,7 @@ def _run(smoke, out_dir, scene, jobs, calibrated, quiet, reproduction, executor=
     }
     for name in ("fig3", "fig5"):
         steps[name][1]["reference"] = reference
+    steps["fig5"][1]["shipped"] = shipped
     results, timings = _overlapped(steps) if executor is not None else _in_turn(steps)
     data.update(results)
     if RATIO_STUDY.is_file():
@@ -206,10 +217,17 @@ def _pct_signed(x):
 
 
 def _both(cal, uncal, fmt):
-    """'calibrated X; uncalibrated Y' (or the one value without a reference run)."""
+    """'calibrated X; computed-band fit Y' (or the one value without a reference run)."""
     if uncal is None:
         return fmt(cal)
-    return f"calibrated {fmt(cal)}; uncalibrated {fmt(uncal)}"
+    return f"calibrated {fmt(cal)}; {REF} {fmt(uncal)}"
+
+
+def _three(f5, fmt, part=lambda x: x):
+    """_both, and '; shipped ε0 = 0.01 Z' when fig. 5 ran the shipped rubber too (part: what fmt gets)."""
+    u5, sh = f5.get("reference"), f5.get("shipped")
+    text = _both(part(f5), part(u5) if u5 else None, fmt)
+    return text + (f"; shipped ε0 = {sh['rubber']['epsilon0']:g} {fmt(part(sh))}" if sh else "")
 
 
 def _edge(points):
@@ -227,6 +245,35 @@ def _zones(zones):
         f"{len(sliding)} of {len(zones)} tread lines slide, each only at its outlet end, from x2 = {lo:.1f} mm "
         f"to the exit at {hi:.1f} mm"
     )
+
+
+def _git(*args):
+    """The stripped output of ``git args`` in the repository (raises OSError / SubprocessError)."""
+    out = subprocess.run(["git", *args], cwd=common.REPO, capture_output=True, text=True, check=True, timeout=10)
+    return out.stdout.strip()
+
+
+def _provenance(study):
+    """'commit X of DATE, N commits before this tree; not rerun by make_all' (git permitting)."""
+    commit = study["commit"]
+    try:
+        date, behind = _git("log", "-1", "--format=%cs", commit), _git("rev-list", "--count", f"{commit}..HEAD")
+    except (OSError, subprocess.SubprocessError):
+        return f"commit {commit}, not rerun by make_all"
+    return f"commit {commit} of {date}, {behind} commits before this tree; not rerun by make_all"
+
+
+def _file_provenance(path, script):
+    """'written by `script`, committed at X on DATE, not rerun by make_all' of a committed result file."""
+    try:
+        commit, date = _git("log", "-1", "--format=%h %cs", "--", str(path)).split()
+    except (OSError, subprocess.SubprocessError, ValueError):
+        return f"written by `{script}`, not rerun by make_all"
+    return f"written by `{script}`, committed at {commit} on {date}, not rerun by make_all"
+
+
+def _cal_parameters():
+    return _file_provenance(CAL_PARAMETERS, "python benchmarks/calibration_parameters.py")
 
 
 def _ratio_study_text(study):
@@ -315,29 +362,22 @@ def _pressure_row(data, ctx):
 
 
 def _adhesion_row(data, ctx):
-    """Row 2 of REPRODUCTION.md: adhesion at inlet and outlet, point by point, against μ."""
-    f3, mesh, u3, flag, study, where = (ctx[k] for k in ("f3", "mesh", "u3", "flag", "study", "where"))
-    r, mu = f3["rolling"], f3["rolling_mu"]
-    mu08 = None
-    if study:
-        mu08 = next((v for v in study["variants"] if v["key"] == "coulomb_0.8" and "drum" in v), None)
+    """Row 2 of REPRODUCTION.md: adhesion at inlet and outlet, point by point, against μ = 1 and 0.8 (both
+    Coulomb solves of this run's fig3)."""
+    f3, mesh, u3, flag = (ctx[k] for k in ("f3", "mesh", "u3", "flag"))
+    r, mu, low = f3["rolling"], f3["rolling_mu"], f3.get("rolling_mu_low")
     slides = f"μ = {mu['mu']:g}: {_zones(mu['slip_zones'])} ({_pct(mu['sliding_fraction'] or 0.0)} of the patch)"
-    if mu08:
-        slides += (
-            f"; μ = 0.8 ({_rel(RATIO_STUDY, where)}): {_zones(mu08['drum']['slip_zones'])} "
-            f"({_pct(mu08['drum']['friction_sliding_fraction'] or 0.0)})"
-        )
+    if low:
+        slides += f"; μ = {low['mu']:g}: {_zones(low['slip_zones'])} ({_pct(low['sliding_fraction'] or 0.0)})"
     exit_ratio = max(x for _, x in r["outlet_edge"])
     inlet_ratio = max(x for _, x in r["inlet_edge"])
-    slid = (mu["sliding_fraction"] or 0.0) > 0 or (
-        mu08 is not None and (mu08["drum"]["friction_sliding_fraction"] or 0) > 0
-    )
+    slid = (mu["sliding_fraction"] or 0.0) > 0 or (low is not None and (low["sliding_fraction"] or 0) > 0)
     return _row(
         "Circumferential adhesion stress at the inlet and outlet is of the same order as the pressure there (fig. 3)",
         "same order; sliding likely at inlet and outlet",
         f"local abs(p_t2)/p_n at the first {len(r['inlet_edge'])} contact points of the central line "
         f"{_edge(r['inlet_edge'])}; at the last {len(r['outlet_edge'])} {_edge(r['outlet_edge'])}"
-        + (f" (uncalibrated: outlet {_edge(u3['outlet_edge'])})" if u3 else "")
+        + (f" ({REF}: outlet {_edge(u3['outlet_edge'])})" if u3 else "")
         + f". With Coulomb friction, {slides}; F_R {mu['F_R']:.2f} N against {r['F_R']:.2f} N in adhesion",
         f"python paper_figures/fig3.py{flag}",
         mesh,
@@ -365,7 +405,7 @@ def _footprint_row(data, ctx):
         f"central peak {s['central_peak_pressure_MPa']:.3f} MPa, contact length {s['contact_length_mm']:.1f} mm, "
         f"width {s['contact_width_mm']:.1f} mm, u0 = {s['approach_mm']:.3f} mm; central profile × width carries "
         f"{s['profile_load_estimate_N'] / s['load_N']:.3f} of the load; on the drum the central peak is "
-        f"{f3['static_drum']['central_peak_pressure_MPa']:.3f} MPa (curve 3)",
+        f"{f3['static_drum']['central_peak_pressure_MPa']:.3f} MPa (curve 3d of fig. 3, not in the paper; the flat plate is the paper's curve 3, its curve 4 the mat)",
         f"python paper_figures/fig3.py{flag}",
         mesh,
         "Not comparable: the paper gives no measured numbers and skroll has no mat data; the profile is smooth, "
@@ -410,10 +450,11 @@ def _speed_row(data, ctx):
 
 
 def _straight_line_row(data, ctx):
-    """Row 5 of REPRODUCTION.md: straight line."""
-    f5, mesh, u5, flag, loads5 = (ctx[k] for k in ("f5", "mesh", "u5", "flag", "loads5"))
+    """Row 5 of REPRODUCTION.md: straight line, tested by the log–log slope (R² does not test it)."""
+    f5, mesh, flag, loads5 = (ctx[k] for k in ("f5", "mesh", "flag", "loads5"))
     fit = f5["fits"].get("F_R_drum_N", {})
-    straight = fit.get("r2", 0) > 0.99
+    slope = fit.get("loglog_slope", math.nan)
+    shipped = f5.get("shipped")
 
     def line(fits):
         g = fits.get("F_R_drum_N", {})
@@ -422,21 +463,39 @@ def _straight_line_row(data, ctx):
             f"R² = {g.get('r2', math.nan):.4f}"
         )
 
+    def loglog(fits):
+        return f"{fits.get('F_R_drum_N', {}).get('loglog_slope', math.nan):.2f}"
+
+    def rise(rows):
+        c = [x["coefficient_drum"] for x in rows]
+        return c[-1] / c[0] - 1
+
+    sentence = (
+        f"Calibrated: close to proportional, log–log slope {slope:.2f} (F_R/F1 rises by {_pct(rise(f5['rows']))} "
+        "over the loads); the straight-line fit has a negative intercept. R² does not test this (every set here "
+        "has R² > 0.999); the slope does"
+        if abs(slope - 1) <= 0.1
+        else f"Curved for the calibrated set: log–log slope {slope:.2f}; R² does not show it, the slope does"
+    )
+    if shipped:
+        s_slope = shipped["fits"]["F_R_drum_N"]["loglog_slope"]
+        sentence += (
+            f". The shipped ε0 = {shipped['rubber']['epsilon0']:g} gives slope {s_slope:.2f}: F_R/F1 rises by "
+            f"{_pct(rise(shipped['rows']))} from {loads5[0] / 1000:g} to {loads5[-1] / 1000:g} kN, far from a line "
+            "through the origin; the paper's near-straight line holds only for the tuned ε0."
+        )
+    else:
+        sentence += "."
     return _row(
         "F_R against F1 is close to a straight line (fig. 5)",
         "close to a straight line",
         f"linear fit on the drum, {loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN: "
-        + _both(f5["fits"], u5["fits"] if u5 else None, line),
+        + _three(f5, line, lambda x: x["fits"])
+        + ". Log–log slope d ln F_R/d ln F1 on the drum (1: F_R ∝ F1): "
+        + _three(f5, loglog, lambda x: x["fits"]),
         f"python paper_figures/fig5.py{flag}",
         mesh,
-        (
-            "Agrees: nearly straight, but with a negative intercept, so F_R/F1 grows with the load rather than "
-            "staying constant."
-            if straight and fit.get("intercept_N", 0) < 0
-            else "Agrees: nearly straight."
-            if straight
-            else "Curved: F_R grows faster than linearly with F1 over this range."
-        ),
+        sentence,
     )
 
 
@@ -460,7 +519,7 @@ def _band_row(data, ctx):
         "F_R/F1 on the 1000 mm drum (fig. 5)",
         f"measured {mlo}–{mhi}, computed {clo}–{chi}: the paper's computed values lie below its measurements",
         f"over {loads5[0] / 1000:g}–{loads5[-1] / 1000:g} kN: "
-        + _both(f5["rows"], u5["rows"] if u5 else None, band)
+        + _three(f5, band, lambda x: x["rows"])
         + (
             ". The calibrated parameters were fitted to the measured band at "
             + ", ".join(f"{v / 1000:g}" for v in sorted(cal_loads))
@@ -476,40 +535,54 @@ def _band_row(data, ctx):
             + (f"; below it at the other loads by at most {below:.4f}" if below > 0 else "")
             + ". The paper's computed values lie below its measurements; "
             + ("the calibrated ones do not" if below <= 0.0005 else f"the calibrated ones too, by up to {below:.4f}")
-            + f". Uncalibrated (paper's G*): {min(uc):.4f}–{max(uc):.4f}"
+            + f". {REF} (the paper's G*, ε0 fitted to the paper's computed band {clo}–{chi}, so tuned too): "
+            f"{min(uc):.4f}–{max(uc):.4f}"
             + (", below the measured band like the paper's computation." if max(uc) < mlo else ".")
+            + _shipped_band(f5.get("shipped"), (clo, chi))
             if cal and uc
             else "Uncalibrated: compare with the paper's computed band."
         ),
     )
 
 
+def _shipped_band(shipped, computed):
+    """The band sentence's part on the shipped rubber (skroll's default ε0), if fig. 5 ran it."""
+    if not shipped:
+        return ""
+    c = [x["coefficient_drum"] for x in shipped["rows"]]
+    n_in = sum(computed[0] - 5e-5 <= v <= computed[1] + 5e-5 for v in c)
+    return (
+        f" The shipped ε0 = {shipped['rubber']['epsilon0']:g} (not tuned): {min(c):.4f}–{max(c):.4f}, "
+        f"{n_in} of {len(c)} loads in the paper's computed band."
+    )
+
+
 def _flat_road_row(data, ctx):
     """Row 7 of REPRODUCTION.md: flat-road ratio, and the study of the gap."""
-    f5, mesh, u5, flag, study, where, q, loads5 = (
-        ctx[k] for k in ("f5", "mesh", "u5", "flag", "study", "where", "q", "loads5")
-    )
+    f5, mesh, flag, study, where, q, loads5 = (ctx[k] for k in ("f5", "mesh", "flag", "study", "where", "q", "loads5"))
     ratios = [x["flat_over_drum"] for x in f5["rows"]]
-    uq = u5["rows"][-1]["flat_over_drum"] if u5 and u5["rows"] else None
     study_text, study_sentence = "", ""
     if study:
         text, lo_r, hi_r, toward = _ratio_study_text(study)
         study_text = (
             f". Candidate explanations, each measured at {study['load_N'] / 1000:g} kN on the calibrated scene unless "
-            f"named (`{study['command']}`, commit {study['commit']}, `{_rel(RATIO_STUDY.with_suffix('.md'), where)}`; "
+            f"named (`{study['command']}`, {_provenance(study)}, `{_rel(RATIO_STUDY.with_suffix('.md'), where)}`; "
             "in brackets the change against the default unless named): " + text
         )
         study_sentence = (
             f" None of the candidates closes the gap: over all of them the ratio stays within {lo_r:.3f}–{hi_r:.3f}; "
             f"the closest to the paper, {toward:.3f}, is still {toward - 0.75:.3f} above 0.75. The gap is not "
             "explained by the element, the integrator, the formula for F_R, the sector, friction or the rubber "
-            "parameters along the calibration's valley; its cause is not identified."
+            "parameters (the calibrated pair, the shipped ε0 = 0.01, and G* = 3.2, 4, 5 MPa each with the ε0 fitted "
+            "to the paper's computed band: the G* = 4 and 5 pairs lie in the computed band, G* = 5 below the "
+            f"measured one: benchmarks/results/calibration_parameters.md, {_cal_parameters()}); its cause is not "
+            "identified."
         )
     return _row(
         "Flat-road correction F_R∞/F_R at Rd = 1000 mm (fig. 5, drum_radius)",
         f"≈ {common.PAPER['flat_over_drum']} (Clark √(Rd/(Rd+R0)) = {f5['clark_ratio']:.3f})",
         f"at {loads5[-1] / 1000:g} kN: "
-        + _both(q, uq, lambda v: f"{v:.3f}")
+        + _three(f5, lambda v: f"{v:.3f}", lambda x: x["rows"][-1]["flat_over_drum"])
         + f" (calibrated {min(ratios):.3f}–{max(ratios):.3f} over the loads)"
         + study_text,
         f"python paper_figures/fig5.py{flag}; " + (study["command"] if study else ""),
@@ -596,8 +669,9 @@ def _calibration_row(data, ctx):
             f"{cal['residual_rms']:.3f}; "
             + ", ".join(f"d ln F_R/d ln {symbol[k]} = {v:+.3f}" for k, v in cal["sensitivity"].items())
             + (f"; Jacobian condition {cal['jacobian_condition']:.3g}" if len(cal["fitted"]) > 1 else "")
-            + f". Uncalibrated = the paper's G* = {un['overrides']['rubber.viscous_shear_modulus']:g} MPa with "
-            f"ε0 = {un['overrides']['rubber.epsilon0']:g}, the ε0 that fits best with it ({un['source']})",
+            + f". The {REF} (uncalibrated in name only) = the paper's G* = "
+            f"{un['overrides']['rubber.viscous_shear_modulus']:g} MPa with ε0 = {un['overrides']['rubber.epsilon0']:g}, "
+            f"fitted to the paper's computed band, not to a measurement ({un['source']}; {_cal_parameters()})",
             cal["command"],
             cal_mesh(cal),
             (
@@ -689,6 +763,31 @@ def reproduction_markdown(data, where):
     return _page(data, ctx, rows)
 
 
+def _gates(data):
+    """[(figure, point, trusted)] of every solve the figures draw, from their quality gates."""
+    f3, f4, f5, fd = (data[k] for k in ("fig3", "fig4", "fig5", "drum_radius"))
+    out = [("fig3", case, t) for case, (t, _) in f3.get("quality", {}).items() if case != "finer"]
+    out += [("fig4", f"cold {r['load_N'] / 1000:g} kN", r["trusted"]) for r in f4["rows"] if r["speed_kmh"] == 30.0]
+    out += [("fig4", f"hot {h['speed_kmh']:g} km/h", h["trusted"]) for h in f4.get("hot") or []]
+    for name, part in (("calibrated", f5), (REF, f5.get("reference")), ("shipped", f5.get("shipped"))):
+        for r in (part or {}).get("rows", []):
+            for where in ("drum", "flat"):
+                out.append(("fig5", f"{name} {r['load_N'] / 1000:g} kN {where}", r[f"trusted_{where}"]))
+    out += [("drum_radius", f"Rd = {r['drum_radius_mm']:g} mm", r["trusted"]) for r in fd["rows"]]
+    return out
+
+
+def _quality_line(data):
+    """The page's line on the quality gate: how many drawn solves are trusted, which are not."""
+    gates = _gates(data)
+    bad = [f"{fig} {point}" for fig, point, t in gates if not t]
+    return (
+        f"\nQuality gate (each solve's `quality`; `trusted` column in every CSV, open markers in every figure): "
+        f"{len(gates) - len(bad)} of {len(gates)} drawn solves trusted"
+        + (f"; not trusted: {', '.join(bad)}.\n" if bad else ".\n")
+    )
+
+
 def _page(data, ctx, rows):
     """The page around the table: how it was made, the scene, the figures (the template)."""
     f3, f4, f5, fd, mesh, scene, cal, study, where, smoke = (
@@ -700,15 +799,20 @@ def _page(data, ctx, rows):
     if cal:
         cal_line = (
             f"\nCalibrated scene: `{_rel(cal['scene_file'], where)}` (`skroll roll "
-            f"{_rel(cal['scene_file'], where)}`); the figures use it. Uncalibrated: the paper's scene with "
+            f"{_rel(cal['scene_file'], where)}`); the figures use it. The {REF} (called uncalibrated before, "
+            "but tuned too): the paper's scene with "
             f"G* = {data['uncalibrated']['overrides']['rubber.viscous_shear_modulus']:g} MPa and "
-            f"ε0 = {data['uncalibrated']['overrides']['rubber.epsilon0']:g} (figs. 3 and 5 show both).\n"
+            f"ε0 = {data['uncalibrated']['overrides']['rubber.epsilon0']:g}, the ε0 fitted to the paper's computed "
+            "band 0.015–0.018. Shipped: the paper's scene as skroll ships it (G* = 3.2 MPa, ε0 = 0.01, not tuned). "
+            "Fig. 5 draws all three sets; fig. 3 draws the calibrated set only (its rolling case on the "
+            f"{REF} is solved and quoted below); figs. 4 and drum_radius the calibrated set.\n"
         )
     study_line = ""
     if study:
         study_line = (
-            f"\nThe F_R∞/F_R study is read from `{_rel(RATIO_STUDY, where)}`, written by `{study['command']}` at "
-            f"commit {study['commit']} (not rerun here).\n"
+            f"\nThe F_R∞/F_R candidates are read from `{_rel(RATIO_STUDY, where)}`, written by `{study['command']}` "
+            f"at {_provenance(study)}: its numbers are of that tree. Every other number, the μ = 0.8 sliding share "
+            "included, is from this run.\n"
         )
     return f"""# Reproduction of Belkin & Semenov (2016) with skroll
 
@@ -723,7 +827,7 @@ Scene: the paper's (docs/model.md §1) with ε0 = {scene["rubber"]["epsilon0"]:.
 Figures:
 
 {figs}
-
+{_quality_line(data)}
 | result (docs/model.md §7) | paper | skroll | command | mesh | agreement |
 |---|---|---|---|---|---|
 {chr(10).join(rows)}

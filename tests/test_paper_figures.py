@@ -118,7 +118,7 @@ def test_fig4_speed(f4):
 
 def test_fig5_load(f5):
     rows = f5["rows"]
-    _files(f5, n_rows=len(rows) + len(f5["reference"]["rows"]))
+    _files(f5, n_rows=len(rows) + len(f5["reference"]["rows"]) + len(f5["shipped"]["rows"]))
     assert not f5["failed"] and len(rows) == 3 and not f5["reference"]["failed"]
     for key in ("F_R_drum_N", "F_R_flat_N"):
         values = [r[key] for r in rows]
@@ -270,7 +270,7 @@ def test_make_all_reproduction(everything):
 
 
 def test_reproduction_carries_both_parameter_sets(everything):
-    """Where calibration matters, each row gives the calibrated and the uncalibrated value, from their own runs."""
+    """Where calibration matters, each row gives the calibrated and the computed-band fit value, from their own runs."""
     text = Path(everything["reproduction"]).read_text()
     f3, f5 = everything["fig3"], everything["fig5"]
     u5 = f5["reference"]
@@ -281,18 +281,18 @@ def test_reproduction_carries_both_parameter_sets(everything):
     r, u = f3["rolling"], f3["rolling_reference"]
     peak = _row(text, "moves the peak pressure toward the inlet")
     assert f"calibrated peak {r['central_peak_pressure_MPa']:.3f} MPa" in peak
-    assert f"uncalibrated peak {u['central_peak_pressure_MPa']:.3f} MPa" in peak
+    assert f"computed-band fit peak {u['central_peak_pressure_MPa']:.3f} MPa" in peak
     line = _row(text, "close to a straight line (fig. 5)")
-    for label, fits in (("calibrated", f5["fits"]), ("uncalibrated", u5["fits"])):
+    for label, fits in (("calibrated", f5["fits"]), ("computed-band fit", u5["fits"])):
         assert f"{label} F_R = {fits['F_R_drum_N']['slope']:.5f}·F1" in line
     band = _row(text, "F_R/F1 on the 1000 mm drum")
-    for label, rows in (("calibrated", f5["rows"]), ("uncalibrated", u5["rows"])):
+    for label, rows in (("calibrated", f5["rows"]), ("computed-band fit", u5["rows"])):
         c = [x["coefficient_drum"] for x in rows]
         assert f"{label} {min(c):.4f}–{max(c):.4f}" in band
     assert "fitted to the measured band" in band
     ratio = _row(text, "Flat-road correction")
     assert f"calibrated {f5['flat_over_drum_at_max_load']:.3f}" in ratio
-    assert f"uncalibrated {u5['rows'][-1]['flat_over_drum']:.3f}" in ratio
+    assert f"computed-band fit {u5['rows'][-1]['flat_over_drum']:.3f}" in ratio
     # the study's numbers are those of the committed JSON, with its command and commit
     study = everything["ratio_study"]
     assert study["command"] in ratio and str(study["commit"]) in ratio
@@ -317,3 +317,50 @@ def test_peak_row_quotes_measures_converged_under_refinement(everything):
         change = rf[keys[name]] / r[keys[name]] - 1
         assert abs(change) < 0.01, (name, change)
         assert f"{100 * change:+.2f} %" in peak
+
+
+def test_every_figure_csv_marks_the_quality_gate(everything):
+    """Each figure's CSV has a trusted column (0/1) per point; the page counts the untrusted solves."""
+    for name, columns in (
+        ("fig3", ["trusted"]),
+        ("fig4", ["trusted"]),
+        ("fig5", ["trusted", "trusted_drum", "trusted_flat"]),
+        ("drum_radius", ["trusted", "ratio_trusted"]),
+    ):
+        with open(everything[name]["csv"], newline="") as f:
+            table = list(csv.DictReader(f))
+        for column in columns:
+            assert {r[column] for r in table} <= {"0", "1"}, (name, column)
+        for r in table:  # an untrusted point says why
+            assert (r["trusted"] == "1") == (r["untrusted_reasons"] == ""), (name, r)
+    text = Path(everything["reproduction"]).read_text()
+    gates = make_all._gates(everything)
+    assert f"{sum(t for *_, t in gates)} of {len(gates)} drawn solves trusted" in text
+
+
+def test_straight_line_row_quotes_the_loglog_slopes_of_the_csv(everything):
+    """The straight-line row quotes d ln F_R / d ln F1 of each parameter set, as fitted from fig5.csv here."""
+    with open(everything["fig5"]["csv"], newline="") as f:
+        table = list(csv.DictReader(f))
+    line = _row(Path(everything["reproduction"]).read_text(), "close to a straight line (fig. 5)")
+    for name, label in (
+        ("calibrated", "calibrated"),
+        ("computed_band_fit", "computed-band fit"),
+        ("shipped", "shipped ε0 = 0.01"),
+    ):
+        rows = [r for r in table if r["parameters"] == name]
+        x = np.log([float(r["load_N"]) for r in rows])
+        y = np.log([float(r["F_R_drum_N"]) for r in rows])
+        slope = np.polyfit(x, y, 1)[0]
+        assert f"{label} {slope:.2f}" in line.split("Log–log slope")[1], (name, slope)
+    assert everything["fig5"]["shipped"]["rubber"]["epsilon0"] == 0.01
+
+
+def test_sliding_shares_are_from_this_run(everything):
+    """Both μ = 1 and μ = 0.8 sliding shares in the adhesion row come from fig3's own Coulomb solves."""
+    f3 = everything["fig3"]
+    line = _row(Path(everything["reproduction"]).read_text(), "same order as the pressure there")
+    for case in ("rolling_mu", "rolling_mu_low"):
+        mu = f3[case]
+        assert f"μ = {mu['mu']:g}: " in line
+        assert f"{100 * (mu['sliding_fraction'] or 0.0):.1f} %" in line
