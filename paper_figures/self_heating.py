@@ -15,6 +15,7 @@ and self_heating_speed.csv.
 import argparse
 import csv
 import logging
+import textwrap
 import time
 from pathlib import Path
 
@@ -38,26 +39,31 @@ MAP_SPEED = 60.0  # km/h: the temperature map and the warm-up curves
 FAST_LOADS, FAST_SPEEDS, FAST_MINUTES = [6000.0, 11500.0], [30.0, 60.0], 5.0
 #: the columns of each CSV the plot draws (the test checks them)
 COLUMNS = {
-    "section": ["r_mm", "x3_mm", "temperature_C"],
+    "section": ["r_mm", "x3_mm", "temperature_C", "trusted"],
     "warmup": ["load_N", "time_s", "peak_temperature_C", "mean_temperature_C", "F_R_N"],
-    "speed": ["load_N", "speed_kmh", "F_R_cold_N", "F_R_hot_N", "peak_temperature_C"],
+    "speed": ["load_N", "speed_kmh", "F_R_cold_N", "F_R_hot_N", "peak_temperature_C", "trusted"],
 }
 FILES = {name: f"self_heating_{name}.csv" for name in COLUMNS}
 
 
-def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, minutes=30.0):
-    """Solve, write the three CSVs, draw self_heating.png from them; returns the paths and the wall time."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    base = common.base_scene(scene, fast)
-    if scene is None:
-        base = as_scene(base, CALIBRATED)
-    loads, speeds = (FAST_LOADS, FAST_SPEEDS) if fast else (LOADS, SPEEDS)
-    minutes = FAST_MINUTES if fast else minutes
+def _speed_row(load, speed, h):
+    """One row of self_heating_speed.csv from a steady heating (trusted: its hot solve's quality gate)."""
+    t = h.thermal
+    trusted, reasons = common.quality(h.result.summary)
+    if not trusted:
+        log.warning("%g N, %g km/h: hot solve not trusted: %s", load, speed, reasons)
+    return (
+        load, speed, t["rolling_resistance_cold_N"], t["rolling_resistance_hot_N"], t["peak_temperature_C"], trusted,
+        t["mean_temperature_C"], t["coupling_iterations"], t["film_coefficients_W_m2K"]["tread"],
+    )  # fmt: skip
+
+
+def _solve(base, loads, speeds, minutes, t0):
+    """Per load the warm-up (at MAP_SPEED) and the steady state at every speed; returns (section, warm-up rows,
+    speed rows), the section's temperature of the largest load at MAP_SPEED."""
     th = base["thermal"]
     # a cold solve at T_air is the scene's own rubber: warm-started across speeds (B ∝ ω: the same state)
     chain = th["ambient_temperature"] == th["reference_temperature"] or th["shift_law"] == "none"
-    t0 = time.perf_counter()
     disc, section, warm_rows, speed_rows = None, None, [], []
     for load in loads:
         previous = None
@@ -71,33 +77,31 @@ def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, minutes=30.0):
                 warm_rows += [(load, *row[:4]) for row in w.curve]
                 log.info("warm-up %g N: peak %.1f degC after %g min", load, w.curve[-1][1], minutes)
             h = steady_heating(sc, disc=disc, cold=cold)
-            t = h.thermal
             if speed in speeds:
-                speed_rows.append(
-                    (
-                        load,
-                        speed,
-                        t["rolling_resistance_cold_N"],
-                        t["rolling_resistance_hot_N"],
-                        t["peak_temperature_C"],
-                        t["mean_temperature_C"],
-                        t["coupling_iterations"],
-                        t["film_coefficients_W_m2K"]["tread"],
-                    )
-                )
+                speed_rows.append(_speed_row(load, speed, h))
             if load == loads[-1] and speed == MAP_SPEED:
-                mesh = h.coupling.section.mesh
-                section = [(r * 1e3, x * 1e3, T) for r, x, T in zip(mesh.p[0], mesh.p[1], h.T)]
+                mesh, ok = h.coupling.section.mesh, common.quality(h.result.summary)[0]
+                section = [(r * 1e3, x * 1e3, T, ok) for r, x, T in zip(mesh.p[0], mesh.p[1], h.T)]
+            t = h.thermal
             log.info(
-                "%g N, %g km/h: F_R cold %.4g N, hot %.4g N, peak %.1f degC (%.0f s)",
-                load,
-                speed,
-                t["rolling_resistance_cold_N"],
-                t["rolling_resistance_hot_N"],
-                t["peak_temperature_C"],
+                "%g N, %g km/h: F_R cold %.4g N, hot %.4g N, peak %.1f degC (%.0f s)", load, speed,
+                t["rolling_resistance_cold_N"], t["rolling_resistance_hot_N"], t["peak_temperature_C"],
                 time.perf_counter() - t0,
-            )
-    speed_rows.sort()
+            )  # fmt: skip
+    return section, warm_rows, sorted(speed_rows)
+
+
+def main(fast=False, out_dir=common.DEFAULT_OUT, scene=None, minutes=30.0):
+    """Solve, write the three CSVs, draw self_heating.png from them; returns the paths and the wall time."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    base = common.base_scene(scene, fast)
+    if scene is None:
+        base = as_scene(base, CALIBRATED)
+    loads, speeds = (FAST_LOADS, FAST_SPEEDS) if fast else (LOADS, SPEEDS)
+    minutes = FAST_MINUTES if fast else minutes
+    t0 = time.perf_counter()
+    section, warm_rows, speed_rows = _solve(base, loads, speeds, minutes, t0)
     paths = {
         "section": common.write_table(out_dir / FILES["section"], COLUMNS["section"], section),
         "warmup": common.write_table(out_dir / FILES["warmup"], COLUMNS["warmup"], warm_rows),
@@ -119,9 +123,10 @@ def caption(scene, calibrated):
         "arrhenius": f"Arrhenius shift (E_a = {th['activation_energy']:g} kJ/mol)",
         "none": "no shift",
     }[th["shift_law"]]
-    rubber = "calibrated rubber (ε0 = 0.0032, G* = 4.85 MPa)" if calibrated else "the given scene's rubber"
+    name = "calibrated (ε0, G* of make_all's fit, rounded)" if calibrated else None
     return (
-        f"{rubber}, {law} about {th['reference_temperature']:g} °C, ambient {th['ambient_temperature']:g} °C, "
+        f"{common.rubber_label(scene, name)}; {law} about {th['reference_temperature']:g} °C, "
+        f"ambient {th['ambient_temperature']:g} °C, "
         f"k = {th['conductivity']:g} W/(m K); mesh {common.mesh_label(scene)}."
     )
 
@@ -133,30 +138,23 @@ def read(path):
     return {k: [float(r[k]) for r in rows] for k in rows[0]}
 
 
-def plot(out_dir, map_case, text):
-    """self_heating.png from the CSVs in out_dir (only the columns of ``COLUMNS``)."""
-    import matplotlib.pyplot as plt
+def _section_panel(fig, ax, s, map_case):
+    """(a) the steady temperature of the section, mirrored about the symmetry plane x3 = 0."""
     import matplotlib.tri as mtri
     import numpy as np
 
-    data = {name: read(Path(out_dir) / FILES[name]) for name in COLUMNS}
-    plt.rcParams.update({"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8})
-    fig = plt.figure(figsize=(10.0, 7.6))
-    grid = fig.add_gridspec(2, 2, height_ratios=[0.75, 1])
-    ax = [fig.add_subplot(grid[0, :]), fig.add_subplot(grid[1, 0]), fig.add_subplot(grid[1, 1])]
-
-    # (a) the steady temperature of the section, mirrored about the symmetry plane x3 = 0
-    s = data["section"]
-    r, x3, T = (np.asarray(s[k]) for k in COLUMNS["section"])
+    r, x3, T = (np.asarray(s[k]) for k in COLUMNS["section"][:3])
     mirror = x3 > 0
     tri = mtri.Triangulation(np.concatenate([x3, -x3[mirror]]), np.concatenate([r, r[mirror]]))
-    c = ax[0].tricontourf(tri, np.concatenate([T, T[mirror]]), levels=16, cmap="inferno")
-    fig.colorbar(c, ax=ax[0], label="temperature T (°C)", shrink=0.9)
+    c = ax.tricontourf(tri, np.concatenate([T, T[mirror]]), levels=16, cmap="inferno")
+    fig.colorbar(c, ax=ax, label="temperature T (°C)", shrink=0.9)
     k = int(np.argmax(T))
     peak = f"peak {T[k]:.1f} °C at r = {r[k]:.0f} mm, |$x_3$| = {x3[k]:.0f} mm"
-    ax[0].plot([x3[k], -x3[k]], [r[k], r[k]], "x", color="cyan", ms=7, mew=2, label=peak)
-    ax[0].legend(loc="lower center")
-    ax[0].set(
+    if not all(s["trusted"]):
+        peak += " (hot solve NOT trusted)"
+    ax.plot([x3[k], -x3[k]], [r[k], r[k]], "x", color="cyan", ms=7, mew=2, label=peak)
+    ax.legend(loc="lower center")
+    ax.set(
         xlabel="axial position $x_3$ (mm)",
         ylabel="radius r (mm)",
         title=f"(a) steady temperature of the cross-section (rim below, tread above), "
@@ -164,53 +162,69 @@ def plot(out_dir, map_case, text):
         aspect="equal",
     )
 
-    # (b) warm-up: a colour per load, peak solid and mean dashed, the steady peak at the right edge
-    w, v = data["warmup"], data["speed"]
+
+def _warmup_panel(ax, w, v, map_case):
+    """(b) warm-up: a colour per load, peak solid and mean dashed, the steady peak at the right edge."""
     loads = sorted(set(w["load_N"]))
     for i, load in enumerate(loads):
         sel = [j for j, x in enumerate(w["load_N"]) if x == load]
         minutes = [w["time_s"][j] / 60 for j in sel]
-        ax[1].plot(minutes, [w["peak_temperature_C"][j] for j in sel], "-", color=f"C{i}", label=f"{load / 1e3:g} kN")
-        ax[1].plot(minutes, [w["mean_temperature_C"][j] for j in sel], "--", color=f"C{i}")
-        steady = [
-            v["peak_temperature_C"][j]
-            for j, x in enumerate(v["load_N"])
-            if x == load and v["speed_kmh"][j] == map_case[1]
-        ]
-        ax[1].plot([1.03 * minutes[-1]] * len(steady), steady, "<", color=f"C{i}", ms=7)
-    first = ax[1].legend(title="load $F_1$", loc="upper left")
-    ax[1].add_artist(first)
-    styles = [ax[1].plot([], [], m, color="k")[0] for m in ("-", "--", "<")]
-    ax[1].legend(styles, ["peak", "volume mean", "steady-state peak"], loc="lower right")
-    ax[1].set(
+        ax.plot(minutes, [w["peak_temperature_C"][j] for j in sel], "-", color=f"C{i}", label=f"{load / 1e3:g} kN")
+        ax.plot(minutes, [w["mean_temperature_C"][j] for j in sel], "--", color=f"C{i}")
+        at = [j for j, x in enumerate(v["load_N"]) if x == load and v["speed_kmh"][j] == map_case[1]]
+        common.plot_marked(ax, [1.03 * minutes[-1]] * len(at), [v["peak_temperature_C"][j] for j in at],
+                           [v["trusted"][j] for j in at], "<", f"C{i}", ms=7)  # fmt: skip
+    first = ax.legend(title="load $F_1$", loc="upper left")
+    ax.add_artist(first)
+    styles = [ax.plot([], [], m, color="k")[0] for m in ("-", "--", "<")]
+    ax.legend(styles, ["peak", "volume mean", "steady-state peak"], loc="lower right")
+    ax.set(
         xlabel="time t (min)", ylabel="temperature T (°C)", title=f"(b) warm-up from ambient at {map_case[1]:g} km/h"
     )
-    ax[1].grid(alpha=0.3)
+    ax.grid(alpha=0.3)
 
-    # (c) F_R cold (a_T = 1) against hot (steady state) over speed, a colour per load
-    for i, load in enumerate(sorted(set(v["load_N"]))):
+
+def _speed_panel(ax, v):
+    """(c) F_R cold (a_T = 1) against hot (steady state) over speed, a colour per load; open: hot not trusted."""
+    loads = sorted(set(v["load_N"]))
+    bad = False
+    for i, load in enumerate(loads):
         sel = [j for j, x in enumerate(v["load_N"]) if x == load]
         speed = [v["speed_kmh"][j] for j in sel]
-        ax[2].plot(speed, [v["F_R_cold_N"][j] for j in sel], "o--", color=f"C{i}", mfc="none")
-        ax[2].plot(speed, [v["F_R_hot_N"][j] for j in sel], "s-", color=f"C{i}", label=f"{load / 1e3:g} kN")
-    first = ax[2].legend(title="load $F_1$", loc="upper left", ncol=len(loads))
-    ax[2].add_artist(first)
-    styles = [ax[2].plot([], [], "o--", color="k", mfc="none")[0], ax[2].plot([], [], "s-", color="k")[0]]
-    ax[2].legend(
-        styles,
-        ["cold ($a_T$ = 1; B ∝ ω: speed-independent)", "hot (steady state)"],
-        loc="center right",
-        bbox_to_anchor=(1, 0.3),
-    )
-    ax[2].set(
+        ax.plot(speed, [v["F_R_cold_N"][j] for j in sel], "^--", color=f"C{i}", ms=4)
+        bad |= common.plot_marked(ax, speed, [v["F_R_hot_N"][j] for j in sel], [v["trusted"][j] for j in sel], "s-",
+                                  f"C{i}", label=f"{load / 1e3:g} kN")  # fmt: skip
+    first = ax.legend(title="load $F_1$", loc="upper left", ncol=len(loads))
+    ax.add_artist(first)
+    styles = [ax.plot([], [], "^--", color="k", ms=4)[0], ax.plot([], [], "s-", color="k")[0]]
+    labels = ["cold ($a_T$ = 1; B ∝ ω: speed-independent)", "hot (steady state)"]
+    styles.append(ax.plot([], [], "s", color="k", mfc="white")[0] if bad else ax.plot([], [], " ")[0])
+    labels.append(common.UNTRUSTED_LABEL if bad else "every hot point trusted (quality gate passed)")
+    ax.legend(styles, labels, loc="center right", bbox_to_anchor=(1, 0.3))
+    ax.set(
         xlabel="drum surface speed V (km/h)",
         ylabel="rolling resistance $F_R$ (N)",
         title="(c) $F_R$ cold and hot against speed",
         ylim=(0, 1.25 * max(v["F_R_cold_N"])),
     )
-    ax[2].grid(alpha=0.3)
-    fig.text(0.01, 0.01, text[0].upper() + text[1:], fontsize=8)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    ax.grid(alpha=0.3)
+
+
+def plot(out_dir, map_case, text):
+    """self_heating.png from the CSVs in out_dir (only the columns of ``COLUMNS``)."""
+    import matplotlib.pyplot as plt
+
+    data = {name: read(Path(out_dir) / FILES[name]) for name in COLUMNS}
+    plt.rcParams.update({"font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8})
+    fig = plt.figure(figsize=(10.0, 7.6))
+    grid = fig.add_gridspec(2, 2, height_ratios=[0.75, 1])
+    ax = [fig.add_subplot(grid[0, :]), fig.add_subplot(grid[1, 0]), fig.add_subplot(grid[1, 1])]
+    _section_panel(fig, ax[0], data["section"], map_case)
+    _warmup_panel(ax[1], data["warmup"], data["speed"], map_case)
+    _speed_panel(ax[2], data["speed"])
+    lines = textwrap.wrap(text[0].upper() + text[1:], 150)
+    fig.text(0.01, 0.01, "\n".join(lines), fontsize=8)
+    fig.tight_layout(rect=(0, 0.015 + 0.018 * len(lines), 1, 1))
     png = atomic_write(Path(out_dir) / "self_heating.png", lambda tmp: fig.savefig(tmp, dpi=150, format="png"))
     plt.close(fig)
     return png

@@ -17,9 +17,9 @@ from paper_figures import self_heating  # noqa: E402
 # what the three panels draw: (a) the section map, (b) peak and mean against time per load,
 # (c) F_R cold and hot against speed per load
 DRAWN = {
-    "self_heating_section.csv": ["r_mm", "x3_mm", "temperature_C"],
+    "self_heating_section.csv": ["r_mm", "x3_mm", "temperature_C", "trusted"],
     "self_heating_warmup.csv": ["load_N", "time_s", "peak_temperature_C", "mean_temperature_C", "F_R_N"],
-    "self_heating_speed.csv": ["load_N", "speed_kmh", "F_R_cold_N", "F_R_hot_N", "peak_temperature_C"],
+    "self_heating_speed.csv": ["load_N", "speed_kmh", "F_R_cold_N", "F_R_hot_N", "peak_temperature_C", "trusted"],
 }
 
 
@@ -71,3 +71,13 @@ def test_the_data_obey_the_model(fast):
     assert s["temperature_C"].min() > ambient
     at_map = (v["load_N"] == v["load_N"].max()) & (v["speed_kmh"] == self_heating.MAP_SPEED)
     assert s["temperature_C"].max() == pytest.approx(v["peak_temperature_C"][at_map][0], abs=1e-9)
+
+
+def test_the_quality_gate_and_the_rubber_are_recorded(fast):
+    """Each steady state's quality gate is in the CSVs (0/1), and the caption names the rubber's G, G*, ε0."""
+    _, _, t = fast
+    for name in ("self_heating_section.csv", "self_heating_speed.csv"):
+        assert set(np.unique(t[name]["trusted"])) <= {0.0, 1.0}, name
+    base = self_heating.as_scene(self_heating.common.base_scene(None, True), self_heating.CALIBRATED)
+    text = self_heating.caption(base, True)
+    assert "G* = 4.85 MPa" in text and "ε0 = 0.0032" in text and "G = 3.9 MPa" in text
