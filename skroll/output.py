@@ -1,10 +1,12 @@
 """Files a solve writes: ``results.json`` and ``fields.vtu``; the one JSON conversion every writer uses;
-and the atomic write every file skroll writes goes through.
+the atomic write every file skroll writes goes through; and the clean-up of the temporary files a
+killed run left.
 
 Atomic: a file is written under a temporary name in its own directory and renamed into place
 (:func:`os.replace`), so a crash, a kill or a full disk leaves either the old complete file or none,
 never a truncated one.  A write that fails raises :class:`OutputError` (an :class:`OSError`) naming
-the file.
+the file.  The temporary name is hidden, ``.NAME.PID.HEX.tmp.SUFFIX``: a run killed with SIGKILL
+cannot remove it, the next run into the directory does (:func:`remove_dead_temporaries`).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import secrets
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -45,6 +48,27 @@ class OutputError(OSError):
 def _reason(err):
     """The short reason of an OSError (its strerror, else its text)."""
     return getattr(err, "strerror", None) or str(err) or type(err).__name__
+
+
+#: a temporary file of :func:`_temp_name`: group 1 is the pid of the process that made it
+_TEMP = re.compile(r"^\..+\.(\d+)\.[0-9a-f]{8}\.tmp(\.[^.]*)?$")
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether process pid exists on this host (a zombie counts as dead)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OverflowError:
+        return False
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state != "Z"
 
 
 def _temp_name(path: Path) -> Path:
@@ -126,32 +150,74 @@ def write_json(path, value, indent=2):
     return write_text_atomic(path, text)
 
 
-def prepare_out_dir(out_dir: str | os.PathLike) -> Path:
-    """Make out_dir ready for a solve's files, before the solve: created if needed, checked
-    writable (a probe file), and the results.json and fields.vtu of an earlier run removed (a
-    failed run must not leave a previous run's numbers there).  Returns the directory.
+def prepare_out_dir(out_dir: str | os.PathLike, outputs=RESULT_FILES) -> Path:
+    """Make out_dir ready for a run's files, before the run: created if needed, checked writable
+    (a probe file), and the files outputs (names in out_dir; default results.json and fields.vtu)
+    of an earlier run removed (a failed run must not leave a previous run's numbers there).
+    Returns the directory.
 
-    Raises :class:`OutputError` with a one-line message if out_dir is a regular file, cannot be
-    created, or is not writable.
+    Raises :class:`OutputError` with a one-line message naming out_dir if it is empty, a regular
+    file, cannot be created (a name too long too), or is not writable.
     """
+    if str(out_dir) == "":
+        raise OutputError("output directory '': empty (give a directory; '.' for the current one)")
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"output directory {out}: exists and is not a directory")
     try:
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"output directory {out}: exists and is not a directory")
         out.mkdir(parents=True, exist_ok=True)
+    except OutputError:
+        raise
     except OSError as err:
         raise OutputError(f"output directory {out}: cannot be created: {_reason(err)}", err.errno) from err
     probe = _temp_name(out / "probe")
     try:
         os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         probe.unlink()
-        for name in RESULT_FILES:
-            (out / name).unlink(missing_ok=True)
     except OSError as err:
         with contextlib.suppress(OSError):
             probe.unlink(missing_ok=True)
         raise OutputError(f"output directory {out}: not writable: {_reason(err)}", err.errno) from err
+    remove_outputs(out, outputs)
     return out
+
+
+def remove_outputs(out_dir: str | os.PathLike, outputs) -> None:
+    """Remove the files outputs (names) of an earlier run from out_dir; OutputError if one cannot be."""
+    out = Path(out_dir)
+    for name in outputs:
+        try:
+            (out / name).unlink(missing_ok=True)
+        except OSError as err:
+            raise OutputError(f"output directory {out}: cannot remove {name}: {_reason(err)}", err.errno) from err
+
+
+def remove_dead_temporaries(directory: str | os.PathLike, depth: int = 2) -> list[Path]:
+    """Remove the temporary files (:func:`_temp_name`) of processes no longer alive from directory
+    and its subdirectories down to depth levels; returns what was removed.
+
+    Only for a directory this process holds (a run's lock): the pid in a name is of this host.
+    Unreadable directories and files that vanish meanwhile are passed over.
+    """
+    removed = []
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return removed
+    for entry in entries:
+        try:
+            if entry.is_dir(follow_symlinks=False):
+                if depth > 0:
+                    removed += remove_dead_temporaries(entry.path, depth - 1)
+                continue
+        except OSError:
+            continue
+        match = _TEMP.match(entry.name)
+        if match and not pid_alive(int(match.group(1))):
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+    return removed
 
 
 def write_results(result: Result, out_dir: str | os.PathLike) -> Path:

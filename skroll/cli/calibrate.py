@@ -20,7 +20,7 @@ or a failed evaluation, 3 the fit ran but did not meet its target, 4 an output c
 import math
 from pathlib import Path
 
-from ..scene import load_scene, parse_value
+from ..scene import parse_value
 from ..studies.calibrate import (
     B_OMEGA,
     DEFAULT_BOUNDS,
@@ -32,7 +32,7 @@ from ..studies.calibrate import (
     write_outputs,
 )
 from ..studies.targets import CalibrationError, read_measured
-from .common import add_scene_arguments, fail, guarded
+from .common import add_scene_arguments, fail, guarded, held, out_dir_value, read_scene
 
 PROG = "skroll calibrate"
 #: exit code of a fit that ran but did not meet its target
@@ -92,6 +92,11 @@ def add_arguments(parser):
         metavar="LO:HI",
         help="range of b_over_omega (default 1e-3:10; = --bounds b_over_omega=LO:HI)",
     )
+    _add_run_arguments(parser)
+
+
+def _add_run_arguments(parser):
+    """The options of the search and of the run (after the target and the fitted parameters)."""
     parser.add_argument(
         "--scan",
         type=int,
@@ -119,7 +124,9 @@ def add_arguments(parser):
         help="local worker processes (default: one per load, at least one per core)",
     )
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (skroll[dask])")
-    parser.add_argument("--out", default="calibrate", help="output and cache directory (default: calibrate)")
+    parser.add_argument(
+        "--out", default="calibrate", type=out_dir_value, help="output and cache directory (default: calibrate)"
+    )
     parser.add_argument(
         "--write", default=None, metavar="FILE.toml", help="fitted scene file (default: OUT/calibrated.toml)"
     )
@@ -222,7 +229,13 @@ def run(args, parser):
 
 def _calibrate(args):
     options = _options(args)  # every option checked before the scene and any solve
-    base = load_scene(args.scene, args.overrides)
+    base = read_scene(args.scene, args.overrides)
+    # the outputs of an earlier fit removed before this one solves (the cache DIR/evaluations is kept)
+    outputs = ["calibration.json", "calibration.csv"] + (["calibrated.toml"] if args.write is None else [])
+    return held(PROG, args.out, outputs, "calibrate", lambda out: _fit(args, options, base))
+
+
+def _fit(args, options, base):
     report = calibrate(base, work_dir=args.out, scheduler=args.scheduler, progress=not args.quiet, **options)
     path = write_outputs(report, args.out, args.write, write_scene=report["success"] or args.write_anyway)
     print("\n".join(summary_lines(report)))

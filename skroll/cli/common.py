@@ -1,8 +1,13 @@
-"""Pieces the ``skroll`` subcommands share: the scene arguments, the exit codes and the error exit."""
+"""Pieces the ``skroll`` subcommands share: the scene and --out arguments, the exit codes, the error
+exit, and the output policy every command follows (:func:`held`)."""
 
+import argparse
+import contextlib
+import os
+import stat
 import sys
 
-from ..output import OutputError
+from ..output import OutputError, prepare_out_dir, remove_outputs
 
 # The exit codes of every skroll command (the table in README.md, "Exit codes").
 EXIT_OK = 0  #: done; for static/roll: written and converged
@@ -30,6 +35,61 @@ def add_scene_arguments(parser, base=False):
         if base
         else "override one scene field (repeatable), e.g. --set drum.radius=inf",
     )
+
+
+def out_dir_value(text):
+    """``--out``: a directory; the empty string (which would mean the current directory) refused."""
+    if text == "":
+        raise argparse.ArgumentTypeError("empty: give a directory ('.' for the current one)")
+    return text
+
+
+#: what a scene path that is not a regular file is, by its st_mode
+_NOT_REGULAR = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def read_scene(path, overrides=()):
+    """:func:`skroll.scene.load_scene` (path, overrides), after refusing (SceneError) a path that is
+    not a regular file before anything opens it: a FIFO would block the read, a device never end."""
+    from ..scene import SceneError, load_scene
+
+    if path is not None:
+        try:
+            mode = os.stat(path).st_mode
+        except OSError:
+            mode = None  # missing or unreadable: load_scene says which
+        if mode is not None and not stat.S_ISREG(mode):
+            kind = next((what for test, what in _NOT_REGULAR if test(mode)), "of another kind")
+            raise SceneError(f"scene file {path}: is {kind}, not a regular file (a TOML file)")
+    return load_scene(path, overrides)
+
+
+def held(prog, out, outputs, command, action):
+    """action(directory) -> its exit code, run under the output policy of every command: out made
+    and checked writable, its lock held for the run (``skroll.studies.processes.output_lock``: the
+    temporary files of dead runs removed), the command's own earlier outputs (names) removed before
+    it solves.  An out that cannot be used exits 4, one in use by another run 2; what action raises
+    goes on up (the lock released)."""
+    from ..studies.processes import OutputBusy, output_lock
+
+    with contextlib.ExitStack() as stack:
+        try:
+            directory = prepare_out_dir(out, outputs=())
+            stack.enter_context(output_lock(directory, command))
+            remove_outputs(directory, outputs)
+        except OutputBusy as err:
+            return fail(prog, err, EXIT_USAGE)
+        except OutputError as err:
+            return fail(prog, err, EXIT_WRITE)
+        except OSError as err:  # the lock file itself
+            return fail(prog, OutputError(f"output directory {out}: cannot lock it: {err.strerror or err}"), EXIT_WRITE)
+        return action(directory)
 
 
 def fail(prog, err, code):

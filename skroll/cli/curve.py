@@ -12,10 +12,19 @@ and its range named), 3 written but a point not converged, 4 an output cannot be
 6 converged but a point not trusted (--accept-untrusted: 0), 7 the mesh is too large.
 """
 
-from ..output import prepare_out_dir
-from ..scene import SceneError, load_scene
+from ..scene import SceneError
 from ..studies.curves import KINDS, MAX_CURVE_POINTS, CurveError, plan, run_curve, write_curve
-from .common import EXIT_FAILED, EXIT_NOT_CONVERGED, EXIT_OK, EXIT_UNTRUSTED, add_scene_arguments, guarded
+from .common import (
+    EXIT_FAILED,
+    EXIT_NOT_CONVERGED,
+    EXIT_OK,
+    EXIT_UNTRUSTED,
+    add_scene_arguments,
+    guarded,
+    held,
+    out_dir_value,
+    read_scene,
+)
 
 PROG = "skroll curve"
 DESCRIPTION = (
@@ -54,7 +63,7 @@ def add_arguments(parser):
     )
     parser.add_argument("--one-sided", action="store_true", help="values from 0 to max only (N >= 2)")
     parser.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    parser.add_argument("--out", default="curve", help="output directory (default: curve)")
+    parser.add_argument("--out", default="curve", type=out_dir_value, help="output directory (default: curve)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument("--force", action="store_true", help="solve a mesh the size guard refuses as too large")
     parser.add_argument(
@@ -70,9 +79,14 @@ def run(args, parser):
 
 
 def _curve(args):
-    base = load_scene(args.scene, args.overrides)
+    base = read_scene(args.scene, args.overrides)
     plan(base, args.kind, args.max_value, args.points, args.mus, not args.one_sided)  # bad input: no DIR made
-    out = prepare_out_dir(args.out)  # before the solves: a bad DIR fails at once
+    # before the solves: a bad DIR fails at once, and no curve of an earlier run is left beside a failure
+    outputs = (f"{args.kind}.csv", f"{args.kind}.png")
+    return held(PROG, args.out, outputs, "curve", lambda out: _solve_curve(args, base, out))
+
+
+def _solve_curve(args, base, out):
     rows = run_curve(
         base,
         args.kind,

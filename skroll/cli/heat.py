@@ -9,8 +9,7 @@ atomically.  Exit codes as ``skroll roll``: 0 done, 1 a solve or the coupling fa
 4 output, 6 the hot rolling result failed its quality checks, 7 too large.
 """
 
-from ..output import OutputError, prepare_out_dir
-from ..scene import load_scene
+from ..output import RESULT_FILES, OutputError
 from .common import (
     EXIT_OK,
     EXIT_UNTRUSTED,
@@ -18,6 +17,9 @@ from .common import (
     EXIT_WRITE,
     add_scene_arguments,
     fail,
+    held,
+    out_dir_value,
+    read_scene,
     solved,
 )
 from .solve import _log_to_stderr
@@ -27,33 +29,35 @@ DESCRIPTION = (
     "Self-heating of the rolling tire: the steady temperature of the cross-section with the rubber's "
     "flow coefficient shifted by a_T(T), or (--transient) the warm-up curve; scene section [thermal]."
 )
+#: the files of a heating run in DIR (removed before it solves)
+OUTPUTS = (*RESULT_FILES, "thermal.vtu", "warmup.csv")
 
 
 def add_arguments(parser):
     add_scene_arguments(parser)
     parser.add_argument("--transient", action="store_true", help="the warm-up from ambient instead of the steady state")
     parser.add_argument("--minutes", type=float, default=30.0, help="duration of the warm-up (default 30)")
-    parser.add_argument("--out", default="out", help="output directory (default: out)")
+    parser.add_argument("--out", default="out", type=out_dir_value, help="output directory (default: out)")
     parser.add_argument("--quiet", action="store_true", help="only warnings and the summary")
     parser.add_argument("--force", action="store_true", help="solve a mesh the size guard refuses")
     parser.add_argument("--accept-untrusted", action="store_true", help="exit 0 for an untrusted hot result")
 
 
 def run(args, parser):
-    from ..thermal.heating import steady_heating, warm_up, write_heating
-
+    """Solve and write the heating of the parsed arguments under the output policy
+    (:func:`skroll.cli.common.held`); print its summary; return the exit code."""
     if args.transient and not args.minutes > 0:
         return fail(PROG, f"--minutes {args.minutes:g}: must be > 0", EXIT_USAGE)
-    try:
-        out = prepare_out_dir(args.out)
-        for name in ("thermal.vtu", "warmup.csv"):
-            (out / name).unlink(missing_ok=True)
-    except OSError as err:
-        return fail(PROG, err if isinstance(err, OutputError) else OutputError(str(err)), EXIT_WRITE)
+    return held(PROG, args.out, OUTPUTS, "heat", lambda out: _heat(args, out))
+
+
+def _heat(args, out):
+    from ..thermal.heating import steady_heating, warm_up, write_heating
+
     with _log_to_stderr(args.quiet):
 
         def solve():
-            scene = load_scene(args.scene, args.overrides)
+            scene = read_scene(args.scene, args.overrides)
             if args.transient:
                 return warm_up(scene, args.minutes, force=args.force)
             return steady_heating(scene, force=args.force)

@@ -11,8 +11,8 @@ import argparse
 import contextlib
 import logging
 
-from ..output import OutputError, prepare_out_dir, write_results
-from ..scene import SceneError, load_scene
+from ..output import RESULT_FILES, OutputError, write_results
+from ..scene import SceneError
 from .common import (
     EXIT_NOT_CONVERGED,
     EXIT_OK,
@@ -21,6 +21,9 @@ from .common import (
     EXIT_WRITE,
     add_scene_arguments,
     fail,
+    held,
+    out_dir_value,
+    read_scene,
     solved,
 )
 
@@ -29,7 +32,7 @@ PROG = "skroll"
 
 def add_arguments(parser):
     add_scene_arguments(parser)
-    parser.add_argument("--out", default="out", help="output directory (default: out)")
+    parser.add_argument("--out", default="out", type=out_dir_value, help="output directory (default: out)")
     parser.add_argument("--quiet", action="store_true", help="only warnings and the summary")
     parser.add_argument(
         "--force", action="store_true", help="solve a mesh the size guard refuses as too large for this machine"
@@ -90,18 +93,21 @@ def _solve(mode, scene, force):
 
 
 def run(args, parser):
-    """Solve args.command ("static" or "roll") on the scene; write and print the results; the exit code."""
-    try:
-        out = prepare_out_dir(args.out)  # before the solve: no results of an earlier run beside a failure
-    except OutputError as err:
-        return fail(PROG, err, EXIT_WRITE)
+    """Solve args.command ("static" or "roll") on the scene; write and print the results; the exit code.
+
+    Under the output policy (:func:`skroll.cli.common.held`): --out checked and locked, the results
+    of an earlier run removed before the solve (none beside a failure)."""
+    return held(PROG, args.out, RESULT_FILES, args.command, lambda out: _run(args, out))
+
+
+def _run(args, out):
     with _log_to_stderr(args.quiet):
         overrides = list(args.overrides)
         if args.accuracy is not None:
             if args.command != "roll":
                 return fail(PROG, SceneError("--accuracy: only for skroll roll"), EXIT_USAGE)
             overrides.append(f"accuracy.target={args.accuracy!r}")
-        result, code = solved(PROG, lambda: _solve(args.command, load_scene(args.scene, overrides), args.force))
+        result, code = solved(PROG, lambda: _solve(args.command, read_scene(args.scene, overrides), args.force))
     if code is not None:
         return code
     try:

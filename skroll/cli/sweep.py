@@ -16,10 +16,10 @@ another sweep, 4 an output cannot be written.
 import time
 from pathlib import Path
 
-from ..scene import SceneError, load_scene
+from ..scene import SceneError
 from ..studies.points import MAX_POINTS, SweepError, parse_range, parse_vary
 from ..studies.sweep import MODES, run_sweep
-from .common import add_scene_arguments, guarded
+from .common import add_scene_arguments, guarded, out_dir_value, read_scene
 from .solve import accuracy_value
 
 PROG = "skroll sweep"
@@ -51,7 +51,7 @@ def add_arguments(parser):
     )
     parser.add_argument("--mode", choices=MODES, default="roll", help="roll (free rolling, default) or static")
     parser.add_argument("--jobs", type=int, default=None, help="local worker processes (default: all cores)")
-    parser.add_argument("--out", default="sweep", help="output directory (default: sweep)")
+    parser.add_argument("--out", default="sweep", type=out_dir_value, help="output directory (default: sweep)")
     parser.add_argument(
         "--scheduler",
         default=None,
@@ -91,7 +91,7 @@ def _sweep(args):
     variations = [
         parse_vary(text) if kind == "vary" else parse_range(text, args.max_points) for kind, text in args.variations
     ]
-    base = load_scene(args.scene, args.overrides)
+    base = read_scene(args.scene, args.overrides)
     t0 = time.perf_counter()
     rows = run_sweep(
         base,

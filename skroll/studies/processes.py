@@ -1,12 +1,15 @@
-"""The processes a sweep runs in: one sweep per output directory (a lock file), and local worker
+"""The processes skroll runs in: one run per output directory (a lock file), and local worker
 processes that die with their parent.
 
-- ``output_lock(directory)``: ``directory/.skroll-sweep.lock`` (pid, host name, start time; created
-  with O_CREAT|O_EXCL) held for the duration, removed at the end, also on an exception; a second
-  holder stops at once with a SweepError naming the first; the lock of a dead process on this host
-  is taken over.  Nested holds by one process count.
+- ``output_lock(directory, command)``: ``directory/.skroll.lock`` (pid, host name, start time, the
+  command; created with O_CREAT|O_EXCL) held for the duration, removed at the end, also on an
+  exception; a second holder stops at once with an :class:`OutputBusy` (a SweepError) naming the
+  first; the lock of a dead process on this host is taken over.  Nested holds by one process
+  count.  Every command holds the lock of its --out (``skroll sweep`` through ``run_sweep``); once
+  it holds it, the temporary files dead runs left there (and in its subdirectories) are removed.
 - ``process_pool(jobs)``: spawned workers, BLAS threads capped at cores / jobs, each with a
-  watchdog thread on the parent pid, so a killed sweep leaves no worker behind.
+  watchdog thread on the parent pid, so a killed sweep leaves no worker behind; a ``with`` block
+  left by an exception (Ctrl-C, SIGTERM) ends its workers at once instead of waiting for them.
 """
 
 import concurrent.futures as cf
@@ -21,10 +24,12 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from ..output import pid_alive as _pid_alive
+from ..output import remove_dead_temporaries
 from .points import SweepError
 
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-LOCK_NAME = ".skroll-sweep.lock"
+LOCK_NAME = ".skroll.lock"
 #: a lock file that cannot be read (a holder killed between creating and writing it) is stale after this, s
 LOCK_UNREADABLE_STALE_S = 30.0
 #: how often a worker's watchdog looks for its parent, s
@@ -33,22 +38,11 @@ WATCHDOG_INTERVAL_S = 0.5
 
 # ----------------------------------------------------------------------------- the output lock
 
-_HELD = {}  # real path of a directory -> how many nested sweeps of this process hold its lock
+_HELD = {}  # real path of a directory -> how many nested runs of this process hold its lock
 
 
-def _pid_alive(pid):
-    """Whether process pid exists on this host (a zombie counts as dead)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return True
-    return state != "Z"
+class OutputBusy(SweepError):
+    """The output directory is in use by another skroll run (its lock is held by a live process)."""
 
 
 def _read_lock(path):
@@ -94,18 +88,21 @@ def _busy(directory, path, holder):
         if holder
         else "a lock being written"
     )
-    return SweepError(
-        f"{directory} is in use by another sweep ({who}; lock file {path}): wait for it to end or "
-        "use another --out; if that sweep is gone (another host cannot be checked), delete the lock file"
+    command = (holder or {}).get("command", "sweep")  # a lock without one is of a sweep (before 2026-12)
+    what = "sweep" if command == "sweep" else f"skroll {command} run"
+    return OutputBusy(
+        f"{directory} is in use by another {what} ({who}; lock file {path}): wait for it to end or "
+        f"use another --out; if that {what} is gone (another host cannot be checked), delete the lock file"
     )
 
 
-def _acquire(directory):
+def _acquire(directory, command):
     path = Path(directory) / LOCK_NAME
     me = {
         "pid": os.getpid(),
         "hostname": socket.gethostname(),
         "started": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": command,
     }
     for _ in range(5):
         try:
@@ -124,7 +121,7 @@ def _acquire(directory):
             file.flush()
             os.fsync(file.fileno())
         return path, me
-    raise SweepError(f"{directory}: could not take the sweep lock {path} (other sweeps keep taking it)")
+    raise OutputBusy(f"{directory}: could not take the lock {path} (other skroll runs keep taking it)")
 
 
 def _release(path, me):
@@ -134,11 +131,13 @@ def _release(path, me):
 
 
 @contextlib.contextmanager
-def output_lock(directory):
-    """Hold the sweep lock of directory (see the module docstring) for the ``with`` block.
+def output_lock(directory, command="sweep"):
+    """Hold the lock of directory (see the module docstring) for the ``with`` block, as command
+    (``"sweep"``, ``"heat"``, ...: named to a second run refused); the temporary files of dead
+    runs in directory and two levels below it removed once it is held.
 
     Nested use by one process (a calibration holding its cache while its sweeps run) is allowed.
-    Raises SweepError if another live process holds it.
+    Raises :class:`OutputBusy` (a SweepError) if another live process holds it.
     """
     key = os.path.realpath(directory)
     if key in _HELD:
@@ -148,9 +147,10 @@ def output_lock(directory):
         finally:
             _HELD[key] -= 1
         return
-    path, me = _acquire(directory)
+    path, me = _acquire(directory, command)
     _HELD[key] = 1
     try:
+        remove_dead_temporaries(directory)
         yield path
     finally:
         del _HELD[key]

@@ -9,10 +9,12 @@ share a point directory) with ``results.json``, ``scene.toml`` (the resolved sce
 point (see :data:`skroll.studies.points.CSV_COLUMNS`); it is rewritten atomically after every point, so a
 killed sweep leaves a whole table of what is done.
 
-- One sweep at a time per output directory: ``out/.skroll-sweep.lock`` (pid, host name, start
-  time; created with O_CREAT|O_EXCL) is held while the sweep runs and removed when it ends, also on
-  an exception.  A second sweep into the directory stops at once with a SweepError naming the
-  holder; the lock of a dead process on this host is taken over.
+- One run at a time per output directory: ``out/.skroll.lock`` (pid, host name, start time,
+  command; created with O_CREAT|O_EXCL, :func:`skroll.studies.processes.output_lock`) is held while
+  the sweep runs and removed when it ends, also on an exception.  A second sweep (or any skroll
+  command) into the directory stops at once with an OutputBusy (a SweepError) naming the holder;
+  the lock of a dead process on this host is taken over, and the temporary files dead runs left in
+  out and its point directories are removed.
 - Parallel: points run in local processes (``concurrent.futures.ProcessPoolExecutor``, ``jobs``,
   default ``os.cpu_count()``), or on a Dask distributed cluster (``scheduler``; optional extra
   ``skroll[dask]``).  A local worker dies with its parent (a watchdog thread on the parent pid):
@@ -37,9 +39,9 @@ killed sweep leaves a whole table of what is done.
 import contextlib
 import os
 import sys
-from pathlib import Path
 
 from ..checks.size import available_memory_bytes, check_size
+from ..output import prepare_out_dir
 from ..scene import as_scene
 from .chains import CHAIN_LENGTH, MAX_EXTRAPOLATION, chains
 from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash
@@ -92,7 +94,7 @@ def run_sweep(
         (``F_R_error_estimate``, ``F_R_extrapolated``, ``error_method``, ...).  None: the scene's
         own accuracy.target (0 by default: one solve per point, the error columns empty).
 
-    Raises SweepError if another sweep holds out's lock (see the module docstring).
+    Raises OutputBusy (a SweepError) if another run holds out's lock, OutputError if out is unusable.
 
     Returns one row dict per point, in point order: the varied values (keys = field names),
     ``point`` (directory name, with the scene hash), ``status`` ("ok"/"failed"), ``error``, ``solved`` (1 if solved
@@ -129,11 +131,9 @@ def _base_scene(base_scene, mode, accuracy=None):
 
 
 def _out_dir(out):
-    """The output directory as a Path, made (None: in memory)."""
-    out = Path(out) if out is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    return out
+    """The output directory as a Path, made and checked writable (None: in memory); an OutputError
+    naming it if it cannot be (a file, a name too long, read-only, ...)."""
+    return prepare_out_dir(out, outputs=()) if out is not None else None
 
 
 def _solve_chains(rows, todo, mode, out, keep_fields, scheduler, jobs, executor):

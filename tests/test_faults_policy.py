@@ -1,0 +1,225 @@
+"""One output policy for every command: the output directory locked for the run, the command's own
+earlier outputs removed before it solves, temporary files of dead runs cleaned; SIGTERM and SIGHUP
+like Ctrl-C; unusable paths and streams; results.json's own checksum; exit codes as README's table.
+
+In-process runs with the solves replaced where the fault is before or around the solve; real
+processes where it is about signals and streams (tiny static solves).
+"""
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+from conftest import FAST_STATIC, as_sets
+from test_faults_output import one_error_line
+
+import skroll.cli.calibrate as cli_calibrate
+import skroll.cli.curve as cli_curve
+import skroll.cli.solve as cli_solve
+import skroll.studies.sweep as study_sweep
+import skroll.thermal.heating as heating
+from skroll.cli import main
+from skroll.studies.processes import LOCK_NAME
+
+FAST = as_sets(FAST_STATIC + ["drum.radius=inf"])
+README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+ARGV = {
+    "static": ["static", *FAST],
+    "roll": ["roll", *FAST],
+    "heat": ["heat", *FAST],
+    "curve": ["curve", "longitudinal", "--max", "0.05", "--points", "3", "--jobs", "1", *FAST],
+    "calibrate": ["calibrate", "--loads", "6000", "--jobs", "1", *FAST],
+    "sweep": ["sweep", "--vary", "operation.load=6000", "--mode", "static", "--jobs", "1", *FAST],
+}
+#: the files each command writes into --out (and so removes before it solves)
+OUTPUTS = {
+    "static": ["results.json", "fields.vtu"],
+    "roll": ["results.json", "fields.vtu"],
+    "heat": ["results.json", "fields.vtu", "thermal.vtu", "warmup.csv"],
+    "curve": ["longitudinal.csv", "longitudinal.png"],
+    "calibrate": ["calibration.json", "calibration.csv", "calibrated.toml"],
+}
+
+
+def code_of(argv):
+    """main(argv)'s exit code (argparse's SystemExit included); another exception fails the test."""
+    try:
+        return main(list(argv))
+    except SystemExit as exit_:
+        return exit_.code
+    except BaseException as err:  # noqa: BLE001 - nothing but an exit code may leave main
+        pytest.fail(f"{type(err).__name__} escaped skroll's main: {err}")
+
+
+@pytest.fixture
+def stubbed(monkeypatch):
+    """Every command's solve replaced by one that records its call and raises stubbed.error."""
+    calls = []
+
+    class Stub:
+        error = AssertionError("the solve started")
+        before = None
+
+    def solve(*args, **kwargs):
+        calls.append(args)
+        if Stub.before is not None:
+            Stub.before()
+        raise Stub.error
+
+    for module, name in [
+        (cli_solve, "_solve"),
+        (heating, "steady_heating"),
+        (heating, "warm_up"),
+        (cli_curve, "run_curve"),
+        (cli_calibrate, "calibrate"),
+        (study_sweep, "_solve_chains"),
+    ]:
+        monkeypatch.setattr(module, name, solve)
+    Stub.calls = calls
+    return Stub
+
+
+def _dead_pid():
+    proc = subprocess.Popen(["true"])
+    proc.wait()
+    return proc.pid
+
+
+def _write_lock(directory, pid):
+    directory.mkdir(parents=True, exist_ok=True)
+    holder = {"pid": pid, "hostname": socket.gethostname(), "started": "2026-01-01T00:00:00+00:00"}
+    (directory / LOCK_NAME).write_text(json.dumps(holder) + "\n")
+
+
+@pytest.fixture
+def sleeper():
+    proc = subprocess.Popen(["sleep", "60"])
+    yield proc.pid
+    proc.kill()
+    proc.wait()
+
+
+# ---- 1. one output policy: lock, own earlier outputs removed, temp files of dead runs cleaned ----
+
+
+@pytest.mark.parametrize("command", ["static", "roll", "heat", "curve", "calibrate"])
+def test_every_command_refuses_a_directory_in_use(tmp_path, capsys, stubbed, sleeper, command):
+    out = tmp_path / "out"
+    _write_lock(out, sleeper)
+    code = code_of([*ARGV[command], "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"pid {sleeper}" in one_error_line(err, "skroll") and LOCK_NAME in err
+    assert stubbed.calls == []
+    assert json.loads((out / LOCK_NAME).read_text())["pid"] == sleeper  # not ours: left alone
+
+
+@pytest.mark.parametrize("command", ["static", "heat", "curve", "calibrate"])
+def test_every_command_holds_its_directory_and_takes_over_a_stale_lock(tmp_path, capsys, stubbed, command):
+    out = tmp_path / "out"
+    _write_lock(out, _dead_pid())
+    seen = []
+    stubbed.before = lambda: seen.append(json.loads((out / LOCK_NAME).read_text())["pid"])
+    stubbed.error = KeyboardInterrupt()
+    assert code_of([*ARGV[command], "--out", str(out), "--quiet"]) == 130
+    assert seen == [os.getpid()]  # held while it solves
+    assert not (out / LOCK_NAME).exists()  # and released
+
+
+@pytest.mark.parametrize("command", list(OUTPUTS))
+def test_every_command_removes_its_earlier_outputs_before_it_solves(tmp_path, capsys, stubbed, command):
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in OUTPUTS[command] + ["notes.txt"]:
+        (out / name).write_text("an earlier run\n")
+    stubbed.error = KeyboardInterrupt()
+    assert code_of([*ARGV[command], "--out", str(out), "--quiet"]) == 130
+    assert len(stubbed.calls) == 1
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]  # a file of no command is kept
+
+
+@pytest.mark.parametrize("command", list(ARGV))
+def test_temporary_files_of_dead_runs_are_cleaned(tmp_path, capsys, stubbed, sleeper, command):
+    out = tmp_path / "out"
+    point = out / "operation.load=6000__0123456789"
+    point.mkdir(parents=True)
+    dead = _dead_pid()
+    dead_files = [out / f".results.{dead}.0badc0de.tmp.json", point / f".fields.{dead}.1badc0de.tmp.vtu"]
+    live = out / f".fields.{sleeper}.2badc0de.tmp.vtu"  # a live process's: not ours to remove
+    for path in [*dead_files, live]:
+        path.write_text("partial")
+    stubbed.error = KeyboardInterrupt()
+    assert code_of([*ARGV[command], "--out", str(out), "--quiet"]) == 130
+    assert [p for p in dead_files if p.exists()] == []
+    assert live.exists()
+
+
+# ---- 3. paths and streams ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", list(ARGV))
+def test_empty_out_is_refused(tmp_path, capsys, monkeypatch, stubbed, command):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "results.json").write_text("the results of another run\n")
+    assert code_of([*ARGV[command], "--out", "", "--quiet"]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert stubbed.calls == []
+    assert (tmp_path / "results.json").read_text() == "the results of another run\n"
+
+
+@pytest.mark.parametrize("command", list(ARGV))
+def test_overlong_out_is_a_write_error_naming_it(tmp_path, capsys, stubbed, command):
+    out = tmp_path / ("x" * 300) / "out"
+    assert code_of([*ARGV[command], "--out", str(out), "--quiet"]) == 4
+    line = one_error_line(capsys.readouterr().err, "skroll")
+    assert "x" * 300 in line and "too long" in line.lower()
+    assert stubbed.calls == []
+
+
+def _fifo(path):
+    os.mkfifo(path)
+
+
+def _socket(path):
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(path))
+    return sock
+
+
+@pytest.mark.parametrize("kind", ["directory", "device", "socket"])
+@pytest.mark.parametrize("command", list(ARGV))
+def test_scene_that_is_not_a_regular_file_is_refused(capsys, stubbed, kind, command):
+    with tempfile.TemporaryDirectory(dir="/tmp") as short:  # a socket's path is at most 107 bytes
+        where = Path(short)
+        path = {"directory": where / "scene.toml", "device": Path("/dev/null"), "socket": where / "s.toml"}[kind]
+        keep = path.mkdir() if kind == "directory" else _socket(path) if kind == "socket" else None
+        argv = ARGV[command]
+        cut = 2 if command == "curve" else 1
+        code = code_of([*argv[:cut], str(path), *argv[cut:], "--out", str(where / "out"), "--quiet"])
+        if keep is not None:
+            keep.close()
+        err = capsys.readouterr().err
+    assert code == 2, err
+    assert str(path) in one_error_line(err, "skroll") and "not a regular file" in err
+    assert stubbed.calls == []
+
+
+def test_scene_that_is_a_fifo_is_refused_without_reading_it(tmp_path):
+    _fifo(tmp_path / "scene.toml")
+    argv = ["static", str(tmp_path / "scene.toml"), "--out", str(tmp_path / "out"), "--quiet"]
+    code = "import sys; from skroll.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *argv],
+        capture_output=True,
+        text=True,
+        timeout=30,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "FIFO" in one_error_line(proc.stderr, "skroll")
