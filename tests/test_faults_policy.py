@@ -8,15 +8,18 @@ processes where it is about signals and streams (tiny static solves).
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
 from conftest import FAST_STATIC, as_sets
 from test_faults_output import one_error_line
+from test_faults_sweep import SKROLL, _alive, _wait_for, _workers
 
 import skroll.cli.calibrate as cli_calibrate
 import skroll.cli.curve as cli_curve
@@ -158,6 +161,80 @@ def test_temporary_files_of_dead_runs_are_cleaned(tmp_path, capsys, stubbed, sle
     assert code_of([*ARGV[command], "--out", str(out), "--quiet"]) == 130
     assert [p for p in dead_files if p.exists()] == []
     assert live.exists()
+
+
+# ---- 2. SIGTERM and SIGHUP like Ctrl-C -----------------------------------------------------------
+
+SLOW_WRITE = """
+import pathlib, sys, time, meshio
+def write(filename, *args, **kwargs):
+    pathlib.Path(filename).write_text("<?xml version='1.0'?> <VTKFile trunc")
+    time.sleep(60)
+meshio.write = write
+from skroll.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def _killed_while_writing(tmp_path, argv, signum):
+    """Run skroll argv in a process whose fields.vtu write hangs half-way; send signum once its
+    temporary file is there; (exit code, stderr)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SLOW_WRITE, *argv], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        end = time.monotonic() + 60
+        while not list(tmp_path.rglob(".fields.*.tmp.vtu")):
+            assert proc.poll() is None and time.monotonic() < end, "no temporary file appeared"
+            time.sleep(0.05)
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGHUP, 129, "SIGHUP")])
+@pytest.mark.parametrize("command", ["static", "sweep"])
+def test_sigterm_and_sighup_end_like_ctrl_c(tmp_path, signum, code, word, command):
+    out = tmp_path / "out"
+    rc, err = _killed_while_writing(tmp_path, [*ARGV[command], "--out", str(out), "--quiet"], signum)
+    assert rc == code, err
+    assert word in one_error_line(err, "skroll: ")
+    left = [p.relative_to(out) for p in out.rglob("*") if p.name.startswith(".")]
+    assert left == []  # no temporary file, no lock
+    assert not list(out.rglob("results.json"))
+
+
+def test_sigterm_ends_a_parallel_sweep_at_once_and_its_workers(tmp_path):
+    """The pool does not wait for the points its workers solve: the sweep ends within seconds."""
+    out = tmp_path / "sw"
+    loads = ",".join(str(6000 + 500 * k) for k in range(6))
+    argv = ["sweep", "--vary", f"operation.load={loads}", "--jobs", "2", "--out", str(out), "--no-fields", "--quiet"]
+    argv += as_sets(["mesh.n_fine=96", "mesh.n_radial=10", "mesh.n_axial=8"])
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([*SKROLL, *argv], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    workers = []
+    try:
+        workers = _wait_for(lambda: (w := _workers(proc.pid)) and len(w) >= 2 and w, 60, "two workers")
+        _wait_for(lambda: len(list(out.glob("*/scene.toml"))) >= 2, 60, "two points started")
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+        assert time.monotonic() - t0 < 10, "the sweep waited for its workers' points"
+        assert proc.returncode == 143 and "SIGTERM" in err.decode()
+        assert not (out / LOCK_NAME).exists()
+        _wait_for(lambda: not [w for w in workers if _alive(w)], 5, "the workers to end")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for w in workers:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
 
 
 # ---- 3. paths and streams ----------------------------------------------------------------------

@@ -2,7 +2,8 @@
 
 Every error ends with one line on stderr and an exit code of :mod:`skroll.cli.common` (the table
 in README.md): the commands report their own errors; what still reaches :func:`main` is a write
-error (4), Ctrl-C (``skroll: interrupted``, 130) or an unexpected exception, reported as
+error (4), Ctrl-C (``skroll: interrupted``, 130), SIGTERM (``skroll: terminated (SIGTERM)``, 143),
+SIGHUP (``skroll: hung up (SIGHUP)``, 129) or an unexpected exception, reported as
 ``skroll: error: internal error (Type: message)`` (5; ``SKROLL_TRACEBACK=1`` shows the traceback).
 """
 
@@ -12,7 +13,7 @@ import sys
 
 from ..output import OutputError
 from . import calibrate, curve, heat, solve, sweep
-from .common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_WRITE, fail
+from .common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_WRITE, SIGNALS, Terminated, fail, signals_raised
 
 #: command -> (module with add_arguments(parser) and run(args, parser) -> exit code, help, description)
 COMMANDS = {
@@ -27,7 +28,7 @@ COMMANDS = {
 EPILOG = """exit codes (README.md, "Exit codes"):
   0 done    1 failed solve or missing file    2 bad input    3 written but not converged
   4 output cannot be written    5 internal error    6 untrusted result    7 too large for this machine
-  130 interrupted"""
+  130 interrupted    143 terminated (SIGTERM)    129 hung up (SIGHUP)"""
 
 
 def _formatter(prog):
@@ -58,10 +59,15 @@ def main(argv=None):
         module.add_arguments(parsers[name])
     args = parser.parse_args(argv)
     try:
-        return COMMANDS[args.command][0].run(args, parsers[args.command])
+        with signals_raised():
+            return COMMANDS[args.command][0].run(args, parsers[args.command])
     except KeyboardInterrupt:
         print("skroll: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Terminated as err:
+        code, text = SIGNALS[err.signum]
+        print(f"skroll: {text}", file=sys.stderr)
+        return code
     except OutputError as err:
         return fail("skroll", err, EXIT_WRITE)
     except Exception as err:

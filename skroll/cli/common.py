@@ -4,8 +4,10 @@ exit, and the output policy every command follows (:func:`held`)."""
 import argparse
 import contextlib
 import os
+import signal
 import stat
 import sys
+import threading
 
 from ..output import OutputError, prepare_out_dir, remove_outputs
 
@@ -18,7 +20,50 @@ EXIT_WRITE = 4  #: an output cannot be written: bad --out, no space, no permissi
 EXIT_INTERNAL = 5  #: an unexpected error inside skroll (a bug): "internal error (Type: message)"
 EXIT_UNTRUSTED = 6  #: static/roll: written and converged, but not trusted (quality checks; --accept-untrusted: 0)
 EXIT_TOO_LARGE = 7  #: the mesh is too large for this machine's memory (refused before meshing; --force)
+EXIT_HANGUP = 129  #: SIGHUP (128 + 1): "skroll: hung up (SIGHUP)", no partial files, the lock removed
 EXIT_INTERRUPTED = 130  #: Ctrl-C (SIGINT): "skroll: interrupted", no partial files
+EXIT_TERMINATED = 143  #: SIGTERM (128 + 15): "skroll: terminated (SIGTERM)", no partial files, the lock removed
+
+#: a signal handled like SIGINT -> (its exit code, the line on stderr after "skroll: ")
+SIGNALS = {
+    signal.SIGTERM: (EXIT_TERMINATED, "terminated (SIGTERM)"),
+    signal.SIGHUP: (EXIT_HANGUP, "hung up (SIGHUP)"),
+}
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: raised in the main thread, as KeyboardInterrupt is for SIGINT, so
+    that the same clean-up runs (temporary files removed, the output lock released).  Not an
+    Exception: a sweep that records a failed point and goes on does not catch it."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def signals_raised():
+    """For the ``with`` block, SIGTERM and SIGHUP raise :class:`Terminated` (once: a second one is
+    ignored while the clean-up runs).  A signal already ignored (``nohup``) stays ignored; outside
+    the main thread nothing changes.  The previous handlers are restored at the end."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        for other in SIGNALS:
+            signal.signal(other, signal.SIG_IGN)
+        raise Terminated(signum)
+
+    previous = {s: signal.getsignal(s) for s in SIGNALS}
+    for s, old in previous.items():
+        if old is not signal.SIG_IGN:
+            signal.signal(s, handler)
+    try:
+        yield
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old if old is not None else signal.SIG_DFL)
 
 
 def add_scene_arguments(parser, base=False):

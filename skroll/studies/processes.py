@@ -205,6 +205,20 @@ def _init_worker(threads, parent):
     threading.Thread(target=_watch_parent, args=(parent,), name="skroll-watchdog", daemon=True).start()
 
 
+class _Pool(cf.ProcessPoolExecutor):
+    """A process pool whose ``with`` block, left by an exception (Ctrl-C, SIGTERM, an error), ends
+    its workers at once and cancels what is queued, instead of waiting for the points they solve."""
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            return super().__exit__(exc_type, exc, tb)
+        for process in list((getattr(self, "_processes", None) or {}).values()):
+            with contextlib.suppress(Exception):
+                process.terminate()
+        self.shutdown(wait=False, cancel_futures=True)
+        return False
+
+
 def process_pool(jobs=None):
     """A pool of ``jobs`` local worker processes (spawned; BLAS threads capped at cores / jobs) that
     die with this process.
@@ -216,7 +230,7 @@ def process_pool(jobs=None):
     """
     jobs = jobs or os.cpu_count() or 1
     threads = max(1, (os.cpu_count() or 1) // jobs)
-    return cf.ProcessPoolExecutor(
+    return _Pool(
         max_workers=jobs,
         mp_context=multiprocessing.get_context("spawn"),
         initializer=_init_worker,
