@@ -300,3 +300,27 @@ def test_scene_that_is_a_fifo_is_refused_without_reading_it(tmp_path):
     )
     assert proc.returncode == 2, proc.stderr
     assert "FIFO" in one_error_line(proc.stderr, "skroll")
+
+
+def _static_into(out, stdout):
+    argv = [*ARGV["static"], "--out", str(out)]
+    code = "import sys; from skroll.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-c", code, *argv], stdout=stdout, stderr=subprocess.PIPE, env=env)
+    return proc
+
+
+@pytest.mark.parametrize("where", ["closed pipe", "full device"])
+def test_unwritable_stdout_ends_quietly_after_the_results(tmp_path, where):
+    out = tmp_path / "out"
+    if where == "closed pipe":
+        proc = _static_into(out, subprocess.PIPE)
+        proc.stdout.close()  # skroll static | head -c0
+    else:
+        with open("/dev/full", "w") as full:
+            proc = _static_into(out, full)
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert proc.returncode == 0, err
+    assert "error" not in err.lower() and "Exception" not in err
+    assert json.loads((out / "results.json").read_text())["converged"] is True

@@ -5,6 +5,8 @@ in README.md): the commands report their own errors; what still reaches :func:`m
 error (4), Ctrl-C (``skroll: interrupted``, 130), SIGTERM (``skroll: terminated (SIGTERM)``, 143),
 SIGHUP (``skroll: hung up (SIGHUP)``, 129) or an unexpected exception, reported as
 ``skroll: error: internal error (Type: message)`` (5; ``SKROLL_TRACEBACK=1`` shows the traceback).
+A stdout or stderr that cannot be written (a closed pipe, a full device) is silenced, not an error:
+the run ends as it would have, with its own exit code.
 """
 
 import argparse
@@ -13,7 +15,16 @@ import sys
 
 from ..output import OutputError
 from . import calibrate, curve, heat, solve, sweep
-from .common import EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_WRITE, SIGNALS, Terminated, fail, signals_raised
+from .common import (
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_WRITE,
+    SIGNALS,
+    Terminated,
+    fail,
+    quiet_streams,
+    signals_raised,
+)
 
 #: command -> (module with add_arguments(parser) and run(args, parser) -> exit code, help, description)
 COMMANDS = {
@@ -44,6 +55,11 @@ def _internal(err):
 
 def main(argv=None):
     """Run ``skroll`` on argv (default ``sys.argv[1:]``); returns the exit code."""
+    with quiet_streams():
+        return _main(argv)
+
+
+def _main(argv):
     parser = argparse.ArgumentParser(
         prog="skroll",
         description="Steady rolling contact of solid-rubber tires.",

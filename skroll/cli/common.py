@@ -82,6 +82,57 @@ def add_scene_arguments(parser, base=False):
     )
 
 
+class _Quiet:
+    """A text stream (stdout, stderr) that a closed pipe (``skroll roll | head -c0``) or a full device
+    (``> /dev/full``) silences instead of failing: at the first OSError of a write or a flush its file
+    descriptor is pointed at os.devnull (what the Python docs advise after EPIPE, so that the flush at
+    exit cannot fail either) and what follows is dropped.  The run goes on and keeps its exit code."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.broken = False
+
+    def write(self, text):
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except OSError:
+                self._silence()
+        return len(text)
+
+    def flush(self):
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except OSError:
+                self._silence()
+
+    def _silence(self):
+        self.broken = True
+        with contextlib.suppress(Exception):  # a stream without a file descriptor (a test's) is dropped only
+            fd = self._stream.fileno()
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, fd)
+            os.close(devnull)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def quiet_streams():
+    """sys.stdout and sys.stderr as :class:`_Quiet` streams for the ``with`` block, flushed at its
+    end (so that a pipe closed early fails here, not in the interpreter's exit), then restored."""
+    saved = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = _Quiet(sys.stdout), _Quiet(sys.stderr)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        sys.stdout, sys.stderr = saved
+
+
 def out_dir_value(text):
     """``--out``: a directory; the empty string (which would mean the current directory) refused."""
     if text == "":
