@@ -1,17 +1,22 @@
 """Files a solve writes: ``results.json`` and ``fields.vtu``; the one JSON conversion every writer uses;
-the atomic write every file skroll writes goes through; and the clean-up of the temporary files a
-killed run left.
+the atomic write every file skroll writes goes through; results.json's own checksum; and the
+clean-up of the temporary files a killed run left.
 
 Atomic: a file is written under a temporary name in its own directory and renamed into place
 (:func:`os.replace`), so a crash, a kill or a full disk leaves either the old complete file or none,
 never a truncated one.  A write that fails raises :class:`OutputError` (an :class:`OSError`) naming
 the file.  The temporary name is hidden, ``.NAME.PID.HEX.tmp.SUFFIX``: a run killed with SIGKILL
 cannot remove it, the next run into the directory does (:func:`remove_dead_temporaries`).
+
+Checksum: results.json ends with ``"checksum": "sha256:<hex>"``, the SHA-256 of the canonical JSON
+(sorted keys, no spaces, ASCII) of the rest of its content (:func:`checksum`), so that a reader (a
+sweep's resume) can tell a results.json skroll wrote from one altered since.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import os
@@ -52,6 +57,8 @@ def _reason(err):
 
 #: a temporary file of :func:`_temp_name`: group 1 is the pid of the process that made it
 _TEMP = re.compile(r"^\..+\.(\d+)\.[0-9a-f]{8}\.tmp(\.[^.]*)?$")
+#: the last key of results.json
+CHECKSUM_KEY = "checksum"
 
 
 def pid_alive(pid: int) -> bool:
@@ -150,6 +157,27 @@ def write_json(path, value, indent=2):
     return write_text_atomic(path, text)
 
 
+def checksum(value) -> str:
+    """``"sha256:<hex>"`` of the canonical JSON (sorted keys, no spaces, ASCII) of :func:`jsonable`
+    (value), its own ``checksum`` key left out."""
+    rest = {k: v for k, v in jsonable(value).items() if k != CHECKSUM_KEY}
+    text = json.dumps(rest, sort_keys=True, separators=(",", ":"))
+    return "sha256:" + hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def results_text(summary) -> str:
+    """The text of a results.json: the summary as JSON (indent 2, its order) with its
+    :func:`checksum` added as the last key, ending in a newline."""
+    body = {k: v for k, v in jsonable(summary).items() if k != CHECKSUM_KEY}
+    body[CHECKSUM_KEY] = checksum(body)
+    return json.dumps(body, indent=2) + "\n"
+
+
+def checksum_ok(data) -> bool:
+    """Whether data (a parsed results.json) carries the checksum of the rest of its content."""
+    return isinstance(data, dict) and data.get(CHECKSUM_KEY) == checksum(data)
+
+
 def prepare_out_dir(out_dir: str | os.PathLike, outputs=RESULT_FILES) -> Path:
     """Make out_dir ready for a run's files, before the run: created if needed, checked writable
     (a probe file), and the files outputs (names in out_dir; default results.json and fields.vtu)
@@ -225,7 +253,8 @@ def write_results(result: Result, out_dir: str | os.PathLike) -> Path:
     returns the directory.
 
     An earlier results.json is removed first and the new one written last, so a results.json in
-    out_dir always belongs to the fields.vtu beside it.  Raises :class:`OutputError` on a write error.
+    out_dir always belongs to the fields.vtu beside it; it ends with its :func:`checksum`.  Raises
+    :class:`OutputError` on a write error.
     """
     out = Path(out_dir)
     try:
@@ -241,5 +270,5 @@ def write_results(result: Result, out_dir: str | os.PathLike) -> Path:
             cell_data={k: [v] for k, v in result.cell_data.items()},
         ),
     )
-    write_json(out / "results.json", result.summary)
+    write_text_atomic(out / "results.json", results_text(result.summary))
     return out

@@ -6,6 +6,7 @@ In-process runs with the solves replaced where the fault is before or around the
 processes where it is about signals and streams (tiny static solves).
 """
 
+import hashlib
 import json
 import os
 import signal
@@ -17,7 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import FAST_STATIC, as_sets
+from conftest import FAST_STATIC, MESH_12, as_sets
 from test_faults_output import one_error_line
 from test_faults_sweep import SKROLL, _alive, _wait_for, _workers
 
@@ -27,7 +28,9 @@ import skroll.cli.solve as cli_solve
 import skroll.studies.sweep as study_sweep
 import skroll.thermal.heating as heating
 from skroll.cli import main
+from skroll.scene import load_scene
 from skroll.studies.processes import LOCK_NAME
+from skroll.studies.sweep import run_sweep
 
 FAST = as_sets(FAST_STATIC + ["drum.radius=inf"])
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -324,3 +327,35 @@ def test_unwritable_stdout_ends_quietly_after_the_results(tmp_path, where):
     assert proc.returncode == 0, err
     assert "error" not in err.lower() and "Exception" not in err
     assert json.loads((out / "results.json").read_text())["converged"] is True
+
+
+# ---- 4. results.json's checksum; resume re-solves a point whose checksum does not match ---------
+
+
+def _canonical_sha256(value):
+    text = json.dumps(value, sort_keys=True, separators=(",", ":"))
+    return "sha256:" + hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def test_results_json_carries_its_own_checksum_last(tmp_path, capsys):
+    assert code_of([*ARGV["static"], "--out", str(tmp_path), "--quiet"]) == 0
+    text = (tmp_path / "results.json").read_text()
+    data = json.loads(text)
+    assert list(data)[-1] == "checksum"
+    rest = {k: v for k, v in data.items() if k != "checksum"}
+    assert data["checksum"] == _canonical_sha256(rest)
+    assert text == json.dumps(data, indent=2) + "\n"  # otherwise the text it always was
+
+
+def test_resume_solves_again_a_point_whose_checksum_does_not_match(tmp_path):
+    coarse = load_scene(None, MESH_12)
+    spec = {"operation.load": [6000, 7000]}
+    rows = run_sweep(coarse, spec, mode="static", jobs=1, out=tmp_path, progress=False)
+    path = tmp_path / rows[0]["point"] / "results.json"
+    data = json.loads(path.read_text())
+    assert data["checksum"] == _canonical_sha256({k: v for k, v in data.items() if k != "checksum"})
+    data["approach_mm"] *= 1.5  # altered, still valid JSON of the same scene
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    again = run_sweep(coarse, spec, mode="static", jobs=1, out=tmp_path, progress=False)
+    assert [r["solved"] for r in again] == [1, 0]
+    assert again[0]["approach_mm"] == rows[0]["approach_mm"]

@@ -1,14 +1,16 @@
 """The point store: a sweep point's directory (``scene.toml``, ``results.json``, ``fields.vtu``,
 ``error.txt``), its row values, and a point read back when it is already solved.
 
-A point's ``results.json`` is written last and atomically: one that parses marks a whole point.
+A point's ``results.json`` is written last and atomically, with its own checksum
+(:func:`skroll.output.results_text`): one that parses and whose checksum matches marks a whole
+point as skroll wrote it.
 """
 
 import hashlib
 import json
 from pathlib import Path
 
-from ..output import jsonable, write_results, write_text_atomic
+from ..output import checksum_ok, results_text, write_results, write_text_atomic
 from ..scene import scene_to_toml
 from .points import scene_hash
 
@@ -72,8 +74,8 @@ def write_point(result, summary, out, keep_fields=False):
         summary["files"] = {"fields.vtu": _file_record(out / "fields.vtu")}
     else:
         (out / "fields.vtu").unlink(missing_ok=True)
-    # written last and atomically: a results.json that parses marks a whole point
-    write_text_atomic(out / "results.json", json.dumps(summary, indent=2) + "\n")
+    # written last and atomically: a results.json that parses (and matches its checksum) marks a whole point
+    write_text_atomic(out / "results.json", results_text(summary))
 
 
 def write_error(out, text):
@@ -105,7 +107,7 @@ def _ensure_local_files(point_dir, row, scene):
     if not (point_dir / "scene.toml").exists():
         write_text_atomic(point_dir / "scene.toml", scene_to_toml(scene))
     if row.get("summary") is not None and not (point_dir / "results.json").exists():
-        write_text_atomic(point_dir / "results.json", json.dumps(jsonable(row["summary"]), indent=2) + "\n")
+        write_text_atomic(point_dir / "results.json", results_text(row["summary"]))
     if row.get("summary") is None and not (point_dir / "error.txt").exists():
         write_text_atomic(point_dir / "error.txt", row.get("error", "") + "\n")
 
@@ -113,9 +115,10 @@ def _ensure_local_files(point_dir, row, scene):
 def _reuse(point_dir, digest, mode, keep_fields=False):
     """The row of a point already solved, whole and converged, for the identical scene, or None.
 
-    None (solve it again) if results.json is missing, unparsable or truncated, of another scene or
-    mode, marked ``"converged": false``, or, with keep_fields, if fields.vtu is missing or its
-    SHA-256 is not the one results.json records.
+    None (solve it again) if results.json is missing, unparsable or truncated, without the checksum
+    of its content (altered since it was written, or written before results.json had one), of
+    another scene or mode, marked ``"converged": false``, or, with keep_fields, if fields.vtu is
+    missing or its SHA-256 is not the one results.json records.
     """
     point_dir = Path(point_dir)
     path = point_dir / "results.json"
@@ -123,6 +126,8 @@ def _reuse(point_dir, digest, mode, keep_fields=False):
         return None
     try:
         summary = json.loads(path.read_text())
+        if not checksum_ok(summary):
+            return None
         if scene_hash(_requested_scene(summary), mode) != digest:
             return None
         expected = "rolling" if mode == "roll" else "static"
