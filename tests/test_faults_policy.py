@@ -6,9 +6,11 @@ In-process runs with the solves replaced where the fault is before or around the
 processes where it is about signals and streams (tiny static solves).
 """
 
+import errno
 import hashlib
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -17,12 +19,14 @@ import tempfile
 import time
 from pathlib import Path
 
+import meshio
 import pytest
 from conftest import FAST_STATIC, MESH_12, as_sets
 from test_faults_output import one_error_line
 from test_faults_sweep import SKROLL, _alive, _wait_for, _workers
 
 import skroll.cli.calibrate as cli_calibrate
+import skroll.cli.common as common
 import skroll.cli.curve as cli_curve
 import skroll.cli.solve as cli_solve
 import skroll.studies.sweep as study_sweep
@@ -359,3 +363,36 @@ def test_resume_solves_again_a_point_whose_checksum_does_not_match(tmp_path):
     again = run_sweep(coarse, spec, mode="static", jobs=1, out=tmp_path, progress=False)
     assert [r["solved"] for r in again] == [1, 0]
     assert again[0]["approach_mm"] == rows[0]["approach_mm"]
+
+
+# ---- 5. exit codes as README's table ----------------------------------------------------------
+
+
+def _readme_codes():
+    section = README.read_text().split("## Exit codes", 1)[1].split("\n## ", 1)[0]
+    return {int(c): text for c, text in re.findall(r"^\|\s*`?(\d+)`?\s*\|\s*(.+?)\s*\|$", section, re.M)}
+
+
+def test_every_code_of_the_readme_table_is_in_common():
+    table = _readme_codes()
+    codes = {name: value for name, value in vars(common).items() if name.startswith("EXIT_")}
+    assert set(table) == set(codes.values()), (sorted(table), codes)
+    assert codes["EXIT_TERMINATED"] == 143 and codes["EXIT_HANGUP"] == 129
+    assert "SIGTERM" in table[143] and "SIGHUP" in table[129]
+
+
+def test_full_disk_during_a_sweep_exits_4(tmp_path, capsys, monkeypatch):
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(meshio, "write", full)
+    code = code_of([*ARGV["sweep"], "--out", str(tmp_path), "--quiet"])
+    captured = capsys.readouterr()
+    assert code == 4, captured.out + captured.err
+    assert "No space left on device" in captured.out + captured.err
+
+
+def test_missing_measured_file_exits_1(tmp_path, capsys):
+    code = code_of(["calibrate", "--measured", str(tmp_path / "nowhere.csv"), "--out", str(tmp_path / "c"), "--quiet"])
+    assert code == 1
+    assert "nowhere.csv" in one_error_line(capsys.readouterr().err, "skroll calibrate: error: ")

@@ -32,7 +32,7 @@ from ..studies.calibrate import (
     write_outputs,
 )
 from ..studies.targets import CalibrationError, read_measured
-from .common import add_scene_arguments, fail, guarded, held, out_dir_value, read_scene
+from .common import add_scene_arguments, fail, guarded, held, not_regular, out_dir_value, read_scene
 
 PROG = "skroll calibrate"
 #: exit code of a fit that ran but did not meet its target
@@ -189,6 +189,23 @@ def _parse_positive(text, option, what):
     return value
 
 
+def _check_measured(path):
+    """--measured read once here to name the option in its errors (calibrate reads it again): a
+    missing file is an OSError (exit 1, as a missing scene file), a FIFO, device or directory and a
+    file that cannot be read or parsed a CalibrationError (exit 2)."""
+    kind = not_regular(path)
+    if kind is not None:
+        raise CalibrationError(f"--measured {path}: is {kind}, not a regular file (a CSV file)")
+    try:
+        read_measured(path)
+    except CalibrationError as err:
+        raise CalibrationError(f"--measured {err}") from None
+    except FileNotFoundError as err:
+        raise FileNotFoundError(f"--measured {path}: cannot read it ({err.strerror or err})") from None
+    except OSError as err:
+        raise CalibrationError(f"--measured {path}: cannot read it ({err.strerror or err})") from None
+
+
 def _options(args):
     """The calibrate() keyword arguments of the command line, each bad option named in its error."""
     bounds = _parse_bounds(args.bounds)
@@ -199,12 +216,7 @@ def _options(args):
     except CalibrationError as err:
         raise CalibrationError(f"--fit {args.fit}: {err}") from None
     if args.measured is not None:
-        try:
-            read_measured(args.measured)  # checked here to name the option; calibrate reads it again
-        except CalibrationError as err:
-            raise CalibrationError(f"--measured {err}") from None
-        except OSError as err:
-            raise CalibrationError(f"--measured {args.measured}: cannot read it ({err.strerror or err})") from None
+        _check_measured(args.measured)
     return {
         "loads": _parse_loads(args.loads),
         "target": _parse_positive(args.target, "--target", "a coefficient F_R/F1") if args.target else None,

@@ -155,15 +155,22 @@ def read_scene(path, overrides=()):
     not a regular file before anything opens it: a FIFO would block the read, a device never end."""
     from ..scene import SceneError, load_scene
 
-    if path is not None:
-        try:
-            mode = os.stat(path).st_mode
-        except OSError:
-            mode = None  # missing or unreadable: load_scene says which
-        if mode is not None and not stat.S_ISREG(mode):
-            kind = next((what for test, what in _NOT_REGULAR if test(mode)), "of another kind")
-            raise SceneError(f"scene file {path}: is {kind}, not a regular file (a TOML file)")
+    kind = not_regular(path) if path is not None else None
+    if kind is not None:
+        raise SceneError(f"scene file {path}: is {kind}, not a regular file (a TOML file)")
     return load_scene(path, overrides)
+
+
+def not_regular(path):
+    """What path is if it exists and is not a regular file ("a FIFO (named pipe)", ...), else None
+    (a regular file, or missing or unreadable: its reader says which)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return next((what for test, what in _NOT_REGULAR if test(mode)), "of another kind")
 
 
 def held(prog, out, outputs, command, action):

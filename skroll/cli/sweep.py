@@ -10,16 +10,17 @@ Command line::
 Writes what :func:`skroll.studies.sweep.run_sweep` writes into DIR (default ``sweep``) and prints a
 one-line account and the failed points.  Exit codes: 0 every point ok, 1 a point failed or an input
 file is missing, 2 a bad specification or scene, more points than --max-points, or DIR in use by
-another sweep, 4 an output cannot be written.
+another run, 4 an output cannot be written (sweep.csv, or a point's files: a full disk).
 """
 
 import time
 from pathlib import Path
 
+from ..output import OutputError
 from ..scene import SceneError
 from ..studies.points import MAX_POINTS, SweepError, parse_range, parse_vary
 from ..studies.sweep import MODES, run_sweep
-from .common import add_scene_arguments, guarded, out_dir_value, read_scene
+from .common import EXIT_FAILED, EXIT_OK, EXIT_WRITE, add_scene_arguments, fail, guarded, out_dir_value, read_scene
 from .solve import accuracy_value
 
 PROG = "skroll sweep"
@@ -114,4 +115,8 @@ def _sweep(args):
     )
     for r in failed:
         print(f"  failed {r['point']}: {r['error']}")
-    return 1 if failed else 0
+    unwritten = [r for r in failed if r["error"].startswith(f"{OutputError.__name__}: ")]
+    if unwritten:  # a full disk, a read-only or vanished --out: the sweep's outputs cannot be written (4)
+        what = unwritten[0]["error"].split(": ", 1)[1]
+        return fail(PROG, f"{len(unwritten)} of {len(rows)} points not written: {what}", EXIT_WRITE)
+    return EXIT_FAILED if failed else EXIT_OK

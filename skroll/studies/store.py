@@ -10,7 +10,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from ..output import checksum_ok, results_text, write_results, write_text_atomic
+from ..output import checksum_ok, prepare_out_dir, remove_outputs, results_text, write_results, write_text_atomic
 from ..scene import scene_to_toml
 from .points import scene_hash
 
@@ -59,11 +59,11 @@ def _status(summary):
 
 
 def prepare(out, scene):
-    """The point directory out made, with its scene.toml; an earlier error.txt and results.json removed."""
-    out.mkdir(parents=True, exist_ok=True)
+    """The point directory out made, with its scene.toml; an earlier error.txt and results.json removed.
+    OutputError (a point not written, exit 4 of skroll sweep) if one of these fails."""
+    prepare_out_dir(out, outputs=())
     write_text_atomic(out / "scene.toml", scene_to_toml(scene))
-    for stale in ("error.txt", "results.json"):
-        (out / stale).unlink(missing_ok=True)
+    remove_outputs(out, ("error.txt", "results.json"))
 
 
 def write_point(result, summary, out, keep_fields=False):

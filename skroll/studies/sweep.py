@@ -20,10 +20,11 @@ killed sweep leaves a whole table of what is done.
   ``skroll[dask]``).  A local worker dies with its parent (a watchdog thread on the parent pid):
   a killed sweep leaves no worker behind.
 - Resumable: a point whose directory holds a whole, parseable ``results.json`` whose checksum
-  matches its content (:func:`skroll.output.checksum_ok`), of the identical resolved scene and mode (compared through :func:`skroll.studies.points.scene_hash`), converged, and (with
+  matches its content (:func:`skroll.output.checksum_ok`), of the identical resolved scene and
+  mode (compared through :func:`skroll.studies.points.scene_hash`), converged, and (with
   keep_fields) a ``fields.vtu`` of the recorded checksum is read back, not solved again; the row's
-  ``solved`` column is 0 for it.  Anything else (missing, truncated or foreign files, a result kept
-  unconverged) is solved again.
+  ``solved`` column is 0 for it.  Anything else (missing, truncated, altered or foreign files, a
+  result kept unconverged) is solved again.
 - Failure-tolerant: a point that raises (a ``ScopeError``, a rolling solve that does not
   converge, anything) is recorded with status ``failed``, its error in the CSV and in
   ``out/<point>/error.txt``; the other points go on.  A failed point is tried again by the
