@@ -20,7 +20,7 @@ or a failed evaluation, 3 the fit ran but did not meet its target, 4 an output c
 import math
 from pathlib import Path
 
-from ..scene import load_scene, parse_value
+from ..scene import parse_value
 from ..studies.calibrate import (
     B_OMEGA,
     DEFAULT_BOUNDS,
@@ -32,7 +32,7 @@ from ..studies.calibrate import (
     write_outputs,
 )
 from ..studies.targets import CalibrationError, read_measured
-from .common import add_scene_arguments, fail, guarded
+from .common import add_scene_arguments, fail, guarded, held, not_regular, out_dir_value, read_scene
 
 PROG = "skroll calibrate"
 #: exit code of a fit that ran but did not meet its target
@@ -104,6 +104,11 @@ def _add_fit_arguments(parser):
         metavar="LO:HI",
         help="range of b_over_omega (default 1e-3:10; = --bounds b_over_omega=LO:HI)",
     )
+    _add_run_arguments(parser)
+
+
+def _add_run_arguments(parser):
+    """The options of the search and of the run (after the target and the fitted parameters)."""
     parser.add_argument(
         "--scan",
         type=int,
@@ -135,7 +140,9 @@ def _add_run_arguments(parser):
         help="local worker processes (default: one per load, at least one per core)",
     )
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (skroll[dask])")
-    parser.add_argument("--out", default="calibrate", help="output and cache directory (default: calibrate)")
+    parser.add_argument(
+        "--out", default="calibrate", type=out_dir_value, help="output and cache directory (default: calibrate)"
+    )
     parser.add_argument(
         "--write", default=None, metavar="FILE.toml", help="fitted scene file (default: OUT/calibrated.toml)"
     )
@@ -198,6 +205,23 @@ def _parse_positive(text, option, what):
     return value
 
 
+def _check_measured(path):
+    """--measured read once here to name the option in its errors (calibrate reads it again): a
+    missing file is an OSError (exit 1, as a missing scene file), a FIFO, device or directory and a
+    file that cannot be read or parsed a CalibrationError (exit 2)."""
+    kind = not_regular(path)
+    if kind is not None:
+        raise CalibrationError(f"--measured {path}: is {kind}, not a regular file (a CSV file)")
+    try:
+        read_measured(path)
+    except CalibrationError as err:
+        raise CalibrationError(f"--measured {err}") from None
+    except FileNotFoundError as err:
+        raise FileNotFoundError(f"--measured {path}: cannot read it ({err.strerror or err})") from None
+    except OSError as err:
+        raise CalibrationError(f"--measured {path}: cannot read it ({err.strerror or err})") from None
+
+
 def _options(args):
     """The calibrate() keyword arguments of the command line, each bad option named in its error."""
     bounds = _parse_bounds(args.bounds)
@@ -208,12 +232,7 @@ def _options(args):
     except CalibrationError as err:
         raise CalibrationError(f"--fit {args.fit}: {err}") from None
     if args.measured is not None:
-        try:
-            read_measured(args.measured)  # checked here to name the option; calibrate reads it again
-        except CalibrationError as err:
-            raise CalibrationError(f"--measured {err}") from None
-        except OSError as err:
-            raise CalibrationError(f"--measured {args.measured}: cannot read it ({err.strerror or err})") from None
+        _check_measured(args.measured)
     return {
         "loads": _parse_loads(args.loads),
         "target": _parse_positive(args.target, "--target", "a coefficient F_R/F1") if args.target else None,
@@ -238,7 +257,13 @@ def run(args, parser):
 
 def _calibrate(args):
     options = _options(args)  # every option checked before the scene and any solve
-    base = load_scene(args.scene, args.overrides)
+    base = read_scene(args.scene, args.overrides)
+    # the outputs of an earlier fit removed before this one solves (the cache DIR/evaluations is kept)
+    outputs = ["calibration.json", "calibration.csv"] + (["calibrated.toml"] if args.write is None else [])
+    return held(PROG, args.out, outputs, "calibrate", lambda out: _fit(args, options, base))
+
+
+def _fit(args, options, base):
     report = calibrate(base, work_dir=args.out, scheduler=args.scheduler, progress=not args.quiet, **options)
     path = write_outputs(report, args.out, args.write, write_scene=report["success"] or args.write_anyway)
     print("\n".join(summary_lines(report)))
