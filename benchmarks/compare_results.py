@@ -65,7 +65,7 @@ FILES = ("fields.vtu", "thermal.vtu", "warmup.csv")
 #: (solver/timing/*, and by the code's naming every key ending in "_time_s": solver/wall_time_s,
 #: thermal/wall_time_s, the static solver's setup_time_s and solve_time_s) and memory
 #: (solver/peak_memory_mb).  Physics keys in seconds (rolling/omega_rad_s, thermal/time_step_s) are compared.
-SKIPPED = ("timing", "peak_memory_mb")
+SKIPPED = ("timing", "peak_memory_mb", "checksum")  # the checksum covers the wall times
 SKIPPED_SUFFIX = "_time_s"
 #: run skroll.cli.main of the tree given as argv[1] and refuse a skroll imported from anywhere else (the
 #: venv's editable install would stand in silently for a tree without skroll)

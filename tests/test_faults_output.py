@@ -292,6 +292,6 @@ def test_readme_has_exit_code_table():
     text = README.read_text()
     section = text.split("## Exit codes", 1)[1].split("\n## ", 1)[0]
     rows = dict(re.findall(r"^\|\s*`?(\d+)`?\s*\|\s*(.+?)\s*\|$", section, re.M))
-    assert set(rows) == {"0", "1", "2", "3", "4", "5", "6", "7", "130"}
+    assert set(rows) == {"0", "1", "2", "3", "4", "5", "6", "7", "129", "130", "143"}
     assert "untrusted" in rows["6"].lower() and "too large" in rows["7"].lower()
     assert "interrupt" in rows["130"].lower() and "writ" in rows["4"].lower()

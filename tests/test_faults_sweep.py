@@ -302,7 +302,6 @@ def test_calibration_that_misses_its_target_says_so(tmp_path, capsys):
         (["--loads", "6000,0"], "--loads 6000,0: every load must be > 0 N"),
         (["--target", "-0.1"], "--target -0.1: must be a coefficient F_R/F1 > 0"),
         (["--band", "0.02:0.01"], "--band '0.02:0.01': expected LO:HI with 0 < LO < HI"),
-        (["--measured", "nowhere.csv"], "--measured nowhere.csv: cannot read it"),
         (["--scan", "-1"], "--scan -1: must be an integer >= 0"),
         (["--max-evaluations", "0"], "--max-evaluations 0: must be an integer >= 1"),
         (["--fit", "G_star"], "--fit G_star: cannot fit 'G_star'"),

@@ -104,11 +104,6 @@ def _add_fit_arguments(parser):
         metavar="LO:HI",
         help="range of b_over_omega (default 1e-3:10; = --bounds b_over_omega=LO:HI)",
     )
-    _add_run_arguments(parser)
-
-
-def _add_run_arguments(parser):
-    """The options of the search and of the run (after the target and the fitted parameters)."""
     parser.add_argument(
         "--scan",
         type=int,

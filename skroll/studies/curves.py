@@ -305,7 +305,7 @@ def write_curve(rows, kind, load, out_dir, title=""):
     """``out_dir/<kind>.csv`` and ``out_dir/<kind>.png``; returns their paths."""
     from matplotlib.figure import Figure  # no pyplot: no backend or global figure state
 
-    out = prepare_out_dir(out_dir)
+    out = prepare_out_dir(out_dir, outputs=())  # the curve's own files are replaced atomically
     csv_path = write_csv(rows, kind, out / f"{kind}.csv")
     n = 2 if kind == "lateral" else 1
     fig = Figure(figsize=(6.4 * n, 4.8))

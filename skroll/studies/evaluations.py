@@ -216,7 +216,7 @@ def _evaluations(base_scene, loads, goal, work_dir, progress, jobs=None, schedul
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
     with (
-        output_lock(cache) if cache is not None else contextlib.nullcontext(),
+        output_lock(cache, command="calibrate") if cache is not None else contextlib.nullcontext(),
         _executor(jobs, scheduler, len(loads), executor) as submit,
     ):
         yield _Model(base_scene, loads, goal, submit, work_dir, progress)
