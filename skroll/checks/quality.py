@@ -11,6 +11,7 @@ docs/numerics.md.
 
 import math
 
+from ..numerics.accelerate import contraction_bound
 from ..numerics.active_set import INCONSISTENT_PRESSURE
 from .scope import SMALL_STRAIN_LIMIT
 
@@ -30,7 +31,14 @@ LIMITS = {
     # the tangential force a frozen stick/slip partition misplaces (its points sticking past μ p_n or
     # sliding short of it), over the friction capacity μ F1
     "coulomb_violation": 0.01,
+    # the error of the peak pressure the penalty's compliance leaves, estimated as PENALTY_ERROR_PER_COMPLIANCE
+    # times its penetration p_max/kn over the gap closed across the patch, L²/(8 R_eff) (docs/numerics.md#quality-gate)
+    "penalty_error": 0.01,
 }
+# peak-pressure error per unit of the penalty's relative compliance η = (p_max/kn) / (L²/(8 R_eff)): measured
+# 0.22–0.36 (the largest kept) against a 100× stiffer penalty on elastic plane-strain rollers (G = 100, 300,
+# 1000 MPa, η 0.004–0.14) and the paper's tire (η 6·10⁻⁴): tests/test_hard_cases.py, docs/numerics.md
+PENALTY_ERROR_PER_COMPLIANCE = 0.36
 
 
 def assess(summary, model):
@@ -48,6 +56,7 @@ def assess(summary, model):
     checks += _contact_checks(summary, model)
     if "rolling" in summary:
         checks += _rolling_checks(summary, model)
+    checks.append(_penalty_check(summary["contact"], model))  # (last: the earlier checks keep their places)
     reasons = [c["reason"] for c in checks if not c["passed"]]
     return {
         "trusted": not reasons,
@@ -115,42 +124,39 @@ def _contact_checks(summary, model):
     return checks
 
 
+def penalty_error(contact, model):
+    """(estimated relative error of the peak pressure, penetration p_max/kn (mm), gap closed across the patch
+    L²/(8 R_eff) (mm)) of the penalty's compliance: the error is ``PENALTY_ERROR_PER_COMPLIANCE`` times the
+    penetration over the gap; 1/R_eff = 1/R0 + 1/Rd, L the central line's contact length (no patch: inf)."""
+    sink = contact["peak_pressure_MPa"] / model.contact.normal_penalty
+    closure = contact["length_mm"] ** 2 / 8.0 * (1.0 / model.tire.outer_radius + 1.0 / model.drum.radius)
+    return (PENALTY_ERROR_PER_COMPLIANCE * sink / closure if closure > 0 else math.inf), sink, closure
+
+
+def _penalty_check(c, model):
+    err, sink, closure = penalty_error(c, model)
+    kn, limit = model.contact.normal_penalty, LIMITS["penalty_error"]
+    # the error falls as 1/kn and a little faster, the patch shortening; half again for that
+    stiffer = 1.5 * kn * err / limit if math.isfinite(err) else 10.0 * kn
+    return _check(
+        "penalty_stiff_enough",
+        err,
+        limit,
+        err <= limit,
+        f"the penalty's compliance lowers the peak pressure by about {100 * err:.2g} % (the tread sinks {sink:.3g} mm "
+        f"at the peak, against a gap of {closure:.3g} mm closed across the {c['length_mm']:.3g} mm patch): raise "
+        f"contact.normal_penalty = {kn:g} MPa/mm to at least {stiffer:.3g}",
+    )
+
+
 def _rolling_checks(summary, model):
     r = summary["rolling"]
-    F_R, drum = r["rolling_resistance_N"], r["rolling_resistance_drum_N"]
-    residual = r["energy_balance_error"]
     tr = summary.get("traction", {})
     target = tr.get("axle_torque_target_Nmm", 0.0)
     prescribed_slip = not math.isfinite(target)  # a slip ratio: the torque is an output
     torque = 0.0 if prescribed_slip else abs(r["axle_torque_Nmm"] - target)
     torque /= model.operation.load * model.tire.outer_radius
-    balanced = math.isfinite(residual) and residual <= LIMITS["energy_balance"]
-    free = not prescribed_slip and target == 0.0
-    friction_part = tr.get("friction_force_N", 0.0)
-    axle_part = tr.get("axle_force_equivalent_N", 0.0)
-    terms = (
-        "F_R + E_out = F_R,drum"
-        if friction_part == 0.0 and axle_part == 0.0
-        else f"F_R + F_friction + E_out + M_axle/travel = F_R,drum (F_friction {friction_part:.4g} N, "
-        f"M_axle/travel {axle_part:.4g} N)"
-    )
-    checks = [
-        _check(
-            "energy_balance",
-            residual,
-            LIMITS["energy_balance"],
-            balanced,
-            f"the energy balance {terms} misses by {100 * residual:.3g} % (F_R {F_R:.4g} N by "
-            f"dissipation, {drum:.4g} N by drum torque): refine the mesh (mesh.n_fine, mesh.n_radial, "
-            f"mesh.n_axial) or check operation.load = {model.operation.load:g} N",
-        ),
-        _check(
-            "rolling_resistance_sign",
-            min(F_R, drum),
-            0.0,
-            F_R >= 0.0 and (drum > 0.0 or not free),
-            f"the rolling resistance has the wrong sign (dissipation {F_R:.4g} N, drum torque {drum:.4g} N)",
-        ),
+    checks = _energy_checks(r, tr, model, free=not prescribed_slip and target == 0.0) + [
         _check(
             "torque_met",
             torque,
@@ -167,6 +173,46 @@ def _rolling_checks(summary, model):
         ),
     ]
     return checks + _friction_checks(tr) + _ring_checks(r, model)
+
+
+def _energy_checks(r, tr, model, free):
+    """The energy balance and the sign of F_R.  An elastic rubber (no viscous flow: G* = 0 or B/ω = 0)
+    dissipates nothing, F_R = 0 and the relative residual is 0/0; its stored energy leaves the sector as it
+    enters (E_out, counted for a rubber that enters relaxed, has no counterpart): the balance is the drum's
+    torque, 0 to rounding, |F_R,drum| ≤ 1e-6 F1, and rounding has no sign."""
+    F_R, drum = r["rolling_resistance_N"], r["rolling_resistance_drum_N"]
+    residual = r["energy_balance_error"]
+    friction_part = tr.get("friction_force_N", 0.0)
+    axle_part = tr.get("axle_force_equivalent_N", 0.0)
+    limit, rounding = LIMITS["energy_balance"], 0.0
+    if contraction_bound(model.rubber) == 0.0 and F_R == 0.0 and friction_part == 0.0 and axle_part == 0.0:
+        limit, rounding = LIMITS["load_error"], LIMITS["load_error"] * model.operation.load
+        residual = abs(drum) / model.operation.load
+    balanced = math.isfinite(residual) and residual <= limit
+    terms = (
+        "F_R + E_out = F_R,drum"
+        if friction_part == 0.0 and axle_part == 0.0
+        else f"F_R + F_friction + E_out + M_axle/travel = F_R,drum (F_friction {friction_part:.4g} N, "
+        f"M_axle/travel {axle_part:.4g} N)"
+    )
+    return [
+        _check(
+            "energy_balance",
+            residual,
+            limit,
+            balanced,
+            f"the energy balance {terms} misses by {100 * residual:.3g} % (F_R {F_R:.4g} N by "
+            f"dissipation, {drum:.4g} N by drum torque): refine the mesh (mesh.n_fine, mesh.n_radial, "
+            f"mesh.n_axial) or check operation.load = {model.operation.load:g} N",
+        ),
+        _check(
+            "rolling_resistance_sign",
+            min(F_R, drum),
+            0.0,
+            F_R >= 0.0 and (drum > 0.0 or not free or abs(drum) <= rounding),
+            f"the rolling resistance has the wrong sign (dissipation {F_R:.4g} N, drum torque {drum:.4g} N)",
+        ),
+    ]
 
 
 def _friction_checks(tr):
@@ -202,7 +248,8 @@ def _friction_checks(tr):
 
 
 def _ring_checks(r, model):
-    """On the closed ring: the viscous strain periodic to rolling.tolerance."""
+    """On the closed ring: the viscous strain periodic to rolling.tolerance (an elastic rubber's e^v is
+    rounding noise, and so is its relative mismatch: nothing to check)."""
     if not r["full_revolution"]:
         return []
     err = r["periodicity_error"]
@@ -211,7 +258,7 @@ def _ring_checks(r, model):
             "periodic",
             err,
             model.rolling.tolerance,
-            err < model.rolling.tolerance,
+            err < model.rolling.tolerance or contraction_bound(model.rubber) == 0.0,
             f"the ring's viscous strain is periodic to {err:.2g} only",
         )
     ]

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..numerics import traction
-from ..numerics.accelerate import Anderson, estimated_error, small_enough
+from ..numerics.accelerate import Anderson, contraction_bound, estimated_error, small_enough
 from ..numerics.active_set import NotConverged, Start, not_converged, rubber_key
 from ..numerics.material import instantaneous_shear_modulus
 from ..numerics.traction import final_march, friction_stages
@@ -104,7 +104,7 @@ def start_loop(state, start, law, opts):
 def advance(ops, state, loop, it):
     """One iteration from ``loop.x``: the integrator, the new iterate, its change and estimated error, logged."""
     opts, x = ops.model.rolling, loop.x
-    choose_integrator(state.march, loop.rel, opts)
+    choose_integrator(state.march, loop.rel, opts, None if x is None else x[: ops.disc.n_dofs])
     previous_map = loop.out.info.get("integrator") if loop.out is not None else None
     out = iterate(ops, state, x)
     rel_prev, loop.rel = loop.rel, relative_change(out.u, x, ops.disc.n_dofs)
@@ -122,11 +122,12 @@ def advance(ops, state, loop, it):
 def settle(ops, state, loop, it):
     """ "converged", "next stage" (the stage met, the next one set up) or "" (go on) after an iteration."""
     out, opts = loop.out, ops.model.rolling
+    prior = None if loop.same_map else contraction_bound(ops.rubber)  # no contraction measured: the a-priori one
     converged = (
         loop.x is not None
         and out.changes == 0
         and out.slip_changes == 0
-        and small_enough(loop.rel, loop.remaining, opts.tolerance)
+        and small_enough(loop.rel, loop.remaining, opts.tolerance, prior)
     )
     if converged and state.contact.pinning.pinned is not None and repin(ops, state, out):
         return ""  # the pinned points had the wrong member of their cycle: on with another
