@@ -12,10 +12,13 @@ Each row of :data:`SCHEMA` holds
 - optional bounds ``gt`` (>), ``ge`` (>=), ``lt`` (<), ``le`` (<=);
 - optional ``allow_inf``: a float field is finite unless this is true, and then
   only +inf passes the bounds (the bounds still refuse -inf);
+- optional ``range`` (lo, hi): the plausible range, inclusive, checked after the bounds (a +inf
+  that ``allow_inf`` lets through passes it), with ``why``: the physics (or the digits) behind it, shown
+  in the error; an int field without a range is refused past :data:`INT_MAX` (32 bits);
 - ``doc``: one line with the meaning and the units.
 
 Constraints that involve several fields are the functions in
-:data:`CROSS_CHECKS`.
+:data:`CROSS_CHECKS` (those of plausibility: ``skroll.schema.RANGE_CHECKS``).
 """
 
 import copy
@@ -29,7 +32,7 @@ import tomllib
 from collections.abc import Iterable, Mapping
 
 from .errors import SceneError
-from .schema import SCHEMA
+from .schema import INT_MAX, RANGE_CHECKS, SCHEMA
 
 _BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge), ("lt", "<", operator.lt), ("le", "<=", operator.le))
 
@@ -41,12 +44,32 @@ def _fmt(value):
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, numbers.Integral):
+        if abs(int(value)).bit_length() > 200:  # str() is limited to 4300 digits; the digits are noise here
+            return f"{'-' if value < 0 else ''}<an integer of {_digits(int(value))} digits>"
         return str(int(value))
     if isinstance(value, numbers.Real):
         # repr is the shortest text that reads back to the same float; it
         # spells the non-finite values inf, -inf and nan as TOML does.
         return repr(float(value))
     return repr(value)
+
+
+def _digits(value):
+    """The number of decimal digits of an int, without str() (limited to 4300 digits)."""
+    n = abs(value)
+    digits = max(1, int(n.bit_length() * math.log10(2)))
+    return digits + (n >= 10**digits)
+
+
+def _check_range(where, value, field, kind):
+    """The plausible range of a row (``range``, or ±INT_MAX for an int), refused with its ``why``."""
+    lo, hi = field.get("range", (-INT_MAX, INT_MAX) if kind == "int" else (-math.inf, math.inf))
+    if value == math.inf and field.get("allow_inf", False):
+        return
+    if not lo <= value <= hi:
+        why = field.get("why", "a count or an index past it does not fit in 32 bits" if kind == "int" else "")
+        span = ", ".join(str(x) if isinstance(x, int) else f"{x:g}" for x in (lo, hi))
+        raise SceneError(f"{where}: must be within [{span}]" + (f" ({why})" if why else ""))
 
 
 def _check_value(name, value, field):
@@ -72,7 +95,10 @@ def _check_value(name, value, field):
             raise SceneError(f"{where}: must be an integer")
         value = int(value)
     else:
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise SceneError(f"{where}: must be a number within +-1.8e308 (a double)") from None
         # Report the value as resolved: an int 0 reads "0.0", as scene_to_toml writes it.
         where = f"{name} = {_fmt(value)}"
         if math.isnan(value):
@@ -83,6 +109,7 @@ def _check_value(name, value, field):
     if not all(holds(value, bound) for _, holds, bound in bounds):
         allowed = " and ".join(f"{symbol} {_fmt(bound)}" for symbol, _, bound in bounds)
         raise SceneError(f"{where}: must be {allowed}")
+    _check_range(where, value, field, kind)
     return value
 
 
@@ -154,6 +181,7 @@ CROSS_CHECKS = [
     _half_model_needs_depth,
     _slip_angle_needs_full_model,
     _one_longitudinal_condition,
+    *RANGE_CHECKS,
 ]
 
 
@@ -211,16 +239,22 @@ def validate(scene):
     return resolved
 
 
-def parse_value(text):
+def parse_value(text, name="value"):
     """A value as the command line gives it: a TOML value (6000, 1e3, inf, true), else the bare text.
 
-    The bare text lets choices go without quotes (``--set contact.static_tangential=stick``).
+    The bare text lets choices go without quotes (``--set contact.static_tangential=stick``).  An
+    integer past Python's int-string limit (4300 digits) is a SceneError naming ``name``.
     """
     raw = text.strip()
     try:
         return tomllib.loads("v = " + raw)["v"]
     except tomllib.TOMLDecodeError:
         return raw
+    except ValueError:  # "Exceeds the limit (4300 digits) for integer string conversion"
+        raise SceneError(
+            f"{name} = <a number of {len(raw)} characters>: must be a number within the field's range, of at most "
+            "4300 digits (Python's limit of an integer read from text)"
+        ) from None
 
 
 def _parse_override(text):
@@ -229,7 +263,7 @@ def _parse_override(text):
     parts = name.strip().split(".")
     if not sep or len(parts) != 2 or not all(parts):
         raise SceneError(f"malformed override {_fmt(text)}: expected section.key=value")
-    return name.strip(), parse_value(raw)
+    return name.strip(), parse_value(raw, name.strip())
 
 
 def _apply(scene, overrides):

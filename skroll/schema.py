@@ -8,27 +8,99 @@ import math
 
 SCHEMA = {
     "tire": {
-        "outer_radius": {"default": 312.8, "type": "float", "gt": 0, "doc": "R0, outer (tread) radius, mm"},
-        "inner_radius": {"default": 272.8, "type": "float", "gt": 0, "doc": "Ri, inner (rim) radius, mm"},
-        "tread_width": {"default": 149.0, "type": "float", "gt": 0, "doc": "H0, width at R0, mm"},
-        "base_width": {"default": 162.6, "type": "float", "gt": 0, "doc": "Hi, width at Ri, mm"},
+        "outer_radius": {
+            "default": 312.8,
+            "type": "float",
+            "gt": 0,
+            "range": (1, 1e4),
+            "why": "a roller of 1 mm to a wheel of 10 m: the mesh's and the contact's tolerances are absolute, in mm",
+            "doc": "R0, outer (tread) radius, mm",
+        },
+        "inner_radius": {
+            "default": 272.8,
+            "type": "float",
+            "gt": 0,
+            "range": (1, 1e4),
+            "why": "the rim's radius, 1 mm to 10 m: a radius near 0 puts the axis, where the ring's elements "
+            "degenerate, in the mesh",
+            "doc": "Ri, inner (rim) radius, mm",
+        },
+        "tread_width": {
+            "default": 149.0,
+            "type": "float",
+            "gt": 0,
+            "range": (1, 1e4),
+            "why": "1 mm to 10 m: the mesh's tolerances are absolute, in mm",
+            "doc": "H0, width at R0, mm",
+        },
+        "base_width": {
+            "default": 162.6,
+            "type": "float",
+            "gt": 0,
+            "range": (1, 1e4),
+            "why": "1 mm to 10 m: the mesh's tolerances are absolute, in mm",
+            "doc": "Hi, width at Ri, mm",
+        },
     },
     "rubber": {
-        "bulk_modulus": {"default": 108.0, "type": "float", "gt": 0, "doc": "K, bulk modulus, MPa"},
-        "shear_modulus": {"default": 3.9, "type": "float", "ge": 0, "doc": "G, equilibrium shear modulus, MPa"},
+        "bulk_modulus": {
+            "default": 108.0,
+            "type": "float",
+            "gt": 0,
+            "range": (1e-3, 1e5),
+            "why": "K of rubber is about 2e3 MPa, of steel 1.6e5 MPa; the ratio to G + G* is checked too",
+            "doc": "K, bulk modulus, MPa",
+        },
+        "shear_modulus": {
+            "default": 3.9,
+            "type": "float",
+            "ge": 0,
+            "range": (0, 3e3),
+            "why": "G of a rubber is 0.1-10 MPa, of a glassy polymer about 1e3 MPa: above 3e3 MPa it is no rubber",
+            "doc": "G, equilibrium shear modulus, MPa",
+        },
         "viscous_shear_modulus": {
             "default": 3.2,
             "type": "float",
             "ge": 0,
+            "range": (0, 3e3),
+            "why": "G* of a rubber is 0.1-10 MPa, of a glassy polymer about 1e3 MPa: above 3e3 MPa it is no rubber",
             "doc": "G*, shear modulus of the viscous branch, MPa",
         },
-        "flow_exponent_m": {"default": 1.0, "type": "float", "ge": 0, "doc": "m, stress exponent of the flow law, 1"},
-        "flow_exponent_n": {"default": 1.0, "type": "float", "ge": 0, "doc": "n, stretch exponent of the flow law, 1"},
-        "b_over_omega": {"default": 0.147, "type": "float", "ge": 0, "doc": "B/omega of the flow law, MPa^-(m+1)"},
+        "flow_exponent_m": {
+            "default": 1.0,
+            "type": "float",
+            "ge": 0,
+            "range": (0, 10),
+            "why": "Bergstrom-Boyce exponents of rubbers are 1-5; past 10 the flow law's power of the stress overflows "
+            "the march",
+            "doc": "m, stress exponent of the flow law, 1",
+        },
+        "flow_exponent_n": {
+            "default": 1.0,
+            "type": "float",
+            "ge": 0,
+            "range": (0, 10),
+            "why": "Bergstrom-Boyce exponents of rubbers are 0-2; past 10 the flow law's power of the chain stretch "
+            "overflows the march",
+            "doc": "n, stretch exponent of the flow law, 1",
+        },
+        "b_over_omega": {
+            "default": 0.147,
+            "type": "float",
+            "ge": 0,
+            "range": (0, 1e6),
+            "why": "past 1e6 the viscous branch relaxes within a millionth of a radian (it is relaxed everywhere) and "
+            "the flow stiffness overflows the march",
+            "doc": "B/omega of the flow law, MPa^-(m+1)",
+        },
         "epsilon0": {
             "default": 0.01,
             "type": "float",
             "gt": 0,
+            "range": (1e-6, 10),
+            "why": "calibrated values are 1e-3-0.1; below 1e-6 the flow stiffness, as 1/eps0^n, overflows the march; "
+            "above 10 it outweighs any chain stretch",
             "doc": "eps0 of the flow law (provisional, to be calibrated), 1",
         },
     },
@@ -42,7 +114,15 @@ SCHEMA = {
         },
     },
     "operation": {
-        "load": {"default": 11500.0, "type": "float", "gt": 0, "doc": "F1, radial load on the axle, N"},
+        "load": {
+            "default": 11500.0,
+            "type": "float",
+            "gt": 0,
+            "range": (1e-9, 1e7),
+            "why": "1 nN (F_R, as F1^2, is then rounding noise already) to 1e7 N (1000 t, ten times a mining tire's "
+            "load)",
+            "doc": "F1, radial load on the axle, N",
+        },
         "speed_kmh": {"default": 60.0, "type": "float", "gt": 0, "doc": "V, drum surface speed, km/h"},
         "drive": {
             "default": "free",
@@ -70,8 +150,24 @@ SCHEMA = {
         },
     },
     "contact": {
-        "normal_penalty": {"default": 2000.0, "type": "float", "gt": 0, "doc": "kn, normal penalty, MPa/mm"},
-        "tangential_penalty": {"default": 2000.0, "type": "float", "gt": 0, "doc": "kt, tangential penalty, MPa/mm"},
+        "normal_penalty": {
+            "default": 2000.0,
+            "type": "float",
+            "gt": 0,
+            "range": (0, 1e7),
+            "why": "the penalty rows then outweigh the rubber layer's stiffness 3 (G + G*)/(R0 - Ri) (0.53 MPa/mm "
+            "for the paper's tire) by 1e7 and more: the linear solve loses 7 and more of its 16 digits",
+            "doc": "kn, normal penalty, MPa/mm",
+        },
+        "tangential_penalty": {
+            "default": 2000.0,
+            "type": "float",
+            "gt": 0,
+            "range": (0, 1e7),
+            "why": "the penalty rows then outweigh the rubber layer's stiffness 3 (G + G*)/(R0 - Ri) (0.53 MPa/mm "
+            "for the paper's tire) by 1e7 and more: the linear solve loses 7 and more of its 16 digits",
+            "doc": "kt, tangential penalty, MPa/mm",
+        },
         "quadrature": {
             "default": "nodal",
             "type": ("nodal", "gauss"),
@@ -87,6 +183,8 @@ SCHEMA = {
             "type": "float",
             "gt": 0,
             "allow_inf": True,
+            "range": (0, 1e6),
+            "why": "mu >= 10 already holds every point of a rubber patch (no rubber reaches it): inf is full adhesion",
             "doc": "mu, Coulomb friction coefficient in rolling (inf = full adhesion), 1",
         },
     },
@@ -109,6 +207,8 @@ SCHEMA = {
             "default": 0.3,
             "type": "float",
             "gt": 0,
+            "range": (1e-3, 3.141592653589793),
+            "why": "1e-3 rad is 0.3 mm of a 313 mm tread, shorter than any contact patch's element",
             "doc": "a, half-angle of the uniformly fine zone around phi = 0, rad",
         },
         "n_fine": {"default": 48, "type": "int", "ge": 1, "doc": "elements across the fine zone [-a, a]"},
@@ -124,6 +224,9 @@ SCHEMA = {
             "default": 1.0,
             "type": "float",
             "gt": 0,
+            "range": (0.01, 100),
+            "why": "the thinnest radial element at least 1 % of the thickest: beyond, the graded elements' stiffnesses "
+            "differ by 1e4 and more",
             "doc": "innermost over outermost radial element thickness (1 = uniform, > 1 grades toward the tread), 1",
         },
         "n_axial": {"default": 6, "type": "int", "ge": 1, "doc": "elements across HALF the width"},
@@ -161,10 +264,27 @@ SCHEMA = {
             "type": "float",
             "gt": 0,
             "lt": 1e-3,
+            "range": (1e-15, 1e-3),
+            "why": "below 1e-15 a relative residual is below the rounding of the matrix-vector product in double "
+            "precision",
             "doc": "relative residual tolerance of a linear solve, 1",
         },
-        "max_cg_iterations": {"default": 2000, "type": "int", "ge": 1, "doc": "iteration cap of one CG solve"},
-        "max_iterations": {"default": 50, "type": "int", "ge": 1, "doc": "outer (active-set) iterations"},
+        "max_cg_iterations": {
+            "default": 2000,
+            "type": "int",
+            "ge": 1,
+            "range": (1, 1000000),
+            "why": "a CG solve past 1e6 iterations has stagnated: bounds the work",
+            "doc": "iteration cap of one CG solve",
+        },
+        "max_iterations": {
+            "default": 50,
+            "type": "int",
+            "ge": 1,
+            "range": (1, 10000),
+            "why": "an active set settles in fewer than 20 iterations: bounds the work",
+            "doc": "outer (active-set) iterations",
+        },
     },
     "rolling": {
         "integrator": {
@@ -186,14 +306,25 @@ SCHEMA = {
             "type": "float",
             "gt": 0,
             "lt": 1e-2,
+            "range": (1e-14, 1e-2),
+            "why": "below 1e-14 the change of u is below its rounding in double precision",
             "doc": "convergence: estimated relative error of u left, change · ρ/(1 − ρ) with ρ the "
             "observed contraction of the change, 1",
         },
-        "max_iterations": {"default": 80, "type": "int", "ge": 1, "doc": "outer fixed-point iterations"},
+        "max_iterations": {
+            "default": 80,
+            "type": "int",
+            "ge": 1,
+            "range": (1, 10000),
+            "why": "the fixed point converges in fewer than 100 iterations: bounds the work",
+            "doc": "outer fixed-point iterations",
+        },
         "anderson_depth": {
             "default": 6,
             "type": "int",
             "ge": 0,
+            "range": (0, 100),
+            "why": "each kept iterate is a vector of all dofs; past 100 the least-squares fit is ill-conditioned",
             "doc": "iterates kept by the Anderson acceleration (0 = plain fixed point)",
         },
         "keep_unconverged": {
@@ -208,24 +339,35 @@ SCHEMA = {
             "default": 25.0,
             "type": "float",
             "gt": -273.15,
+            "range": (-60, 200),
+            "why": "the rubbery range: above the glass transition (-70 degC for NR) and below reversion and "
+            "decomposition (about 200 degC), where the shift law holds",
             "doc": "T_air, ambient air (and drum) temperature, degC",
         },
         "reference_temperature": {
             "default": 25.0,
             "type": "float",
             "gt": -273.15,
+            "range": (-60, 200),
+            "why": "the rubbery range: above the glass transition (-70 degC for NR) and below reversion and "
+            "decomposition (about 200 degC), where the shift law holds",
             "doc": "T_ref, temperature at which the [rubber] constants hold (a_T = 1), degC",
         },
         "conductivity": {
             "default": 0.25,
             "type": "float",
             "gt": 0,
+            "range": (1e-3, 1e9),
+            "why": "rubber 0.2-0.3, copper 400 W/(m K); 1e9 is already the isothermal limit, and beyond it the "
+            "conduction solve loses its digits",
             "doc": "k, thermal conductivity of the rubber, W/(m K) (filled NR/SBR 0.2-0.3)",
         },
         "heat_capacity": {
             "default": 2.0e6,
             "type": "float",
             "gt": 0,
+            "range": (1e5, 1e7),
+            "why": "solids and liquids hold 1e6-4e6 J/(m3 K) (rubber 2e6, water 4.2e6)",
             "doc": "rho c, volumetric heat capacity of the rubber, J/(m3 K) (1.8-2.2e6)",
         },
         "convection": {
@@ -234,23 +376,39 @@ SCHEMA = {
             "doc": "film coefficient of tread and sides: McAdams' forced-convection correlation at the "
             "surface speed, or thermal.h_tread / thermal.h_side as given",
         },
-        "h_tread": {"default": 60.0, "type": "float", "ge": 0, "doc": "h on the tread (convection = given), W/(m2 K)"},
+        "h_tread": {
+            "default": 60.0,
+            "type": "float",
+            "ge": 0,
+            "range": (0, 1e9),
+            "why": "1e9 W/(m2 K) already fixes the surface at ambient; beyond it the film rows swamp the "
+            "conduction and the solve loses its digits",
+            "doc": "h on the tread (convection = given), W/(m2 K)",
+        },
         "h_side": {
             "default": 60.0,
             "type": "float",
             "ge": 0,
+            "range": (0, 1e9),
+            "why": "1e9 W/(m2 K) already fixes the surface at ambient; beyond it the film rows swamp the "
+            "conduction and the solve loses its digits",
             "doc": "h on the side walls (convection = given), W/(m2 K)",
         },
         "h_scale": {
             "default": 1.0,
             "type": "float",
             "ge": 0,
+            "range": (0, 100),
+            "why": "x100 of forced air convection is boiling water already",
             "doc": "factor on the correlation's h (convection = mcadams), 1",
         },
         "tread_conductance": {
             "default": 0.0,
             "type": "float",
             "ge": 0,
+            "range": (0, 1e9),
+            "why": "1e9 W/(m2 K) already fixes the surface at ambient; beyond it the film rows swamp the "
+            "conduction and the solve loses its digits",
             "doc": "revolution-averaged conductance tread -> drum (at ambient), added to h_tread, W/(m2 K)",
         },
         "rim": {
@@ -262,12 +420,18 @@ SCHEMA = {
             "default": 25.0,
             "type": "float",
             "ge": 0,
+            "range": (0, 1e9),
+            "why": "1e9 W/(m2 K) already fixes the surface at ambient; beyond it the film rows swamp the "
+            "conduction and the solve loses its digits",
             "doc": "conductance rubber/rim -> air through the steel rim and hub (rim = convective), W/(m2 K)",
         },
         "rim_temperature": {
             "default": 25.0,
             "type": "float",
             "gt": -273.15,
+            "range": (-60, 200),
+            "why": "the rubbery range: above the glass transition (-70 degC for NR) and below reversion and "
+            "decomposition (about 200 degC), where the shift law holds",
             "doc": "rim temperature (rim = fixed), degC",
         },
         "shift_law": {
@@ -275,33 +439,71 @@ SCHEMA = {
             "type": ("wlf", "arrhenius", "none"),
             "doc": "temperature shift a_T of the flow coefficient: B/omega becomes (B/omega)/a_T(T)",
         },
-        "wlf_c1": {"default": 6.14, "type": "float", "ge": 0, "doc": "WLF C1 about reference_temperature, 1"},
-        "wlf_c2": {"default": 146.6, "type": "float", "gt": 0, "doc": "WLF C2 about reference_temperature, K"},
+        "wlf_c1": {
+            "default": 6.14,
+            "type": "float",
+            "ge": 0,
+            "range": (0, 20),
+            "why": "C1 = B/(2.303 f) with f the free-volume fraction at T_ref, at least 0.025 (at T_g): C1 <= 17.4",
+            "doc": "WLF C1 about reference_temperature, 1",
+        },
+        "wlf_c2": {
+            "default": 146.6,
+            "type": "float",
+            "gt": 0,
+            "range": (10, 500),
+            "why": "C2 = f/alpha_f is 51.6 K about T_g and grows by T_ref - T_g about T_ref: at most about "
+            "400 K in the temperature range",
+            "doc": "WLF C2 about reference_temperature, K",
+        },
         "activation_energy": {
             "default": 60.0,
             "type": "float",
             "ge": 0,
+            "range": (0, 500),
+            "why": "the flow of polymers has 20-200 kJ/mol; past 500 kJ/mol ln a_T overflows in the temperature range",
             "doc": "E_a of the Arrhenius shift (shift_law = arrhenius), kJ/mol",
         },
         "tolerance": {
             "default": 0.1,
             "type": "float",
             "gt": 0,
+            "range": (1e-6, 10),
+            "why": "1 microkelvin to 10 K",
             "doc": "coupling: stop when the temperature changes by less than this between iterations, K",
         },
-        "max_iterations": {"default": 20, "type": "int", "ge": 1, "doc": "coupling: fixed-point iterations"},
+        "max_iterations": {
+            "default": 20,
+            "type": "int",
+            "ge": 1,
+            "range": (1, 1000),
+            "why": "the coupling converges in fewer than 10 iterations: bounds the work",
+            "doc": "coupling: fixed-point iterations",
+        },
         "relaxation": {
             "default": 1.0,
             "type": "float",
             "gt": 0,
             "le": 1,
+            "range": (1e-3, 1),
+            "why": "a smaller factor takes more than 1000 iterations per e-fold of the change",
             "doc": "coupling: relaxation factor of each model step of T, T + omega (T_model - T), 1",
         },
-        "time_step": {"default": 30.0, "type": "float", "gt": 0, "doc": "transient: time step (BDF2), s"},
+        "time_step": {
+            "default": 30.0,
+            "type": "float",
+            "gt": 0,
+            "range": (0.01, 86400),
+            "why": "0.01 s is a tenth of a revolution at 60 km/h, far below the section's diffusion time "
+            "(hours); a day is past any warm-up",
+            "doc": "transient: time step (BDF2), s",
+        },
         "refresh": {
             "default": 2.0,
             "type": "float",
             "gt": 0,
+            "range": (1e-3, 100),
+            "why": "a refresh below 1 mK re-solves at every step; above 100 K never",
             "doc": "transient: new rolling solve when T moved by more than this since the last, K",
         },
         "refine": {
@@ -338,12 +540,16 @@ SCHEMA = {
             "default": 8.0,
             "type": "float",
             "ge": 2,
+            "range": (2, 1000),
+            "why": "the coarsest rung: past 1000 elements along the patch it is no coarse rung",
             "doc": "coarsest rung: elements along the static contact length, 1",
         },
         "elements_per_thickness": {
             "default": 4,
             "type": "int",
             "ge": 1,
+            "range": (1, 1000),
+            "why": "the coarsest rung: past 1000 elements through the rubber it is no coarse rung",
             "doc": "coarsest rung: radial elements at least (more where they would be over 3x the "
             "circumferential spacing)",
         },
@@ -351,6 +557,8 @@ SCHEMA = {
             "default": 3,
             "type": "int",
             "ge": 1,
+            "range": (1, 1000),
+            "why": "the coarsest rung: past 1000 elements across the half width it is no coarse rung",
             "doc": "coarsest rung: axial elements across half the width at least (more where over 4x the spacing)",
         },
         "sector_study": {
@@ -361,3 +569,115 @@ SCHEMA = {
         },
     },
 }
+
+#: the largest value of an integer field (a count or an index past it does not fit in 32 bits)
+INT_MAX = 2**31 - 1
+#: density of a rubber compound, t/mm³ (1100 kg/m³), for the inertia the model neglects
+RUBBER_DENSITY = 1.1e-9
+#: the speed ceiling: ρ V² at most this fraction of the instantaneous shear modulus G + G*
+#: (V at most half the shear wave speed; docs/model.md#27-plausible-ranges-and-the-speed-ceiling)
+INERTIA_FRACTION = 0.25
+#: K / (G + G*) at most this (Poisson's ratio 0.499995): beyond it the volumetric term swamps the shear one
+BULK_RATIO_MAX = 1e5
+
+
+def _g(x):
+    return f"{x:.4g}"
+
+
+def _speed_ceiling(scene):
+    """ρ V² ≤ INERTIA_FRACTION (G + G*): the model neglects inertia (the centrifugal stress ρ ω² R² = ρ V²)."""
+    rubber, v = scene["rubber"], scene["operation"]["speed_kmh"]
+    g = rubber["shear_modulus"] + rubber["viscous_shear_modulus"]
+    v_max = math.sqrt(INERTIA_FRACTION * g / RUBBER_DENSITY) * 3600.0 / 1e6  # km/h
+    if not v <= v_max:
+        return (
+            f"operation.speed_kmh = {v!r}: must be <= {_g(v_max)} km/h (the model neglects inertia: the "
+            f"centrifugal stress rho V^2, rho = {RUBBER_DENSITY:g} t/mm3, must stay below {INERTIA_FRACTION:g} of "
+            f"the instantaneous shear modulus G + G* = {_g(g)} MPa, i.e. V below half the shear wave speed)"
+        )
+    return None
+
+
+def _moduli_make_a_solid(scene):
+    """K ≥ (2/3) G (Poisson's ratio of the relaxed rubber ≥ 0) and K ≤ BULK_RATIO_MAX (G + G*), and also
+    K ≤ BULK_RATIO_MAX G for a relaxed modulus G > 0 (the static footprint's)."""
+    r = scene["rubber"]
+    K, G, G_star = r["bulk_modulus"], r["shear_modulus"], r["viscous_shear_modulus"]
+    if not K >= 2.0 / 3.0 * G:
+        return (
+            f"rubber.bulk_modulus = {K!r}: must be >= 2/3 rubber.shear_modulus = {_g(2 * G / 3)} MPa (a Poisson's "
+            "ratio below 0 is a foam, not the near-incompressible rubber of the small-strain law)"
+        )
+    for name, g in (("rubber.shear_modulus + rubber.viscous_shear_modulus", G + G_star), ("rubber.shear_modulus", G)):
+        if g > 0 and not K <= BULK_RATIO_MAX * g:
+            return (
+                f"rubber.bulk_modulus = {K!r}: must be <= {BULK_RATIO_MAX:g} x {name} = {_g(BULK_RATIO_MAX * g)} MPa "
+                "(a Poisson's ratio past 0.499995: the volumetric stiffness swamps the shear one and the linear "
+                f"solve loses log10(K/G) of its 16 digits)"
+            )
+    return None
+
+
+def _thickness(scene):
+    """R0 − Ri ≥ 1e-4 R0: thinner, the radial elements' aspect ratio passes 1e4."""
+    tire = scene["tire"]
+    thickness = tire["outer_radius"] - tire["inner_radius"]
+    if thickness > 0 and not thickness >= 1e-4 * tire["outer_radius"]:
+        return (
+            f"tire.inner_radius = {tire['inner_radius']!r}: the rubber thickness R0 - Ri = {_g(thickness)} mm must be "
+            f">= 1e-4 tire.outer_radius = {_g(1e-4 * tire['outer_radius'])} mm (the radial elements' aspect ratio "
+            "would pass 1e4)"
+        )
+    return None
+
+
+def _drum_radius(scene):
+    """Rd ≥ (R0 − Ri)/8: the patch half-length a ≈ √(2 u0 Rd) stays within Rd/4 (the drum's gap parabolic)
+    only for u0 ≤ Rd/32, here at least (R0 − Ri)/256 (0.4 % of the rubber thickness)."""
+    rd, tire = scene["drum"]["radius"], scene["tire"]
+    least = (tire["outer_radius"] - tire["inner_radius"]) / 8.0
+    if not rd >= least:
+        return (
+            f"drum.radius = {rd!r}: must be >= (tire.outer_radius - tire.inner_radius)/8 = {_g(least)} mm (the patch "
+            "half-length a = sqrt(2 u0 Rd) stays within |x2| <= Rd/4, where the drum's gap is parabolic, only for "
+            "an approach u0 <= Rd/32: on a smaller drum for no load worth solving)"
+        )
+    return None
+
+
+def _axle_torque(scene):
+    """|M_axle| ≤ 2 F1 R0: a larger torque needs a friction force over twice the load (rubber: μ ≤ about 1.5)."""
+    op, R0 = scene["operation"], scene["tire"]["outer_radius"]
+    most = 2.0 * op["load"] * R0
+    if not abs(op["axle_torque"]) <= most:
+        return (
+            f"operation.axle_torque = {op['axle_torque']!r}: must be within +-2 operation.load x tire.outer_radius "
+            f"= +-{_g(most)} N.mm (a larger torque needs a friction force over twice the load; rubber's mu is "
+            "at most about 1.5)"
+        )
+    return None
+
+
+def _wlf_pole(scene):
+    """With the WLF law, every boundary temperature above its pole T_ref − C2 (log a_T diverges there)."""
+    th = scene["thermal"]
+    if th["shift_law"] != "wlf":
+        return None
+    pole = th["reference_temperature"] - th["wlf_c2"]
+    temperatures = [("thermal.ambient_temperature", th["ambient_temperature"])]
+    if th["rim"] == "fixed":
+        temperatures.append(("thermal.rim_temperature", th["rim_temperature"]))
+    for name, t in temperatures:
+        if not t > pole + 1.0:
+            return (
+                f"thermal.wlf_c2 = {th['wlf_c2']!r}: {name} = {t!r} degC must be above the WLF pole "
+                f"thermal.reference_temperature - thermal.wlf_c2 = {_g(pole)} degC by 1 K at least "
+                "(log10 a_T = -C1 (T - T_ref)/(C2 + T - T_ref) diverges there): raise thermal.wlf_c2"
+            )
+    return None
+
+
+#: the plausible ranges that involve several fields (run by ``skroll.scene.validate`` after the rows'
+#: own ranges); each takes a scene of valid fields and returns an error message, or None
+RANGE_CHECKS = [_thickness, _drum_radius, _moduli_make_a_solid, _speed_ceiling, _axle_torque, _wlf_pole]
