@@ -6,6 +6,7 @@ import pytest
 
 from skroll import SceneError, load_scene
 from skroll.scene import SCHEMA, default_scene, validate
+from skroll.thermal.heating import steady_heating
 
 TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
 
@@ -113,3 +114,30 @@ def test_an_integer_beyond_32_bits_is_refused_by_name():
 def test_a_400_digit_integer_in_set_is_refused_by_name():
     message = refused("mesh.n_fine=" + "9" * 400)
     assert message.startswith("mesh.n_fine") and "digits" in message
+
+
+# --- 3. the heat's quality gate ----------------------------------------------------------------------------
+
+
+def test_a_heat_problem_without_a_heat_path_is_refused_before_solving():
+    no_path = ["thermal.convection=given", "thermal.h_tread=0", "thermal.h_side=0", "thermal.h_rim=0"]
+    for law in ("wlf", "arrhenius", "none"):
+        with pytest.raises(SceneError, match="no heat path") as info:
+            steady_heating(load_scene(overrides=TINY + no_path + [f"thermal.shift_law={law}"]))
+        assert "thermal.h_rim" in str(info.value) and "thermal.rim" in str(info.value)
+
+
+def test_the_heat_result_carries_heat_checks_and_an_overheated_core_is_not_trusted():
+    """A shift law too weak to regulate (C1 = 0.1) lets the core pass 200 degC: untrusted, naming the law.
+    Without a shift the temperature does not enter the rubber: no ceiling, the floor and balances hold."""
+    h = steady_heating(load_scene(overrides=TINY + ["thermal.wlf_c1=0.1"]))
+    q = h.result.quality
+    checks = {c["name"]: c for c in q.checks}
+    assert {"converged", "energy_balance", "heat_source", "heat_balance", "temperature_floor"} <= set(checks)
+    assert h.thermal["peak_temperature_C"] > 200.0 and not checks["temperature_ceiling"]["passed"]
+    assert not q.trusted and any("200 degC" in r and "thermal.shift_law" in r for r in q.reasons)
+    assert h.result.summary["quality"]["trusted"] is False
+    none = steady_heating(load_scene(overrides=TINY + ["thermal.shift_law=none"])).result.quality
+    checks = {c["name"]: c for c in none.checks}
+    assert "temperature_ceiling" not in checks
+    assert all(checks[n]["passed"] for n in ("heat_source", "heat_balance", "temperature_floor"))

@@ -26,9 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model import resolve
 from .coupling import Coupling, section_of
 from .files import write_heating
 from .film import boundary_of, film_coefficients, mcadams_h
+from .quality import check_heat_path, with_heat_quality
 from .source import MODEL_DIFFERENCE_K, MODEL_ITERATIONS, FrozenSource, model_step
 
 #: the public names of the self-heating modules, importable from here
@@ -128,10 +130,14 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     T = G(T_{n−1})), else T_n = ``model_step`` (the fixed point of the source at the result's
     displacement, relaxed by ``thermal.relaxation``) and the rolling solve at T_n, started from the
     previous one, at a rolling tolerance worth the residual expected next (``inner_tolerance``; the
-    scene's once it is expected below ``thermal.tolerance``).  Raises ``HeatingNotConverged``.
+    scene's once it is expected below ``thermal.tolerance``).  Raises ``HeatingNotConverged``; a
+    SceneError before solving when the section has no heat path (``quality.check_heat_path``).  The
+    hot result's quality adds the heat checks (``skroll.thermal.quality``) to its rolling ones.
     """
     t0 = time.perf_counter()
-    c = Coupling.of(scene, disc, force)
+    model = resolve(scene)
+    check_heat_path(model)
+    c = Coupling.of(model, disc, force)
     th = c.model.thermal
     T, cold = c.cold_start(cold)
     result, history = cold, []
@@ -173,7 +179,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
         T = c.conduction.steady(q)
     summary = _summary(c, T, q, figures, result, cold, it, time.perf_counter() - t0)
     summary["history"] = history
-    return Heating(result, cold, T, q, summary, c)
+    return Heating(with_heat_quality(result, c.model, T, summary, steady=True), cold, T, q, summary, c)
 
 
 def _record(history, it, change, T_new, result, figures):
@@ -199,9 +205,11 @@ def _record(history, it, change, T_new, result, figures):
 
 def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     """The warm-up from ambient over ``minutes`` (BDF2, step ``thermal.time_step``): ``Heating`` with
-    ``curve`` = rows (time_s, peak_C, mean_C, F_R_N, power_W, rolling_solves)."""
+    ``curve`` = rows (time_s, peak_C, mean_C, F_R_N, power_W, rolling_solves).  The hot result's
+    quality adds the heat checks."""
     t0 = time.perf_counter()
-    c = Coupling.of(scene, disc, force)
+    model = resolve(scene)
+    c = Coupling.of(model, disc, force)
     th = c.model.thermal
     T0, cold = c.cold_start(cold)
     state = {"result": cold, "T_solved": T0, "solves": 1}
@@ -240,4 +248,5 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     )
     summary["storage_rate_W"] = summary["source_integral_W"] - summary["heat_out_total_W"]
     del summary["heat_balance_error"]  # not at steady state: the difference is being stored
-    return Heating(state["result"], cold, T, state["q"], summary, c, curve)
+    hot = with_heat_quality(state["result"], c.model, T, summary, steady=False)
+    return Heating(hot, cold, T, state["q"], summary, c, curve)
