@@ -41,8 +41,12 @@ from .numerics.contact import normal_pressure
 from .numerics.discretize import Discretization
 from .post import contact_summary, finished, peak_memory_mb, stress_fields
 from .result import StaticResult
+from .scene import SceneError
 
 log = logging.getLogger(__name__)
+
+#: the most load steps of a "stick" static solve without ``force`` (each is a contact solve; 4 are the default)
+MAX_LOAD_STEPS = 1000
 
 
 def solve_static(
@@ -57,12 +61,13 @@ def solve_static(
     active-set iteration starts from its contact set, with its stiffness when the
     modulus is the same and its factorization's symbolic analysis (not under "stick",
     whose anchors depend on the load path).  ``force``: build a mesh the size guard
-    (``skroll.checks.size``) would refuse.
+    (``skroll.checks.size``) would refuse, or step a "stick" load more than ``MAX_LOAD_STEPS`` times.
     """
     t_start = time.perf_counter()
     model = resolve(scene)  # a scene edited after load_scene is checked again
     check_penalties(model)
     stick = model.contact.static_tangential == "stick"
+    _check_load_steps(model, stick, force)
     start = None if stick else usable_start(start, model.geometry, "static")
     disc = discretization(model, start.disc if start is not None and disc is None else disc, "static", force)
     G = _static_shear_modulus(model)
@@ -96,6 +101,17 @@ def solve_static(
     result = finished(model, disc, summary, u, pressure, _static_stress(model, disc, u))
     operators = (rubber_key((model.rubber.bulk_modulus, G)), K, assemble) if not stick else ()
     return result.but(start=Start("static", disc, operators, system.handover(), active, np.append(u, approach)))
+
+
+def _check_load_steps(model, stick, force):
+    """A SceneError before any solve when a "stick" solve would take more than MAX_LOAD_STEPS load steps
+    (each an active-set iteration of solves), unless ``force``."""
+    steps = model.static.load_steps
+    if stick and steps > MAX_LOAD_STEPS and not force:
+        raise SceneError(
+            f"static.load_steps = {steps}: must be <= {MAX_LOAD_STEPS} (each step is an active-set iteration of "
+            f"linear solves, the stick anchors settle in a few): lower it, or pass force=True (--force) to solve anyway"
+        )
 
 
 def _static_shear_modulus(model):

@@ -2,11 +2,13 @@
 range and why), integers that fit, a quality gate on the heat, bounded work, and the Python API's
 argument checks.  Most need no solve; the two that do use a 16 × 3 × 2 mesh."""
 
+import math
+
 import pytest
 
-from skroll import SceneError, load_scene
+from skroll import SceneError, load_scene, solve_static
 from skroll.scene import SCHEMA, default_scene, validate
-from skroll.thermal.heating import steady_heating
+from skroll.thermal.heating import steady_heating, warm_up
 
 TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
 
@@ -141,3 +143,29 @@ def test_the_heat_result_carries_heat_checks_and_an_overheated_core_is_not_trust
     checks = {c["name"]: c for c in none.checks}
     assert "temperature_ceiling" not in checks
     assert all(checks[n]["passed"] for n in ("heat_source", "heat_balance", "temperature_floor"))
+
+
+# --- 4. bounded work ----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("minutes", [1e9, math.inf, math.nan, -1.0])
+def test_warm_up_refuses_minutes_out_of_range_by_name(minutes):
+    with pytest.raises(SceneError, match="--minutes"):
+        warm_up(load_scene(overrides=TINY), minutes)
+
+
+def test_a_tiny_time_step_is_refused_by_its_count():
+    scene = load_scene(overrides=TINY + ["thermal.time_step=0.01"])
+    with pytest.raises(SceneError, match=r"thermal\.time_step.*force"):
+        warm_up(scene, 1e4)
+
+
+def test_a_billion_stick_load_steps_are_refused_before_solving():
+    scene = load_scene(overrides=TINY + ["contact.static_tangential=stick", "static.load_steps=1000000000"])
+    with pytest.raises(SceneError, match=r"static\.load_steps.*force"):
+        solve_static(scene)
+
+
+@pytest.mark.parametrize("field", ["solver.max_iterations", "rolling.max_iterations", "thermal.max_iterations"])
+def test_iteration_caps_have_a_ceiling(field):
+    assert field in refused(f"{field}=1000000000")

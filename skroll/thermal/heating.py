@@ -20,7 +20,6 @@ Units: the rolling side mm, N, MPa, s; the heat side SI (W, W/m³, m) and °C (`
 """
 
 import logging
-import math
 import time
 from dataclasses import dataclass
 
@@ -30,7 +29,7 @@ from ..model import resolve
 from .coupling import Coupling, section_of
 from .files import write_heating
 from .film import boundary_of, film_coefficients, mcadams_h
-from .quality import check_heat_path, with_heat_quality
+from .quality import check_heat_path, warm_up_steps, with_heat_quality
 from .source import MODEL_DIFFERENCE_K, MODEL_ITERATIONS, FrozenSource, model_step
 
 #: the public names of the self-heating modules, importable from here
@@ -205,10 +204,12 @@ def _record(history, it, change, T_new, result, figures):
 
 def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     """The warm-up from ambient over ``minutes`` (BDF2, step ``thermal.time_step``): ``Heating`` with
-    ``curve`` = rows (time_s, peak_C, mean_C, F_R_N, power_W, rolling_solves).  The hot result's
-    quality adds the heat checks."""
+    ``curve`` = rows (time_s, peak_C, mean_C, F_R_N, power_W, rolling_solves).  ``minutes`` a finite
+    number > 0 of at most ``quality.MAX_TIME_STEPS`` time steps unless ``force`` (SceneError naming
+    "--minutes" before solving); the hot result's quality adds the heat checks."""
     t0 = time.perf_counter()
     model = resolve(scene)
+    n = warm_up_steps(model, minutes, force)
     c = Coupling.of(model, disc, force)
     th = c.model.thermal
     T0, cold = c.cold_start(cold)
@@ -237,8 +238,6 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
             )
         )
 
-    dt = th.time_step
-    n = max(1, math.ceil(minutes * 60.0 / dt - 1e-9))
     T = c.conduction.transient(T0, q_of, minutes * 60.0 / n, n, order=order, callback=record)
     summary = _summary(
         c, T, state["q"], state["figures"], state["result"], cold, state["solves"], time.perf_counter() - t0

@@ -1,5 +1,5 @@
 """The checks of a heat solve (docs/model.md#105-what-the-results-depend-on-and-limits): what is refused
-before solving (no heat path) and the quality gate of its answer, added to
+before solving (no heat path, a warm-up too long to march) and the quality gate of its answer, added to
 the hot rolling result's own checks (``skroll.checks.quality``).
 
 - ``heat_source``: ∫ q̄ dV = P = (F_R + E_out) V, to ``LIMITS["heat_source"]``;
@@ -31,6 +31,8 @@ LIMITS = {
     # K below the coldest boundary temperature, per K of the temperature rise (round-off of the solve)
     "temperature_floor": 1e-6,
 }
+#: the most time steps of a warm-up without ``force`` (each may take a rolling solve)
+MAX_TIME_STEPS = 10_000
 
 
 def check_heat_path(model):
@@ -49,6 +51,25 @@ def check_heat_path(model):
         f'W/(m2 K): {films}, thermal.tread_conductance, thermal.h_rim) and thermal.rim = "convective": the '
         'heat has nowhere to go and no steady state exists; give one of them a value > 0 or set thermal.rim = "fixed"'
     )
+
+
+def warm_up_steps(model, minutes, force=False):
+    """The number of time steps of a warm-up over ``minutes``; SceneError naming "--minutes" when it is not
+    a finite number > 0, or when it takes more than ``MAX_TIME_STEPS`` steps of ``thermal.time_step`` and
+    not ``force``."""
+    if isinstance(minutes, bool) or not isinstance(minutes, int | float | np.floating | np.integer):
+        raise TypeError(f"minutes: expected a number of minutes, not {type(minutes).__name__}")
+    if not (math.isfinite(minutes) and minutes > 0):
+        raise SceneError(f"--minutes {minutes!r}: must be a finite number > 0")
+    dt = model.thermal.time_step
+    n = max(1, math.ceil(minutes * 60.0 / dt - 1e-9))
+    if n > MAX_TIME_STEPS and not force:
+        raise SceneError(
+            f"--minutes {minutes:g} with thermal.time_step = {dt:g} s: {n:.3g} time steps, more than "
+            f"{MAX_TIME_STEPS} (each may take a rolling solve): shorten --minutes, raise thermal.time_step, "
+            "or pass force=True (--force) to march anyway"
+        )
+    return n
 
 
 def _check(name, value, limit, passed, reason):
