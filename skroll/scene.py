@@ -113,6 +113,13 @@ def _check_value(name, value, field):
     return value
 
 
+def check_argument(name, value, accepted, what):
+    """TypeError naming the argument ``name`` of the Python API unless value is None or an instance of
+    ``accepted`` (a class or tuple of classes), described to the caller as ``what``."""
+    if value is not None and not isinstance(value, accepted):
+        raise TypeError(f"{name}: expected {what} or None, not {type(value).__name__}")
+
+
 def _rim_inside_tread(scene):
     inner, outer = scene["tire"]["inner_radius"], scene["tire"]["outer_radius"]
     if not inner < outer:
@@ -268,6 +275,8 @@ def _parse_override(text):
 
 def _apply(scene, overrides):
     """Set overrides ("section.key=value" strings or a {"section.key": value} mapping) in scene, in place."""
+    if isinstance(overrides, str):
+        overrides = [overrides]  # one "section.key=value" string is one override, not its characters
     pairs = overrides.items() if isinstance(overrides, Mapping) else map(_parse_override, overrides)
     for name, value in pairs:
         section, dot, key = name.partition(".")
@@ -313,7 +322,7 @@ def load_scene(
 
     path : str or path-like, optional -- a TOML file of ``[section]`` tables.
     overrides : iterable of str -- "section.key=value" (the CLI's --set), applied
-        in order; the value is read by :func:`parse_value`.  A mapping
+        in order; the value is read by :func:`parse_value`.  One string is one override.  A mapping
         ``{"section.key": value}`` sets the values as given.
     values : mapping, optional -- ``{"section.key": value}`` set as given, after the overrides
         (``load_scene(values={"operation.load": 9000})``).

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from skroll import SceneError, load_scene, solve_static
-from skroll.scene import SCHEMA, default_scene, validate
+from skroll import SceneError, load_scene, solve_rolling, solve_static
+from skroll.scene import CROSS_CHECKS, SCHEMA, default_scene, validate
 from skroll.thermal.heating import steady_heating, warm_up
 
 TINY = ["mesh.n_fine=16", "mesh.n_radial=3", "mesh.n_axial=2"]
@@ -169,3 +169,36 @@ def test_a_billion_stick_load_steps_are_refused_before_solving():
 @pytest.mark.parametrize("field", ["solver.max_iterations", "rolling.max_iterations", "thermal.max_iterations"])
 def test_iteration_caps_have_a_ceiling(field):
     assert field in refused(f"{field}=1000000000")
+
+
+# --- 5. the Python API checks its arguments ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("solve", [solve_rolling, solve_static, steady_heating])
+@pytest.mark.parametrize("scene", [None, "scene.toml", 3])
+def test_a_scene_that_is_no_scene_is_a_type_error_naming_it(solve, scene):
+    with pytest.raises(TypeError, match="scene"):
+        solve(scene)
+
+
+@pytest.mark.parametrize("solve", [solve_rolling, solve_static])
+@pytest.mark.parametrize(("argument", "value"), [("start", "warm"), ("start", 3), ("disc", "mesh"), ("disc", 1)])
+def test_a_garbage_start_or_disc_is_a_type_error_naming_it(solve, argument, value):
+    with pytest.raises(TypeError, match=rf"{argument}\b.*(RollingResult|Discretization)"):
+        solve(load_scene(overrides=TINY), **{argument: value})
+
+
+@pytest.mark.parametrize(("argument", "value"), [("disc", "mesh"), ("cold", "warm")])
+def test_heating_checks_disc_and_cold(argument, value):
+    with pytest.raises(TypeError, match=argument):
+        steady_heating(load_scene(overrides=TINY), **{argument: value})
+    with pytest.raises(TypeError, match="minutes"):
+        warm_up(load_scene(overrides=TINY), "30")
+
+
+def test_one_override_string_is_one_override():
+    assert load_scene(overrides="operation.load=9000")["operation"]["load"] == 9000.0
+
+
+def test_cross_checks_still_a_list():
+    assert callable(CROSS_CHECKS[0])

@@ -18,7 +18,8 @@ from ..numerics.active_set import NotConverged, Start, usable_start
 from ..numerics.discretize import Discretization
 from ..numerics.linsolve import pardiso_threads
 from ..numerics.traction import TangentialLaw
-from ..result import RollingResult
+from ..result import RollingResult, StaticResult
+from ..scene import check_argument
 from . import iteration
 from .iteration import RollingNotConverged
 
@@ -29,6 +30,10 @@ SINGLE_THREAD_MAX_DOFS = 30_000
 # the largest step in slip ratio between two solves of a prescribed κ (docs/model.md §9.7)
 SLIP_RATIO_STEP = 0.02
 SLIP_RATIO_MAX_STEP = 0.05
+#: what ``start=`` accepts (solve_rolling, solve_static), as its TypeError says
+START_ACCEPTED = (
+    "an earlier result (skroll.result.RollingResult or StaticResult) or its .start (skroll.numerics.active_set.Start)"
+)
 
 
 def solve_rolling(
@@ -46,10 +51,13 @@ def solve_rolling(
     solve's to the rolling tolerance; a warm start that fails is redone cold (logged).
     ``force``: build a mesh the size guard (``skroll.checks.size``) would refuse.  ``flow_factor``:
     (n_points,) factors of B/ω at the quadrature points, constant along each point row (the
-    thermal coupling's 1/a_T(T) at the rows' (r, x3)); None: 1.
+    thermal coupling's 1/a_T(T) at the rows' (r, x3)); None: 1.  A ``start`` or ``disc`` of another type
+    is a TypeError naming it.
     """
     t_start = time.perf_counter()
     model = resolve(scene)  # a scene edited after load_scene is checked again
+    check_argument("start", start, (RollingResult, StaticResult, Start), START_ACCEPTED)
+    check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
     check_penalties(model)
     if model.operation.drive == "slip_ratio":
         return _solve_slip_ratio(model, disc, start, t_start, flow_factor)

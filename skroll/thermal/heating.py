@@ -26,6 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import resolve
+from ..numerics.discretize import Discretization
+from ..result import RollingResult
+from ..scene import check_argument
 from .coupling import Coupling, section_of
 from .files import write_heating
 from .film import boundary_of, film_coefficients, mcadams_h
@@ -121,6 +124,14 @@ def inner_tolerance(model, change, rise):
     return min(max(wanted, model.rolling.tolerance), INNER_TOLERANCE_MAX)
 
 
+def _checked(scene, disc, cold):
+    """The model of the scene after the arguments' checks (TypeError naming disc= or cold=)."""
+    model = resolve(scene)
+    check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
+    check_argument("cold", cold, RollingResult, "the cold skroll.result.RollingResult of the scene")
+    return model
+
+
 def steady_heating(scene, disc=None, force=False, cold=None):
     """The coupled steady state of a validated scene: ``Heating``.
 
@@ -134,7 +145,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     hot result's quality adds the heat checks (``skroll.thermal.quality``) to its rolling ones.
     """
     t0 = time.perf_counter()
-    model = resolve(scene)
+    model = _checked(scene, disc, cold)
     check_heat_path(model)
     c = Coupling.of(model, disc, force)
     th = c.model.thermal
@@ -208,7 +219,7 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     number > 0 of at most ``quality.MAX_TIME_STEPS`` time steps unless ``force`` (SceneError naming
     "--minutes" before solving); the hot result's quality adds the heat checks."""
     t0 = time.perf_counter()
-    model = resolve(scene)
+    model = _checked(scene, disc, cold)
     n = warm_up_steps(model, minutes, force)
     c = Coupling.of(model, disc, force)
     th = c.model.thermal
