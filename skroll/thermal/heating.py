@@ -20,15 +20,19 @@ Units: the rolling side mm, N, MPa, s; the heat side SI (W, W/m³, m) and °C (`
 """
 
 import logging
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..model import resolve
+from ..numerics.discretize import Discretization
+from ..result import RollingResult
+from ..scene import check_argument
 from .coupling import Coupling, section_of
 from .files import write_heating
 from .film import boundary_of, film_coefficients, mcadams_h
+from .quality import check_heat_path, warm_up_steps, with_heat_quality
 from .source import MODEL_DIFFERENCE_K, MODEL_ITERATIONS, FrozenSource, model_step
 
 #: the public names of the self-heating modules, importable from here
@@ -120,6 +124,14 @@ def inner_tolerance(model, change, rise):
     return min(max(wanted, model.rolling.tolerance), INNER_TOLERANCE_MAX)
 
 
+def _checked(scene, disc, cold):
+    """The model of the scene after the arguments' checks (TypeError naming disc= or cold=)."""
+    model = resolve(scene)
+    check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
+    check_argument("cold", cold, RollingResult, "the cold skroll.result.RollingResult of the scene")
+    return model
+
+
 def steady_heating(scene, disc=None, force=False, cold=None):
     """The coupled steady state of a validated scene: ``Heating``.
 
@@ -128,10 +140,14 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     T = G(T_{n−1})), else T_n = ``model_step`` (the fixed point of the source at the result's
     displacement, relaxed by ``thermal.relaxation``) and the rolling solve at T_n, started from the
     previous one, at a rolling tolerance worth the residual expected next (``inner_tolerance``; the
-    scene's once it is expected below ``thermal.tolerance``).  Raises ``HeatingNotConverged``.
+    scene's once it is expected below ``thermal.tolerance``).  Raises ``HeatingNotConverged``; a
+    SceneError before solving when the section has no heat path (``quality.check_heat_path``).  The
+    hot result's quality adds the heat checks (``skroll.thermal.quality``) to its rolling ones.
     """
     t0 = time.perf_counter()
-    c = Coupling.of(scene, disc, force)
+    model = _checked(scene, disc, cold)
+    check_heat_path(model)
+    c = Coupling.of(model, disc, force)
     th = c.model.thermal
     T, cold = c.cold_start(cold)
     result, history = cold, []
@@ -173,7 +189,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
         T = c.conduction.steady(q)
     summary = _summary(c, T, q, figures, result, cold, it, time.perf_counter() - t0)
     summary["history"] = history
-    return Heating(result, cold, T, q, summary, c)
+    return Heating(with_heat_quality(result, c.model, T, summary, steady=True), cold, T, q, summary, c)
 
 
 def _record(history, it, change, T_new, result, figures):
@@ -199,9 +215,13 @@ def _record(history, it, change, T_new, result, figures):
 
 def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     """The warm-up from ambient over ``minutes`` (BDF2, step ``thermal.time_step``): ``Heating`` with
-    ``curve`` = rows (time_s, peak_C, mean_C, F_R_N, power_W, rolling_solves)."""
+    ``curve`` = rows (time_s, peak_C, mean_C, F_R_N, power_W, rolling_solves).  ``minutes`` a finite
+    number > 0 of at most ``quality.MAX_TIME_STEPS`` time steps unless ``force`` (SceneError naming
+    "--minutes" before solving); the hot result's quality adds the heat checks."""
     t0 = time.perf_counter()
-    c = Coupling.of(scene, disc, force)
+    model = _checked(scene, disc, cold)
+    n = warm_up_steps(model, minutes, force)
+    c = Coupling.of(model, disc, force)
     th = c.model.thermal
     T0, cold = c.cold_start(cold)
     state = {"result": cold, "T_solved": T0, "solves": 1}
@@ -229,8 +249,6 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
             )
         )
 
-    dt = th.time_step
-    n = max(1, math.ceil(minutes * 60.0 / dt - 1e-9))
     T = c.conduction.transient(T0, q_of, minutes * 60.0 / n, n, order=order, callback=record)
     summary = _summary(
         c, T, state["q"], state["figures"], state["result"], cold, state["solves"], time.perf_counter() - t0
@@ -240,4 +258,5 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     )
     summary["storage_rate_W"] = summary["source_integral_W"] - summary["heat_out_total_W"]
     del summary["heat_balance_error"]  # not at steady state: the difference is being stored
-    return Heating(state["result"], cold, T, state["q"], summary, c, curve)
+    hot = with_heat_quality(state["result"], c.model, T, summary, steady=False)
+    return Heating(hot, cold, T, state["q"], summary, c, curve)
