@@ -21,6 +21,7 @@ Constraints that involve several fields are the functions in
 :data:`CROSS_CHECKS` (those of plausibility: ``skroll.schema.RANGE_CHECKS``).
 """
 
+import contextlib
 import copy
 import difflib
 import json
@@ -28,6 +29,7 @@ import math
 import numbers
 import operator
 import os
+import stat
 import tomllib
 from collections.abc import Iterable, Mapping
 
@@ -290,8 +292,12 @@ def _apply(scene, overrides):
 
 
 def _read_scene_text(path):
-    """The text of the scene file path; SceneError (naming the file) if it is a directory, cannot be
+    """The text of the scene file path; SceneError (naming the file) if it is not a regular file (a
+    directory, FIFO, device or socket: checked before it is opened, a FIFO would block), cannot be
     read, is not UTF-8 or starts with a byte-order mark.  A missing file stays FileNotFoundError."""
+    with contextlib.suppress(OSError):  # missing or unreadable: open says which
+        if not stat.S_ISREG(os.stat(path).st_mode) and not stat.S_ISDIR(os.stat(path).st_mode):
+            raise SceneError(f"scene file {path}: not a regular file (a FIFO, device or socket); give a TOML file")
     try:
         with open(path, "rb") as file:
             data = file.read()

@@ -1,6 +1,7 @@
 """Scenes: defaults, TOML files, --set overrides, round trip, and every class of bad input."""
 
 import math
+import os
 import re
 
 import pytest
@@ -291,3 +292,12 @@ def test_incomplete_scene_refused():
     del scene["solver"]
     with raises("missing section [solver]"):
         validate(scene)
+
+
+def test_a_scene_path_that_is_not_a_regular_file_is_refused_before_it_is_read(tmp_path):
+    # a FIFO would block the read for ever; a device reads without limit (or as an empty scene)
+    fifo = tmp_path / "scene.toml"
+    os.mkfifo(fifo)
+    for path in (fifo, "/dev/null"):
+        with pytest.raises(SceneError, match="not a regular file"):
+            load_scene(path)
