@@ -18,7 +18,7 @@ Each row of :data:`SCHEMA` holds
 - ``doc``: one line with the meaning and the units.
 
 Constraints that involve several fields are the functions in
-:data:`CROSS_CHECKS` (those of plausibility: ``skroll.schema.RANGE_CHECKS``).
+:data:`CROSS_CHECKS` (those of plausibility: ``skroll.ranges.RANGE_CHECKS``).
 """
 
 import contextlib
@@ -34,7 +34,8 @@ import tomllib
 from collections.abc import Iterable, Mapping
 
 from .errors import SceneError
-from .schema import INT_MAX, RANGE_CHECKS, SCHEMA
+from .ranges import INT_MAX, RANGE_CHECKS
+from .schema import SCHEMA
 
 _BOUNDS = (("gt", ">", operator.gt), ("ge", ">=", operator.ge), ("lt", "<", operator.lt), ("le", "<=", operator.le))
 

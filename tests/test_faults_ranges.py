@@ -71,7 +71,7 @@ def test_an_implausible_value_is_refused_by_name_with_its_range_and_why(field, v
 def test_a_bounded_row_says_why():
     """Every numeric row has a lower and an upper bound (or allows +inf, or is bounded by a cross check),
     and a row whose range is physics says why."""
-    cross_bounded = {"operation.speed_kmh", "operation.axle_torque"}  # by skroll.schema.RANGE_CHECKS
+    cross_bounded = {"operation.speed_kmh", "operation.axle_torque"}  # by skroll.ranges.RANGE_CHECKS
     for section, fields in SCHEMA.items():
         for key, row in fields.items():
             if row["type"] not in ("float", "int"):
