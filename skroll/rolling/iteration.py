@@ -122,7 +122,11 @@ def advance(ops, state, loop, it):
 def settle(ops, state, loop, it):
     """ "converged", "next stage" (the stage met, the next one set up) or "" (go on) after an iteration."""
     out, opts = loop.out, ops.model.rolling
-    prior = None if loop.same_map else contraction_bound(ops.rubber)  # no contraction measured: the a-priori one
+    # no contraction measured: the a-priori bound, where it is exact (0: an elastic or non-flowing rubber, the
+    # map constant); G*/(G + G*) for a flowing one let warm starts stop short (a heat solve's flow factor
+    # 2.6e-3 off its fixed point against 1.9e-4, a warm calibration off its cold fit)
+    bound = contraction_bound(ops.rubber)
+    prior = 0.0 if not loop.same_map and bound == 0.0 else None
     converged = (
         loop.x is not None
         and out.changes == 0
