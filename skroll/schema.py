@@ -12,6 +12,19 @@ SCHEMA = {
         "inner_radius": {"default": 272.8, "type": "float", "gt": 0, "doc": "Ri, inner (rim) radius, mm"},
         "tread_width": {"default": 149.0, "type": "float", "gt": 0, "doc": "H0, width at R0, mm"},
         "base_width": {"default": 162.6, "type": "float", "gt": 0, "doc": "Hi, width at Ri, mm"},
+        "shoulder_radius": {
+            "default": 0.0,
+            "type": "float",
+            "ge": 0,
+            "doc": "rho_s, radius of the rounded tread corners (0 = sharp; < min(H0/2, R0 - Ri)), mm",
+        },
+        "crown_radius": {
+            "default": math.inf,
+            "type": "float",
+            "gt": 0,
+            "allow_inf": True,
+            "doc": "R_c, radius of the crowned tread in the section (inf = flat; > H0/2), mm",
+        },
     },
     "rubber": {
         "bulk_modulus": {"default": 108.0, "type": "float", "gt": 0, "doc": "K, bulk modulus, MPa"},

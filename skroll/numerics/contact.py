@@ -8,13 +8,18 @@ import numpy as np
 import scipy.sparse as sp
 
 
-def initial_penetration(x2, approach, outer_radius, drum_radius, x1=None):
+def initial_penetration(x2, approach, outer_radius, drum_radius, x1=None, radius=None):
     """g° = u0 − x2²/(2 R0) − x2²/(2 Rd): overlap of the undeformed tire and drum (mm).
 
     The paraboloids hold near the contact; given x1, points on the far half of a
     whole ring (x1 ≤ 0, where x2 is small again) get g° = u0 − 2 R0, far open.
+    Given the points' section radius R (a profiled tread, R ≤ R0), g° = u0 −
+    (R0 − R) − x2²/(2 R) − x2²/(2 Rd), to the same order (docs/model.md, Profiles).
     """
-    g = approach - 0.5 * x2**2 * (1.0 / outer_radius + 1.0 / drum_radius)
+    if radius is None:
+        g = approach - 0.5 * x2**2 * (1.0 / outer_radius + 1.0 / drum_radius)
+    else:
+        g = approach - (outer_radius - radius) - 0.5 * x2**2 * (1.0 / radius + 1.0 / drum_radius)
     return g if x1 is None else np.where(x1 > 0, g, approach - 2.0 * outer_radius)
 
 

@@ -19,7 +19,7 @@ from ..errors import SceneError
 from .assembly import element_dofs, element_gradients, internal_force, quadrature_basis, stiffness, strain
 from .contact import initial_penetration, normal_operator
 from .linsolve import rigid_body_modes
-from .mesh import SectorMesh, build_mesh, point_rows
+from .mesh import SectorMesh, build_mesh, is_sharp, point_rows
 from .surface import TreadSurface, tread_surface
 
 log = logging.getLogger(__name__)
@@ -122,13 +122,16 @@ class Discretization:
         surf, n, tire = self.surface, self.surface.n_points, self.geometry.tire
         shape = surf.weight.shape
         x1, x2 = surf.x[0].ravel(), surf.x[1].ravel()
+        radius = None  # the flat tread: every point at R0
+        if self.sector.tread is not None or not is_sharp(tire):  # the section radius R(x3) of the points
+            radius = surf.interpolation[:n, 0::3] @ np.hypot(*self.sector.mesh.p[:2])
         return TreadLines(
             x1=x1,
             x2=x2,
             w=surf.weight.ravel(),
             phi=np.arctan2(surf.x[1], surf.x[0]),
             line=np.repeat(np.arange(shape[0]), shape[1]),
-            gap_shape=initial_penetration(x2, 0.0, tire.outer_radius, self.geometry.drum.radius, x1),
+            gap_shape=initial_penetration(x2, 0.0, tire.outer_radius, self.geometry.drum.radius, x1, radius),
             T2=self.interpolation[n : 2 * n],
             T3=self.interpolation[2 * n :],
         )

@@ -16,10 +16,13 @@ has index iφ + (nφ−1)·ir + (nφ−1)(nr−1)·iz (the ordering of
 radial and axial index — are contiguous and ordered by φ.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from skfem import MeshHex
+
+from ..errors import SceneError
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,15 @@ class SectorMesh:
     plane_strain: bool
     fixed: np.ndarray
     periodic: bool = False
+    tread: np.ndarray | None = None  # (2, K) (ir, iz) of the tread's node columns; None: the top layer
+
+    @property
+    def tread_path(self):
+        """(2, K) tensor positions (ir, iz) of the tread node columns, across the tread in order."""
+        if self.tread is not None:
+            return self.tread
+        nr, _, nz = self.shape
+        return np.vstack([np.full(nz + 1, nr), np.arange(nz + 1)])
 
     @property
     def shape(self):
@@ -127,6 +139,9 @@ def build_mesh(geometry):
     phi = graded_angles(phi_minus, phi_plus, m.fine_half_angle, m.n_fine, m.growth)
     if m.plane_strain:
         xi = np.array([-1.0, 1.0])
+    elif not is_sharp(tire):
+        half = axial_nodes(section_profile(tire), 0.5 * tire.tread_width, m.n_axial)
+        xi = half if m.half_model else np.concatenate([-half[:0:-1], half])
     elif m.half_model:
         xi = np.linspace(0.0, 1.0, m.n_axial + 1)
     else:
@@ -142,17 +157,10 @@ def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic
     ``periodic`` (phi spanning [−π, π]) the ring is closed: the elements of the
     last layer take the nodes of the layer φ = −π instead of their own, which
     stay in the node array unused and constrained (so the node numbering keeps
-    its tensor structure).
+    its tensor structure).  A profiled tire (``is_sharp`` false) is mapped by
+    ``section_points`` and its tread follows the outer boundary (``tread_path``).
     """
-    R0, Ri = tire.outer_radius, tire.inner_radius
-    H0, Hi = tire.tread_width, tire.base_width
-
-    def x3(p):
-        if plane_strain:
-            return 0.5 * H0 * p[2]
-        return 0.5 * p[2] * (Hi + (H0 - Hi) * (p[0] - Ri) / (R0 - Ri))
-
-    mesh = MeshHex.init_tensor(r, phi, xi).morphed(lambda p: p[0] * np.cos(p[1]), lambda p: p[0] * np.sin(p[1]), x3)
+    mesh, tread = _mapped_mesh(r, phi, xi, tire, half_model, plane_strain)
     nphi, nr, nz = len(phi), len(r), len(xi)
     iphi, ir, iz = np.meshgrid(np.arange(nphi), np.arange(nr), np.arange(nz), indexing="ij")
     iphi, ir, iz = iphi.ravel(), ir.ravel(), iz.ravel()
@@ -171,5 +179,211 @@ def sector_mesh(r, phi, xi, tire, half_model=False, plane_strain=False, periodic
     elif half_model:
         fixed[node[iz == 0], 2] = True
     return SectorMesh(
-        mesh, np.asarray(r), np.asarray(phi), np.asarray(xi), half_model, plane_strain, fixed.ravel(), periodic
+        mesh, np.asarray(r), np.asarray(phi), np.asarray(xi), half_model, plane_strain, fixed.ravel(), periodic, tread
     )
+
+
+def _mapped_mesh(r, phi, xi, tire, half_model, plane_strain):
+    """The Cartesian mesh of the tensor grid and the tread path (None: the top layer)."""
+    R0, Ri = tire.outer_radius, tire.inner_radius
+    H0, Hi = tire.tread_width, tire.base_width
+    if is_sharp(tire):
+
+        def x3(p):
+            if plane_strain:
+                return 0.5 * H0 * p[2]
+            return 0.5 * p[2] * (Hi + (H0 - Hi) * (p[0] - Ri) / (R0 - Ri))
+
+        grid = MeshHex.init_tensor(r, phi, xi)
+        return grid.morphed(lambda p: p[0] * np.cos(p[1]), lambda p: p[0] * np.sin(p[1]), x3), None
+    if plane_strain:
+        raise SceneError(
+            "tire.shoulder_radius, tire.crown_radius: plane strain has one axial layer and no tread profile: "
+            "set tire.shoulder_radius = 0 and tire.crown_radius = inf, or mesh.plane_strain = false"
+        )
+    profile = section_profile(tire)
+    grid = MeshHex.init_tensor(r, phi, xi)
+    radius, x3 = section_points(profile, grid.p[0], grid.p[2])
+    mesh = MeshHex(np.vstack([radius * np.cos(grid.p[1]), radius * np.sin(grid.p[1]), x3]), grid.t)
+    path = tread_path(profile, np.asarray(r), np.asarray(xi), half_model)
+    return mesh, path
+
+
+# ---------------------------------------------------------------------------- the tread profile
+#: the block corner of the section grid sits this far along the shoulder fillet (0: its start, 1: its end)
+SPLIT = 0.5
+#: the sides of the section join the tread lines down to this drop below R0, as a fraction of R0 − Ri
+TOUCH = 0.25
+#: ratio of consecutive axial element sizes away from the start of the fillet
+AXIAL_GROWTH = 1.3
+
+
+def is_sharp(tire):
+    """True for today's section: sharp tread corners and a flat tread (the trapezoid's code path)."""
+    return getattr(tire, "shoulder_radius", 0.0) == 0.0 and getattr(tire, "crown_radius", math.inf) == math.inf
+
+
+@dataclass(frozen=True)
+class Profile:
+    """The half section x3 ≥ 0 in the (r, x3) plane: a crown arc, a shoulder fillet and the sidewall.
+
+    The crown is the circle of radius ``crown`` through (R0, 0) centred on x3 = 0 (inf: the line
+    r = R0); the sidewall is the trapezoid's line from the rim corner A = (Ri, Hi/2) through
+    (R0, H0/2); the fillet of radius ``shoulder`` is tangent to both, centred at ``centre``.
+    Along the outer curve (arc length s from (R0, 0)) the crown ends at s = ``crown_length``
+    (crown angle ``alpha``) and the fillet turns from ``alpha`` to ``beta``, the angle of the
+    sidewall's outward normal (angles from e_r toward e_3).
+    """
+
+    R0: float
+    Ri: float
+    Hi: float
+    crown: float
+    shoulder: float
+    alpha: float
+    beta: float
+    crown_length: float
+    centre: tuple
+
+    @property
+    def fillet_length(self):
+        return self.shoulder * (self.beta - self.alpha)
+
+    @property
+    def split(self):
+        """Arc length of the block corner: the end of the top edge of the section grid."""
+        return self.crown_length + SPLIT * self.fillet_length
+
+    def outer(self, s):
+        """(r, x3) of the outer curve at arc length s (mm; crown, then fillet)."""
+        s = np.asarray(s, dtype=float)
+        if math.isinf(self.crown):
+            cr, cz = self.R0 + 0.0 * s, s
+        else:
+            cr, cz = self.R0 - self.crown + self.crown * np.cos(s / self.crown), self.crown * np.sin(s / self.crown)
+        b = self.alpha + (s - self.crown_length) / self.shoulder if self.shoulder > 0 else np.full_like(s, self.alpha)
+        fr, fz = self.centre[0] + self.shoulder * np.cos(b), self.centre[1] + self.shoulder * np.sin(b)
+        on_crown = s <= self.crown_length
+        return np.where(on_crown, cr, fr), np.where(on_crown, cz, fz)
+
+    @property
+    def fillet_end(self):
+        """T_s, where the fillet meets the sidewall (the corner when the shoulder is sharp)."""
+        r, z = self.outer(self.crown_length + self.fillet_length)
+        return float(r), float(z)
+
+    def side(self, u):
+        """(r, x3) at arc length u up the side edge: the sidewall from A, then the fillet back to the split."""
+        u = np.asarray(u, dtype=float)
+        tr, tz = self.fillet_end
+        length = math.hypot(tr - self.Ri, tz - 0.5 * self.Hi)
+        c = np.clip(u / length, 0.0, 1.0)
+        fr, fz = self.outer(self.crown_length + self.fillet_length - (u - length))
+        on_wall = u <= length
+        return np.where(on_wall, self.Ri + c * (tr - self.Ri), fr), np.where(on_wall, 0.5 * self.Hi + c * (tz - 0.5 * self.Hi), fz)
+
+    @property
+    def side_length(self):
+        tr, tz = self.fillet_end
+        return math.hypot(tr - self.Ri, tz - 0.5 * self.Hi) + (1.0 - SPLIT) * self.fillet_length
+
+
+def section_profile(tire):
+    """The ``Profile`` of a tire's section; ``SceneError`` naming the fields if the fillet does not fit."""
+    R0, Ri, H0, Hi = tire.outer_radius, tire.inner_radius, tire.tread_width, tire.base_width
+    rc, rho = getattr(tire, "crown_radius", math.inf), getattr(tire, "shoulder_radius", 0.0)
+    dr, dz = R0 - Ri, 0.5 * (H0 - Hi)
+    ell = math.hypot(dr, dz)
+    nu = (-dz / ell, dr / ell)  # outward normal of the sidewall
+    c = nu[0] * R0 + nu[1] * 0.5 * H0  # the sidewall: nu · x = c
+    beta = math.atan2(nu[1], nu[0])
+    if math.isinf(rc):
+        centre = (R0 - rho, (c - rho - nu[0] * (R0 - rho)) / nu[1])
+        alpha, crown_length = 0.0, centre[1]
+    else:
+        cos_gap = (c - rho - nu[0] * (R0 - rc)) / (rc - rho)
+        if not -1.0 < cos_gap < 1.0:
+            raise SceneError(_misfit(tire, "the crown arc does not meet the sidewall"))
+        alpha = beta - math.acos(cos_gap)
+        centre = (R0 - rc + (rc - rho) * math.cos(alpha), (rc - rho) * math.sin(alpha))
+        crown_length = rc * alpha
+    profile = Profile(R0, Ri, Hi, rc, rho, alpha, beta, crown_length, centre)
+    tr, tz = profile.fillet_end
+    if not (0.0 < alpha < beta or (alpha == 0.0 and centre[1] > 0.0)) or not centre[1] > 0.0:
+        raise SceneError(_misfit(tire, "the shoulder fillet does not fit on the tread"))
+    if not (tr - Ri) * dr + (tz - 0.5 * Hi) * dz > 0.0:
+        raise SceneError(_misfit(tire, "the profile drops below the rim"))
+    return profile
+
+
+def _misfit(tire, why):
+    return (
+        f"tire.shoulder_radius = {getattr(tire, 'shoulder_radius', 0.0)!r}, "
+        f"tire.crown_radius = {getattr(tire, 'crown_radius', math.inf)!r}: {why} "
+        f"(tread width {tire.tread_width!r}, rubber {tire.outer_radius - tire.inner_radius!r} mm thick)"
+    )
+
+
+def axial_nodes(profile, half_width, n_axial):
+    """ξ ∈ [0, 1] of the node columns: arc length along the top edge over its length.
+
+    Element size h0 = half_width / n_axial on the crown (today's spacing), h_arc = min(h0,
+    ρ π / (2 n_axial)) at the start of the fillet, growing by ``AXIAL_GROWTH`` per element with
+    the distance from it both ways: the fillet's loaded part has nodes on every mesh, refined with
+    n_axial.  At least n_axial elements; equidistributed in ∫ ds / h.
+    """
+    h0, length = half_width / n_axial, profile.split
+    s = np.linspace(0.0, length, 8001)
+    if profile.shoulder > 0.0:
+        h_arc = min(h0, profile.shoulder * 0.5 * math.pi / n_axial)
+        h = np.minimum(h0, h_arc + (AXIAL_GROWTH - 1.0) * np.abs(s - profile.crown_length))
+    else:
+        h = np.full_like(s, h0)
+    density = np.concatenate([[0.0], np.cumsum(0.5 * (1.0 / h[1:] + 1.0 / h[:-1]) * np.diff(s))])
+    n = max(n_axial, int(round(density[-1])))
+    xi = np.interp(np.linspace(0.0, density[-1], n + 1), density, s) / length
+    xi[0], xi[-1] = 0.0, 1.0
+    return xi
+
+
+def section_points(profile, r, xi):
+    """(radius, x3) of tensor points (r, ξ): a Coons patch of the rim, mid-plane, top edge and side edge.
+
+    t = (r − Ri)/(R0 − Ri); the top edge (t = 1) is the outer curve up to ``profile.split`` at arc
+    length |ξ| · split, the rim (t = 0) is x3 = |ξ| Hi/2, the mid-plane (ξ = 0) r = Ri + t (R0 − Ri)
+    and the side edge (|ξ| = 1) the sidewall and the rest of the fillet at arc length t · side_length.
+    For the sharp flat section this is today's map x3 = ξ w(r)/2.  x3 takes the sign of ξ.
+    """
+    p = profile
+    t, a = (np.asarray(r, dtype=float) - p.Ri) / (p.R0 - p.Ri), np.abs(xi)
+    top_r, top_z = p.outer(a * p.split)
+    side_r, side_z = p.side(t * p.side_length)
+    end_r, end_z = p.outer(p.split)
+    mid_r = p.Ri + t * (p.R0 - p.Ri)
+    radius = (1 - a) * mid_r + a * side_r + (1 - t) * p.Ri + t * top_r
+    radius -= (1 - a) * (1 - t) * p.Ri + a * (1 - t) * p.Ri + (1 - a) * t * p.R0 + a * t * end_r
+    x3 = a * side_z + (1 - t) * a * 0.5 * p.Hi + t * top_z - a * (1 - t) * 0.5 * p.Hi - a * t * end_z
+    return radius, np.sign(xi) * x3
+
+
+def tread_path(profile, sector_r, xi, half_model):
+    """(2, K) tensor positions (ir, iz) of the outer boundary's node columns, in order across the tread.
+
+    The top edge, and, with a shoulder, the side edges down to the drop TOUCH · (R0 − Ri) below R0
+    (the rest of the fillet and the sidewall's top, which a loaded tire can press on the drum).
+    """
+    nr, nz = len(sector_r) - 1, len(xi) - 1
+    top = np.vstack([np.full(nz + 1, nr), np.arange(nz + 1)])
+    if profile.shoulder == 0.0:
+        return top
+    radius, _ = section_points(profile, sector_r, np.ones_like(sector_r))
+    low, side = profile.R0 - TOUCH * (profile.R0 - profile.Ri), []
+    for ir in range(nr - 1, -1, -1):
+        if radius[ir] < low:
+            break
+        side.append(ir)
+    right = np.vstack([side, np.full(len(side), nz)]).astype(int)
+    if half_model:
+        return np.hstack([top, right])
+    left = np.vstack([side[::-1], np.zeros(len(side))]).astype(int)
+    return np.hstack([left, top, right])

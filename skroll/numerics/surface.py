@@ -1,7 +1,9 @@
-"""Quadrature on the tread surface r = R0, arranged in circumferential lines.
+"""Quadrature on the tread surface, arranged in circumferential lines.
 
-The tread is the outer node layer of the structured mesh: quadrilateral
-facets (iφ, iz), each with a Gauss rule of n×n points.  Point positions,
+The tread is the outer node layer of the structured mesh (with a shoulder
+profile also the top of the side edges: ``SectorMesh.tread_path``, the node
+columns (ir, iz) across the tread in order): quadrilateral facets (iφ, k)
+between path columns k and k + 1, each with a Gauss rule of n×n points.  Point positions,
 area weights and the interpolation operator come from the bilinear facet
 (the trace of the trilinear hex), so they are exactly what a scikit-fem
 ``FacetBasis`` would give, but in the tensor order the contact law needs:
@@ -50,15 +52,18 @@ def tread_surface(sector, points_per_direction=2, rule="gauss"):
     """
     if rule == "nodal":
         return _nodal_surface(sector, tread_surface(sector, points_per_direction))
-    nr, nphi, nz = sector.shape
+    _, nphi, _ = sector.shape
+    path = sector.tread_path
+    nz = path.shape[1] - 1  # facets across the tread
     p = sector.mesh.p
-    ip, iz = np.meshgrid(np.arange(nphi), np.arange(nz), indexing="ij")
+    ip, k = np.meshgrid(np.arange(nphi), np.arange(nz), indexing="ij")
+    (ir, iz), (ir1, iz1) = path[:, k], path[:, k + 1]
     corners = np.stack(
         [
-            sector.node(nr, ip, iz),
-            sector.node(nr, ip + 1, iz),
-            sector.node(nr, ip, iz + 1),
-            sector.node(nr, ip + 1, iz + 1),
+            sector.node(ir, ip, iz),
+            sector.node(ir, ip + 1, iz),
+            sector.node(ir1, ip, iz1),
+            sector.node(ir1, ip + 1, iz1),
         ]
     )  # (4, nphi, nz)
     s, ws = gauss_rule(points_per_direction)
@@ -91,10 +96,11 @@ def tread_surface(sector, points_per_direction=2, rule="gauss"):
 
 def _nodal_surface(sector, gauss):
     """Tread nodes as quadrature points, weights lumped from a Gauss rule."""
-    nr, nphi, nz = sector.shape
+    _, nphi, _ = sector.shape
+    path = sector.tread_path
     # on a closed ring the node layer φ = +π is the layer φ = −π: take it once
-    ip, iz = np.meshgrid(np.arange(nphi + (0 if sector.periodic else 1)), np.arange(nz + 1), indexing="ij")
-    node = sector.node(nr, ip, iz).T  # (lines = iz, along = iφ)
+    ip, k = np.meshgrid(np.arange(nphi + (0 if sector.periodic else 1)), np.arange(path.shape[1]), indexing="ij")
+    node = sector.node(path[0][k], ip, path[1][k]).T  # (lines = path columns, along = iφ)
     n = gauss.n_points
     lumped = gauss.interpolation[:n, 0::3].T @ gauss.weight.ravel()
     weight = lumped[node]
