@@ -1,4 +1,4 @@
-"""Structured hexahedral mesh of the tire sector, with its row structure.
+"""Structured hexahedral mesh of the tire sector, with its row structure, and the tread profile.
 
 The rubber ring between the rim radius Ri and the tread radius R0 is meshed in
 tensor coordinates (r, φ, ξ) and mapped to Cartesian coordinates
@@ -13,7 +13,9 @@ tread width H0 with a single element layer.
 Node (ir, iφ, iz) has index iφ + nφ·ir + nφ·nr·iz and element (ir, iφ, iz)
 has index iφ + (nφ−1)·ir + (nφ−1)(nr−1)·iz (the ordering of
 ``MeshHex.init_tensor``), so the elements of one circumferential row — same
-radial and axial index — are contiguous and ordered by φ.
+radial and axial index — are contiguous and ordered by φ.  A tread profile
+(tire.shoulder_radius, tire.crown_radius) replaces the map of (r, ξ) by
+``section_points`` on the same grid (docs/model.md, Profiles).
 """
 
 import math
@@ -216,6 +218,8 @@ SPLIT = 0.5
 TOUCH = 0.25
 #: ratio of consecutive axial element sizes away from the start of the fillet
 AXIAL_GROWTH = 1.3
+#: axial elements per quarter turn of the fillet, per mesh.n_axial, at the fillet's start
+ARC_ELEMENTS = 1.0
 
 
 def is_sharp(tire):
@@ -272,20 +276,21 @@ class Profile:
         r, z = self.outer(self.crown_length + self.fillet_length)
         return float(r), float(z)
 
-    def side(self, u):
-        """(r, x3) at arc length u up the side edge: the sidewall from A, then the fillet back to the split."""
-        u = np.asarray(u, dtype=float)
-        tr, tz = self.fillet_end
-        length = math.hypot(tr - self.Ri, tz - 0.5 * self.Hi)
-        c = np.clip(u / length, 0.0, 1.0)
-        fr, fz = self.outer(self.crown_length + self.fillet_length - (u - length))
-        on_wall = u <= length
-        return np.where(on_wall, self.Ri + c * (tr - self.Ri), fr), np.where(on_wall, 0.5 * self.Hi + c * (tz - 0.5 * self.Hi), fz)
+    @property
+    def wall_length(self):
+        """Length of the straight sidewall, from the rim corner A to T_s."""
+        return math.hypot(self.fillet_end[0] - self.Ri, self.fillet_end[1] - 0.5 * self.Hi)
 
     @property
     def side_length(self):
-        tr, tz = self.fillet_end
-        return math.hypot(tr - self.Ri, tz - 0.5 * self.Hi) + (1.0 - SPLIT) * self.fillet_length
+        return self.wall_length + (1.0 - SPLIT) * self.fillet_length
+
+    def side(self, u):
+        """(r, x3) at arc length u up the side edge: the sidewall from A, then the fillet back to the split."""
+        u, (tr, tz), length = np.asarray(u, dtype=float), self.fillet_end, self.wall_length
+        c, (fr, fz) = np.clip(u / length, 0.0, 1.0), self.outer(self.crown_length + self.fillet_length - (u - length))
+        wall = (self.Ri + c * (tr - self.Ri), 0.5 * self.Hi + c * (tz - 0.5 * self.Hi))
+        return np.where(u <= length, wall[0], fr), np.where(u <= length, wall[1], fz)
 
 
 def section_profile(tire):
@@ -309,7 +314,7 @@ def section_profile(tire):
         crown_length = rc * alpha
     profile = Profile(R0, Ri, Hi, rc, rho, alpha, beta, crown_length, centre)
     tr, tz = profile.fillet_end
-    if not (0.0 < alpha < beta or (alpha == 0.0 and centre[1] > 0.0)) or not centre[1] > 0.0:
+    if not (0.0 <= alpha < beta and centre[1] > 0.0):
         raise SceneError(_misfit(tire, "the shoulder fillet does not fit on the tread"))
     if not (tr - Ri) * dr + (tz - 0.5 * Hi) * dz > 0.0:
         raise SceneError(_misfit(tire, "the profile drops below the rim"))
@@ -328,22 +333,33 @@ def axial_nodes(profile, half_width, n_axial):
     """ξ ∈ [0, 1] of the node columns: arc length along the top edge over its length.
 
     Element size h0 = half_width / n_axial on the crown (today's spacing), h_arc = min(h0,
-    ρ π / (2 n_axial)) at the start of the fillet, growing by ``AXIAL_GROWTH`` per element with
-    the distance from it both ways: the fillet's loaded part has nodes on every mesh, refined with
-    n_axial.  At least n_axial elements; equidistributed in ∫ ds / h.
+    ρ π / (2 ARC_ELEMENTS n_axial)) at the start of the fillet, growing by ``AXIAL_GROWTH`` per
+    element with the distance from it both ways: the fillet's loaded part has nodes on every mesh,
+    refined with n_axial.  A node sits on the start of the fillet (where the curvature jumps);
+    each side is equidistributed in ∫ ds / h, no element longer than h; at least n_axial elements.
     """
-    h0, length = half_width / n_axial, profile.split
-    s = np.linspace(0.0, length, 8001)
-    if profile.shoulder > 0.0:
-        h_arc = min(h0, profile.shoulder * 0.5 * math.pi / n_axial)
-        h = np.minimum(h0, h_arc + (AXIAL_GROWTH - 1.0) * np.abs(s - profile.crown_length))
-    else:
-        h = np.full_like(s, h0)
-    density = np.concatenate([[0.0], np.cumsum(0.5 * (1.0 / h[1:] + 1.0 / h[:-1]) * np.diff(s))])
-    n = max(n_axial, int(round(density[-1])))
-    xi = np.interp(np.linspace(0.0, density[-1], n + 1), density, s) / length
+    h0, length, start = half_width / n_axial, profile.split, profile.crown_length
+    if profile.shoulder == 0.0:
+        return np.linspace(0.0, 1.0, max(n_axial, int(round(length / h0))) + 1)
+    h_arc = min(h0, profile.shoulder * 0.5 * math.pi / (ARC_ELEMENTS * n_axial))
+    crown = _equidistributed(0.0, start, h0, h_arc, start, n_min=1)
+    fillet = _equidistributed(start, length, h0, h_arc, start, n_min=2)
+    if len(crown) + len(fillet) - 2 < n_axial:
+        crown = _equidistributed(0.0, start, h0, h_arc, start, n_min=n_axial - len(fillet) + 1)
+    xi = np.concatenate([crown, fillet[1:]]) / length
     xi[0], xi[-1] = 0.0, 1.0
     return xi
+
+
+def _equidistributed(a, b, h0, h_arc, start, n_min):
+    """Nodes on [a, b] equidistributed in ∫ ds/h, h = min(h0, h_arc + (q − 1)|s − start|); ≥ n_min elements."""
+    s = np.linspace(a, b, 4001)
+    h = np.minimum(h0, h_arc + (AXIAL_GROWTH - 1.0) * np.abs(s - start))
+    density = np.concatenate([[0.0], np.cumsum(0.5 * (1.0 / h[1:] + 1.0 / h[:-1]) * np.diff(s))])
+    n = max(n_min, int(math.ceil(density[-1] - 1e-9)))  # no element over its size h
+    nodes = np.interp(np.linspace(0.0, density[-1], n + 1), density, s)
+    nodes[0], nodes[-1] = a, b
+    return nodes
 
 
 def section_points(profile, r, xi):
@@ -352,17 +368,15 @@ def section_points(profile, r, xi):
     t = (r − Ri)/(R0 − Ri); the top edge (t = 1) is the outer curve up to ``profile.split`` at arc
     length |ξ| · split, the rim (t = 0) is x3 = |ξ| Hi/2, the mid-plane (ξ = 0) r = Ri + t (R0 − Ri)
     and the side edge (|ξ| = 1) the sidewall and the rest of the fillet at arc length t · side_length.
-    For the sharp flat section this is today's map x3 = ξ w(r)/2.  x3 takes the sign of ξ.
+    For the sharp flat section this is today's map x3 = ξ w(r)/2 (the rim terms cancel); x3 ± as ξ.
     """
     p = profile
     t, a = (np.asarray(r, dtype=float) - p.Ri) / (p.R0 - p.Ri), np.abs(xi)
     top_r, top_z = p.outer(a * p.split)
     side_r, side_z = p.side(t * p.side_length)
     end_r, end_z = p.outer(p.split)
-    mid_r = p.Ri + t * (p.R0 - p.Ri)
-    radius = (1 - a) * mid_r + a * side_r + (1 - t) * p.Ri + t * top_r
-    radius -= (1 - a) * (1 - t) * p.Ri + a * (1 - t) * p.Ri + (1 - a) * t * p.R0 + a * t * end_r
-    x3 = a * side_z + (1 - t) * a * 0.5 * p.Hi + t * top_z - a * (1 - t) * 0.5 * p.Hi - a * t * end_z
+    radius = (1 - a) * (p.Ri + t * (p.R0 - p.Ri)) + a * side_r + t * top_r - (1 - a) * t * p.R0 - a * t * end_r
+    x3 = a * side_z + t * top_z - a * t * end_z
     return radius, np.sign(xi) * x3
 
 
@@ -377,11 +391,8 @@ def tread_path(profile, sector_r, xi, half_model):
     if profile.shoulder == 0.0:
         return top
     radius, _ = section_points(profile, sector_r, np.ones_like(sector_r))
-    low, side = profile.R0 - TOUCH * (profile.R0 - profile.Ri), []
-    for ir in range(nr - 1, -1, -1):
-        if radius[ir] < low:
-            break
-        side.append(ir)
+    below = radius[:nr][::-1] < profile.R0 - TOUCH * (profile.R0 - profile.Ri)  # from ir = nr − 1 down
+    side = np.arange(nr - 1, nr - 1 - int(np.argmax(np.append(below, True))), -1)
     right = np.vstack([side, np.full(len(side), nz)]).astype(int)
     if half_model:
         return np.hstack([top, right])
