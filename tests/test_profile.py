@@ -153,8 +153,9 @@ def test_small_shoulder_radius_tends_to_the_sharp_result():
 def test_shoulder_peak_pressure_converges_under_refinement():
     """A heavily loaded flat tread with a 4 mm shoulder: the peak sits on the start of the fillet and converges.
 
-    Reference 2.62 MPa (2.67 one step coarser): 32 fine elements over ±0.2 rad, 24 radial layers graded
-    16:1 toward the tread, 18 axial with twice the arc density (docs/model.md, Profiles).
+    Reference 2.63 MPa: 32 fine elements over ±0.2 rad (growth 1.4), 24 radial layers graded 16:1 toward
+    the tread, n_axial = 18 (2.65 with 16 layers 8:1 and n_axial = 12).  The ladder is not yet asymptotic:
+    72 × 12 × 9 gives 2.85 (docs/model.md, Profiles).  The sharp corner under stick grows instead.
     """
     ladder = (MESH_24, MESH_36, ["mesh.n_fine=48", "mesh.n_radial=8", "mesh.n_axial=6"])
     results = [static(*mesh, "tire.shoulder_radius=4", "operation.load=16000")["contact"] for mesh in ladder]
@@ -162,7 +163,11 @@ def test_shoulder_peak_pressure_converges_under_refinement():
     start = section_profile(model("tire.shoulder_radius=4").tire).crown_length
     assert all(c["peak_pressure_x3_mm"] == pytest.approx(start, abs=1e-6) for c in results)
     assert abs(peaks[2] - peaks[1]) < 0.5 * abs(peaks[1] - peaks[0])
-    assert peaks[2] == pytest.approx(2.62, rel=0.08)
+    assert peaks == pytest.approx([2.63] * 3, rel=0.08)
+    stick = ["contact.static_tangential=stick"]  # 11.5 kN
+    sharp = [static(*mesh, *stick)["contact"] for mesh in ladder]
+    assert all(c["peak_pressure_x3_mm"] == pytest.approx(74.5) for c in sharp)  # on the corner
+    assert sharp[0]["peak_pressure_MPa"] < sharp[1]["peak_pressure_MPa"] < sharp[2]["peak_pressure_MPa"]
 
 
 @pytest.mark.parametrize(
