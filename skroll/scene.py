@@ -31,9 +31,11 @@ import operator
 import os
 import stat
 import tomllib
+import types
 from collections.abc import Iterable, Mapping
 
 from .errors import SceneError
+from .numerics.mesh import section_profile
 from .ranges import INT_MAX, RANGE_CHECKS
 from .schema import SCHEMA
 
@@ -182,10 +184,23 @@ def _one_longitudinal_condition(scene):
     return None
 
 
+def _profile_fits(scene):
+    # the section's own construction says why a fillet or crown does not fit (numerics.mesh.section_profile)
+    tire = scene["tire"]
+    if tire["shoulder_radius"] == 0.0 and math.isinf(tire["crown_radius"]):
+        return None
+    try:
+        section_profile(types.SimpleNamespace(**tire))
+    except SceneError as error:
+        return str(error)
+    return None
+
+
 #: Checks that involve several fields; each takes a scene whose fields are all
 #: individually valid and returns an error message, or None if it holds.
 CROSS_CHECKS = [
     _rim_inside_tread,
+    _profile_fits,
     _some_shear_stiffness,
     _fine_zone_inside_sector,
     _half_model_needs_depth,

@@ -41,6 +41,23 @@ SCHEMA = {
             "why": "1 mm to 10 m: the mesh's tolerances are absolute, in mm",
             "doc": "Hi, width at Ri, mm",
         },
+        "shoulder_radius": {
+            "default": 0.0,
+            "type": "float",
+            "ge": 0,
+            "range": (0, 1e4),
+            "why": "a fillet of at most 10 m: the mesh's tolerances are absolute, in mm",
+            "doc": "rho_s, radius of the rounded tread corners (0 = sharp; < min(H0/2, R0 - Ri)), mm",
+        },
+        "crown_radius": {
+            "default": math.inf,
+            "type": "float",
+            "gt": 0,
+            "allow_inf": True,
+            "range": (1, math.inf),
+            "why": "a crown of at least 1 mm (inf: flat); it must also span the tread, R_c > H0/2",
+            "doc": "R_c, radius of the crowned tread in the section (inf = flat; > H0/2), mm",
+        },
     },
     "rubber": {
         "bulk_modulus": {

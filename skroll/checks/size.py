@@ -23,7 +23,7 @@ import numpy as np
 from ..model import resolve
 from ..numerics.discretize import for_geometry
 from ..numerics.linsolve import AUTO_PARDISO_MIN_DOFS
-from ..numerics.mesh import graded_angles
+from ..numerics.mesh import axial_nodes, graded_angles, is_sharp, section_profile
 from ..scene import SCHEMA, SceneError
 
 #: peak = a + b · DOFs^k bytes per "mode/method" (+ c_point bytes per extra volume point at q = 3);
@@ -102,6 +102,14 @@ def _fit(mode, method):
     raise KeyError(mode)
 
 
+def _axial_node_count(tire, m):
+    """Node columns across the section: n_axial + 1 (half) or 2 n_axial + 1, more with a shoulder fillet."""
+    if is_sharp(tire):
+        return m.n_axial + 1 if m.half_model else 2 * m.n_axial + 1
+    half = len(axial_nodes(section_profile(tire), 0.5 * tire.tread_width, m.n_axial))
+    return half if m.half_model else 2 * half - 1
+
+
 def estimate(model, mode="roll"):
     """The ``SizeEstimate`` of a ``mode`` ("roll" or "static") solve of a scene or ``skroll.model.Model``;
     pure and fast."""
@@ -111,7 +119,7 @@ def estimate(model, mode="roll"):
     m = model.mesh
     n_phi = n_angles(m)
     n_r = m.n_radial + 1
-    n_z = 2 if m.plane_strain else (m.n_axial + 1 if m.half_model else 2 * m.n_axial + 1)
+    n_z = 2 if m.plane_strain else _axial_node_count(model.tire, m)
     nodes = n_phi * n_r * n_z
     elements = (n_phi - 1) * (n_r - 1) * (n_z - 1)
     dofs = 3 * nodes

@@ -152,7 +152,14 @@ def section_mesh(r, xi, tire, half_model=True, plane_strain=False, refine=1):
 def annulus_section(Ri, R0, height, n_r, n_z, refine=1):
     """A rectangle Ri ≤ r ≤ R0 (mm), 0 ≤ x3 ≤ height (mm) as a section (for the closed-form tests):
     "rim" r = Ri, "tread" r = R0, "side" x3 = height and "symmetry" x3 = 0; mirror 1."""
-    tire = Tire(outer_radius=R0, inner_radius=Ri, tread_width=2 * height, base_width=2 * height)
+    tire = Tire(
+        outer_radius=R0,
+        inner_radius=Ri,
+        tread_width=2 * height,
+        base_width=2 * height,
+        shoulder_radius=0.0,
+        crown_radius=math.inf,
+    )
     s = section_mesh(np.linspace(Ri, R0, n_r + 1), np.linspace(0, 1, n_z + 1), tire, refine=refine)
     return Section(s.mesh, s.basis, s.cell, 1.0, s.boundaries)
 

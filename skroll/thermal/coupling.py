@@ -12,7 +12,9 @@ from functools import cached_property
 import numpy as np
 
 from ..checks.size import discretization
+from ..errors import SceneError
 from ..model import resolve
+from ..numerics.mesh import is_sharp
 from ..rolling import solve_rolling
 from .conduction import Conduction, section_mesh, shift_of
 from .film import boundary_of
@@ -38,6 +40,12 @@ class Coupling:
     @classmethod
     def of(cls, scene, disc=None, force=False):
         model = resolve(scene)
+        if not is_sharp(model.tire):  # the section below is the trapezoid's: its rows would not match the mesh's
+            raise SceneError(
+                f"tire.shoulder_radius = {model.tire.shoulder_radius!r}, tire.crown_radius = "
+                f"{model.tire.crown_radius!r}: self-heating meshes the trapezoid section only (for now); "
+                "use tire.shoulder_radius = 0 and tire.crown_radius = inf for skroll heat"
+            )
         disc = discretization(model, disc, "roll", force)
         th = model.thermal
         section = section_of(disc, th.refine)
