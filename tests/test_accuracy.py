@@ -132,6 +132,7 @@ def test_a_patch_reaching_the_graded_zone_is_detected_and_the_zone_adapted():
     assert a_default == 0.3 and not notes_default
 
 
+@pytest.mark.slow
 def test_a_rolling_patch_outgrowing_the_fine_zone_restarts_the_ladder_on_a_wider_zone():
     # the scene's mesh as the coarsest rung, its fine zone ±0.1 rad: the rolling patch (~0.1 rad) fills it
     scene = load_scene(
@@ -227,6 +228,7 @@ def test_the_sector_study_grows_on_the_energy_out_and_on_the_enlarged_check():
 # --- the ladder on the coarse paper scene ---------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_ladder_on_the_coarse_paper_scene_bounds_the_difference_to_one_finer_solve():
     scene = load_scene(overrides=["accuracy.elements_per_contact_length=6", "accuracy.target=0.02"])
     result = solve_accurate(scene)
@@ -288,6 +290,7 @@ CHEAP_LADDER = MESH_24 + [
 ]
 
 
+@pytest.mark.slow
 def test_sweep_with_accuracy_fills_the_error_columns_and_resumes(tmp_path):
     argv = ["--vary", "operation.load=8000,11500", "--jobs", "1", "--quiet", "--no-fields"]
     argv += [a for s in CHEAP_LADDER for a in ("--set", s)]

@@ -80,6 +80,7 @@ def test_fit_recovers_viscous_shear_modulus(synthetic, tmp_path, capsys):
     assert fitted["rubber"]["epsilon0"] == 0.01 and fitted["mesh"]["n_fine"] == 16
 
 
+@pytest.mark.slow
 def test_two_parameter_fit_on_a_band(tmp_path):
     """--fit epsilon0,viscous_shear_modulus on a band: from a start outside it the fit reaches the band
     (the Gauss-Newton steps aim at its edge, so it ends on the edge, within the tolerance), reports a
@@ -137,6 +138,7 @@ def test_interpolated_warm_state_is_linear_in_ln_p_along_a_short_line():
     assert _interpolated({"rubber.epsilon0": 0.0101}, (a, nearest)) is nearest
 
 
+@pytest.mark.slow
 def test_warm_batched_fit_lands_on_the_fit_of_cold_solves(tmp_path):
     """The default fit (ε0 alone to a band it cannot reach, so a true minimum of the residual) from warm,
     batched evaluations on a pool of two workers ends where scipy's least_squares ends on cold solves

@@ -248,6 +248,7 @@ def test_scene_refuses_conflicting_operation():
         ),
     ],
 )
+@pytest.mark.slow
 def test_hard_cases_converge_or_fail_clearly(overrides):
     # never a NaN or an unflagged wrong number: converged and finite, else a named error
     try:

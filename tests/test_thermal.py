@@ -318,6 +318,7 @@ def test_warm_up_rises_monotonically_towards_the_steady_state(coupled):
     assert h.thermal["peak_temperature_C"] == pytest.approx(steady.thermal["peak_temperature_C"], abs=0.05)
 
 
+@pytest.mark.slow
 def test_the_hot_state_at_70_kmh_converges_on_the_default_mesh():
     """The paper figures' hottest fast point (11.5 kN, 70 km/h, peak ~99 degC): its stiff hot flow
     needs a march that is the same function of u at every call. A Newton start taken from the last
