@@ -55,6 +55,7 @@ def _files(data, n_rows=None):
     return rows
 
 
+@pytest.mark.slow
 def test_fig3_profiles(f3):
     rows = _files(f3)
     assert {r[0] for r in rows[1:]} == {"rolling", "rolling_mu1", "static_drum", "static_flat"}
@@ -153,6 +154,7 @@ def test_fig5_and_drum_radius_agree(f5, fd):
     assert a == pytest.approx(b, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_a_scene_two_figures_share_is_solved_once(everything, f3, f5, fd):
     """make_all solves 11.5 kN on the 1000 mm drum (calibrated) once: fig3's rolling case, fig4's cold solve
     (at the scene's 60 km/h), fig5's and drum_radius's rows are that one solve, bit for bit; every other point is

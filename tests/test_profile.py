@@ -150,6 +150,7 @@ def test_small_shoulder_radius_tends_to_the_sharp_result():
     assert gaps[-1, 1] < 0.02
 
 
+@pytest.mark.slow
 def test_shoulder_peak_pressure_converges_under_refinement():
     """A heavily loaded flat tread with a 4 mm shoulder: the peak sits on the start of the fillet and converges.
 

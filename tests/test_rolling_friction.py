@@ -289,6 +289,7 @@ def moderate_slip():
     }
 
 
+@pytest.mark.slow
 def test_moderate_slip_converges_trusted_and_balances_power(moderate_slip):
     # κ = ±0.05 with μ = 1: a quarter of the patch slides; the power balance P_drum = P_axle +
     # P_viscous + P_friction (+ E_out) closes, and braking pushes F2 forward, driving backward
@@ -300,6 +301,7 @@ def test_moderate_slip_converges_trusted_and_balances_power(moderate_slip):
     assert out[0.05]["traction"]["longitudinal_force_N"] < 0 < out[-0.05]["traction"]["longitudinal_force_N"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kappa", [-0.05, 0.05])
 def test_stick_slip_transition_is_where_the_shear_reaches_the_coulomb_bound(moderate_slip, kappa):
     """κ = ±0.05, μ = 1: the centre line sticks from the entry and slides toward the exit. Its reported

@@ -35,6 +35,7 @@ def fast(tmp_path_factory):
     return out, data, tables
 
 
+@pytest.mark.slow
 def test_the_csvs_hold_the_columns_the_plot_draws(fast, tmp_path):
     out, data, tables = fast
     assert Path(data["png"]).stat().st_size > 10_000
@@ -50,6 +51,7 @@ def test_the_csvs_hold_the_columns_the_plot_draws(fast, tmp_path):
     assert Path(self_heating.plot(tmp_path, (11500.0, 60.0), "test")).is_file()
 
 
+@pytest.mark.slow
 def test_the_data_obey_the_model(fast):
     _, _, t = fast
     ambient = 25.0
@@ -73,6 +75,7 @@ def test_the_data_obey_the_model(fast):
     assert s["temperature_C"].max() == pytest.approx(v["peak_temperature_C"][at_map][0], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_the_quality_gate_and_the_rubber_are_recorded(fast):
     """Each steady state's quality gate is in the CSVs (0/1), and the caption names the rubber's G, G*, ε0."""
     _, _, t = fast

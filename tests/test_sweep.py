@@ -178,6 +178,7 @@ def synthetic(tmp_path_factory):
     return path, [r["F_R"] for r in rows]
 
 
+@pytest.mark.slow
 def test_calibrate_recovers_epsilon0(synthetic, tmp_path, capsys):
     from skroll.studies import calibrate
 
