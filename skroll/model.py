@@ -7,12 +7,15 @@ units and meaning of each row in its docstring, so a new field is still one row 
 The functionality of these classes is a struct.
 """
 
+import contextlib
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from .numerics.material import Rubber
-from .scene import SCHEMA, validate
+from .scene import SCHEMA, SceneError, validate
 
 _TYPES = {"float": float, "int": int, "bool": bool}
 
@@ -127,4 +130,45 @@ def resolve(scene):
     return Model(**{s: cls(**scene[s]) for s, cls in RECORDS.items()})
 
 
-__all__ = ["RECORDS", "Geometry", "Model", "resolve", *(cls.__name__ for cls in RECORDS.values())]
+#: the scene fields that scale a solve's numbers, named when its arithmetic overflows
+SCALING_FIELDS = (
+    "operation.load",
+    "operation.speed_kmh",
+    "rubber.bulk_modulus",
+    "rubber.shear_modulus",
+    "rubber.viscous_shear_modulus",
+    "contact.normal_penalty",
+    "contact.tangential_penalty",
+)
+
+
+@contextlib.contextmanager
+def overflow_named(model, what):
+    """The block with numpy's overflow raised (``np.errstate(over="raise")``; "invalid" and "divide" stay as
+    they are: some code uses inf and nan on purpose); a FloatingPointError becomes a SceneError naming the
+    scene fields that scale the solve, with their values: an error, not a warning and a trusted result."""
+    try:
+        with np.errstate(over="raise"):
+            yield
+    except FloatingPointError as err:
+        fields = ", ".join(f"{name} = {_value(model, name)}" for name in SCALING_FIELDS)
+        raise SceneError(
+            f"{what}: arithmetic overflow ({err}): a number of the solve left the floating-point range; "
+            f"the scene fields that scale it: {fields}: bring them nearer to the defaults"
+        ) from err
+
+
+def _value(model, name):
+    section, _, key = name.partition(".")
+    return f"{model.scene[section][key]:g}"
+
+
+__all__ = [
+    "RECORDS",
+    "SCALING_FIELDS",
+    "Geometry",
+    "Model",
+    "overflow_named",
+    "resolve",
+    *(cls.__name__ for cls in RECORDS.values()),
+]

@@ -254,8 +254,16 @@ def write_results(result: Result, out_dir: str | os.PathLike) -> Path:
 
     An earlier results.json is removed first and the new one written last, so a results.json in
     out_dir always belongs to the fields.vtu beside it; it ends with its :func:`checksum`.  Raises
-    :class:`OutputError` on a write error.
+    :class:`OutputError` on a write error (and then leaves no fields.vtu without a results.json).
     """
+    from .result import Result  # lazy, as under TYPE_CHECKING above
+
+    if not isinstance(result, Result):
+        raise TypeError(
+            f"result: expected a skroll result (StaticResult or RollingResult), not {type(result).__name__}"
+        )
+    if not isinstance(out_dir, str | os.PathLike):
+        raise TypeError(f"out_dir: expected a directory path (str or os.PathLike), not {type(out_dir).__name__}")
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -270,5 +278,10 @@ def write_results(result: Result, out_dir: str | os.PathLike) -> Path:
             cell_data={k: [v] for k, v in result.cell_data.items()},
         ),
     )
-    write_text_atomic(out / "results.json", results_text(result.summary))
+    try:
+        write_text_atomic(out / "results.json", results_text(result.summary))
+    except OutputError:  # no fields.vtu without its results.json (a full disk after the larger file)
+        with contextlib.suppress(OSError):
+            (out / "fields.vtu").unlink()
+        raise
     return out

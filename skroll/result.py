@@ -261,6 +261,13 @@ class Result:
         """A copy with some fields changed (``dataclasses.replace``)."""
         return dataclasses.replace(self, **changes)
 
+    def __getstate__(self):
+        """Pickled (multiprocessing) without ``start``: its operators hold closures, and it is only a warm start."""
+        state = dict(self.__dict__)
+        if "start" in state:
+            state["start"] = None
+        return state
+
 
 @dataclass(frozen=True)
 class _Answers(Result):

@@ -47,7 +47,7 @@ def _fmt(value):
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return json.dumps(value)
+        return json.dumps(value, ensure_ascii=False)  # the user's text as typed, not \u escapes
     if isinstance(value, numbers.Integral):
         if abs(int(value)).bit_length() > 200:  # str() is limited to 4300 digits; the digits are noise here
             return f"{'-' if value < 0 else ''}<an integer of {_digits(int(value))} digits>"
@@ -293,8 +293,10 @@ def _parse_override(text):
 
 def _apply(scene, overrides):
     """Set overrides ("section.key=value" strings or a {"section.key": value} mapping) in scene, in place."""
-    if isinstance(overrides, str):
-        overrides = [overrides]  # one "section.key=value" string is one override, not its characters
+    if isinstance(overrides, str | Iterable) and not isinstance(overrides, Mapping):  # one string: one override
+        overrides = [overrides] if isinstance(overrides, str) else list(overrides)
+    if not isinstance(overrides, Mapping | list) or not all(isinstance(o, str) for o in overrides or ()):
+        raise TypeError('overrides: expected "section.key=value" strings or a {"section.key": value} mapping')
     pairs = overrides.items() if isinstance(overrides, Mapping) else map(_parse_override, overrides)
     for name, value in pairs:
         section, dot, key = name.partition(".")
@@ -354,6 +356,8 @@ def load_scene(
     with a byte-order mark, on invalid TOML, a malformed override or an invalid scene;
     FileNotFoundError if the file does not exist.
     """
+    check_argument("path", path, (str, bytes, os.PathLike), "a scene TOML file path (str or os.PathLike)")
+    check_argument("values", values, Mapping, 'a {"section.key": value} mapping')
     scene = default_scene()
     if path is not None:
         try:
@@ -370,13 +374,13 @@ def load_scene(
 
 
 def as_scene(scene_or_path=None, overrides=()):
-    """The validated scene from a scene dict, a TOML path or None (the paper's scene), then overrides.
-
-    overrides : as for :func:`load_scene` ("section.key=value" strings or a
-        ``{"section.key": value}`` mapping).  A given dict is copied, not modified.
+    """The validated scene from a scene dict, a TOML path or None (the paper's scene), then overrides:
+    as for :func:`load_scene` ("section.key=value" strings or a ``{"section.key": value}`` mapping).
+    A given dict is copied, not modified.
     """
     if isinstance(scene_or_path, Mapping):
         return validate(_apply(copy.deepcopy(dict(scene_or_path)), overrides))
+    check_argument("base_scene", scene_or_path, (str, bytes, os.PathLike), "a scene dict or a TOML file path")
     return load_scene(scene_or_path, overrides)
 
 

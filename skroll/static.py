@@ -22,7 +22,7 @@ import numpy as np
 
 from .checks.scope import ScopeError, check_contact, check_penalties, check_scope
 from .checks.size import discretization
-from .model import Model, resolve
+from .model import Model, overflow_named, resolve
 from .numerics import material
 from .numerics.active_set import (
     ContactNotConverged,
@@ -72,9 +72,16 @@ def solve_static(
     model = resolve(scene)  # a scene edited after load_scene is checked again
     check_argument("start", start, (StaticResult, RollingResult, Start), START_ACCEPTED)
     check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
+    check_argument("force", force, (bool, np.bool_), "True or False")
     check_penalties(model)
     stick = model.contact.static_tangential == "stick"
     _check_load_steps(model, stick, force)
+    with overflow_named(model, "static solve"):  # an overflow is a SceneError naming the scaling fields
+        return _solve(model, disc, start, force, stick, t_start)
+
+
+def _solve(model, disc, start, force, stick, t_start):
+    """The static solve of solve_static once its arguments are checked."""
     start = None if stick else usable_start(start, model.geometry, "static")
     disc = discretization(model, start.disc if start is not None and disc is None else disc, "static", force)
     G = _static_shear_modulus(model)

@@ -53,6 +53,12 @@ def _internal(err):
     return f"internal error ({type(err).__name__}: {text})"
 
 
+def traceback_wanted():
+    """SKROLL_TRACEBACK set to anything but "", "0", "false", "no" or "off" (any case): SKROLL_TRACEBACK=0
+    means no traceback, as a user who sets it to switch it off expects."""
+    return os.environ.get("SKROLL_TRACEBACK", "").strip().lower() not in ("", "0", "false", "no", "off")
+
+
 def main(argv=None):
     """Run ``skroll`` on argv (default ``sys.argv[1:]``); returns the exit code."""
     with quiet_streams():
@@ -87,6 +93,6 @@ def _main(argv):
     except OutputError as err:
         return fail("skroll", err, EXIT_WRITE)
     except Exception as err:
-        if os.environ.get("SKROLL_TRACEBACK"):
+        if traceback_wanted():
             raise
         return fail("skroll", _internal(err), EXIT_INTERNAL)

@@ -137,6 +137,11 @@ def out_dir_value(text):
     """``--out``: a directory; the empty string (which would mean the current directory) refused."""
     if text == "":
         raise argparse.ArgumentTypeError("empty: give a directory ('.' for the current one)")
+    if text == "~" or text.startswith(("~/", "~" + os.sep)) or (text.startswith("~") and "/" not in text):
+        raise argparse.ArgumentTypeError(
+            f"'{text}': a '~' the shell did not expand (it was quoted, or followed '='): write $HOME or the full "
+            "path (./~ for a directory named ~)"
+        )
     return text
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..checks.scope import ScopeError, check_penalties
 from ..checks.size import discretization
-from ..model import Model, resolve
+from ..model import Model, overflow_named, resolve
 from ..numerics import traction
 from ..numerics.active_set import NotConverged, Start, usable_start
 from ..numerics.discretize import Discretization
@@ -58,11 +58,14 @@ def solve_rolling(
     model = resolve(scene)  # a scene edited after load_scene is checked again
     check_argument("start", start, (RollingResult, StaticResult, Start), START_ACCEPTED)
     check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
+    check_argument("force", force, (bool, np.bool_), "True or False")
+    check_argument("flow_factor", flow_factor, np.ndarray, "a numpy array of B/ω factors, one per quadrature point")
     check_penalties(model)
-    if model.operation.drive == "slip_ratio":
-        return _solve_slip_ratio(model, disc, start, t_start, flow_factor)
-    law = TangentialLaw.of(model.operation, model.contact)
-    return _solve_prescribed(model, disc, start, t_start, law, force, flow_factor)
+    with overflow_named(model, "rolling solve"):  # an overflow is a SceneError naming the scaling fields
+        if model.operation.drive == "slip_ratio":
+            return _solve_slip_ratio(model, disc, start, t_start, flow_factor)
+        law = TangentialLaw.of(model.operation, model.contact)
+        return _solve_prescribed(model, disc, start, t_start, law, force, flow_factor)
 
 
 def _solve_prescribed(model, disc, start, t_start, law, force=False, flow_factor=None):

@@ -31,6 +31,7 @@ import copy
 import logging
 import math
 import time
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -48,6 +49,7 @@ from .ladder import (
     transfer,
     with_mesh,
 )
+from .runners import check_arguments
 from .sector import SECTOR_SHARE, SECTOR_STEPS, _fr, _Solver, footprint, sector_study
 
 #: the public names of the accuracy modules, importable from here
@@ -104,6 +106,9 @@ def solve_accurate(scene, force=False, target=None):
     Returns the finest rung's ``RollingResult`` with its error_estimate (see the module docstring).
     """
     t_start = time.perf_counter()
+    check_arguments("solve_accurate", target=(target, "number"))
+    if not isinstance(scene, Mapping):
+        raise TypeError(f"solve_accurate: scene: expected a scene dict (skroll.load_scene), not {type(scene).__name__}")
     scene = validate(scene)
     requested = copy.deepcopy(scene)
     acc = scene["accuracy"]

@@ -40,6 +40,7 @@ from .evaluations import LINEAR_SPAN, _evaluations, solve_task
 from .evaluations import _Model as _Model  # benchmarks/calibration_inexact.py patches _Model._task here
 from .parameters import B_OMEGA, DEFAULT_BOUNDS, EPS0, _start_and_bounds, _values, fit_names
 from .report import STOP_REASONS, TOLERANCE, _report, stop_reason, write_outputs
+from .runners import check_arguments
 from .targets import CalibrationError, make_target, residuals
 
 #: the public names of the calibration modules, importable from here
@@ -113,6 +114,7 @@ def calibrate(
     failed evaluation, SweepError if another process uses work_dir.
     """
     t0 = time.perf_counter()
+    _check_arguments(loads, target, jobs, scan, tolerance, xtol, work_dir, fit, max_evaluations)
     base_scene = as_scene(base_scene)
     names = fit_names(fit, fit_b_over_omega)
     loads, goal, target_info = make_target(loads, target, band, measured)
@@ -121,6 +123,15 @@ def calibrate(
     with _evaluations(base_scene, loads, goal, work_dir, progress, jobs, scheduler, executor) as model:
         fit = _fit(model, start, names, probed, ln_bounds, scan, xtol, max_evaluations)
     return _report(model, *fit, names, probed, start, bounds, ln_bounds, target_info, t0, settings)
+
+
+def _check_arguments(loads, target, jobs, scan, tolerance, xtol, work_dir, fit, max_evaluations):
+    """calibrate's TypeError for an argument of another type, naming it (runners.check_arguments)."""
+    check_arguments(
+        "calibrate", loads=(loads, "numbers"), target=(target, "number"), jobs=(jobs, "int"), scan=(scan, "int"),
+        tolerance=(tolerance, "number"), xtol=(xtol, "number"), work_dir=(work_dir, "path"), fit=(fit, "names"),
+        max_evaluations=(max_evaluations, "int"),
+    )  # fmt: skip
 
 
 def _settings(goal, tolerance, xtol, max_evaluations):

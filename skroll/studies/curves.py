@@ -36,7 +36,7 @@ import numpy as np
 
 from ..output import atomic_write, open_atomic, prepare_out_dir
 from ..scene import as_scene
-from .runners import _run_locally
+from .runners import _run_locally, check_arguments
 from .sweep import _check_sizes
 
 #: most values of one curve per μ
@@ -172,6 +172,10 @@ def run_curve(base_scene, kind, max_value, points=11, mus=(), symmetric=True, jo
     force : do not refuse a mesh the size guard (``skroll.checks.size``) finds too large for this
         machine's memory shared by the jobs (SizeError, before anything runs).
     """
+    check_arguments(
+        "run_curve", kind=(kind, "text"), max_value=(max_value, "number"), points=(points, "int"),
+        mus=(mus, "numbers"), jobs=(jobs, "int"),
+    )  # fmt: skip
     tasks, chains, var = plan(base_scene, kind, max_value, points, mus, symmetric)
     if not force:
         _check_sizes([t[2] for t in tasks], "roll", jobs)

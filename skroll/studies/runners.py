@@ -2,8 +2,10 @@
 given), or on a Dask distributed cluster; a point whose worker is lost is recorded as failed."""
 
 import concurrent.futures as cf
+import numbers
 import os
 import time
+from collections.abc import Collection, Mapping
 
 from .points import SweepError
 from .processes import process_pool
@@ -75,3 +77,47 @@ def _run_on(pool, todo, args, finish):
         chain = futures[future]
         for i, row in zip(chain, _chain_rows(future, len(chain))):
             finish(i, row)
+
+
+#: what each kind of study argument accepts, as its TypeError says (check_arguments)
+ACCEPTS = {
+    "int": "a whole number (int)",
+    "number": "a number (int or float)",
+    "numbers": "a list of numbers (int or float)",
+    "path": "a path (str or os.PathLike)",
+    "text": "a str",
+    "names": "field names: a list of str or one comma-separated str",
+    "values": "a {section.key: values} mapping or (section.key, values) pairs, values a list, tuple or array; "
+    "or a list of point dicts",
+}
+
+
+def _is_number(value):
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+_TESTS = {
+    "int": lambda v: isinstance(v, numbers.Integral) and not isinstance(v, bool),
+    "number": _is_number,
+    "numbers": lambda v: isinstance(v, Collection) and not isinstance(v, str) and all(_is_number(x) for x in v),
+    "path": lambda v: isinstance(v, str | os.PathLike),
+    "text": lambda v: isinstance(v, str),
+    "names": lambda v: isinstance(v, str) or isinstance(v, Collection) and all(isinstance(x, str) for x in v),
+    "values": lambda v: _is_variations(list(v.items()) if isinstance(v, Mapping) else v),
+}
+
+
+def _is_variations(v):
+    def values(x):
+        return isinstance(x, Collection) and not isinstance(x, str | bytes | Mapping)
+
+    pair = lambda p: isinstance(p, list | tuple) and len(p) == 2 and isinstance(p[0], str) and values(p[1])  # noqa: E731
+    return isinstance(v, list | tuple) and all(isinstance(p, Mapping) or pair(p) for p in v)
+
+
+def check_arguments(function, **named):
+    """A TypeError naming the first argument of ``function`` (name=(value, kind), kind a key of ACCEPTS) whose
+    value is neither None nor of its kind: the entry check of run_sweep, run_curve, calibrate, solve_accurate."""
+    for name, (value, kind) in named.items():
+        if value is not None and not _TESTS[kind](value):
+            raise TypeError(f"{function}: {name}: expected {ACCEPTS[kind]} or None, not {type(value).__name__}")

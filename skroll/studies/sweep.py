@@ -48,7 +48,7 @@ from .chains import CHAIN_LENGTH, MAX_EXTRAPOLATION, chains
 from .points import MAX_POINTS, SweepError, expand, point_dir_name, point_name, scene_hash
 from .processes import output_lock
 from .progress import _Progress, _Rows
-from .runners import _run_locally, _run_on_dask
+from .runners import _run_locally, _run_on_dask, check_arguments
 from .solving import MODES, solve_chain, solve_point
 from .store import _reuse
 
@@ -102,7 +102,7 @@ def run_sweep(
     in this call, 0 if read back from a previous run), the numbers of :data:`skroll.studies.points.CSV_COLUMNS`,
     ``scene`` (resolved) and ``summary`` (the results.json content, None for a failed point).
     """
-    base_scene = _base_scene(base_scene, mode, accuracy)
+    base_scene = _checked_base_scene(base_scene, variations, mode, jobs, out, max_points, accuracy)
     points, names, scenes, labels = _plan(base_scene, variations, mode, max_points)
     if not force and scheduler is None:
         _check_sizes(scenes, mode, jobs)
@@ -116,6 +116,16 @@ def run_sweep(
         collected.live = True
         _solve_chains(collected, chains(points, scenes, todo, mode), mode, out, keep_fields, scheduler, jobs, executor)
     return collected.rows
+
+
+def _checked_base_scene(base_scene, variations, mode, jobs, out, max_points, accuracy):
+    """run_sweep's base scene (:func:`_base_scene`) after its arguments' checks: a TypeError for an argument
+    of another type, naming it (runners.check_arguments)."""
+    check_arguments(
+        "run_sweep", variations=(variations, "values"), jobs=(jobs, "int"), max_points=(max_points, "int"),
+        accuracy=(accuracy, "number"), out=(out, "path"), mode=(mode, "text"),
+    )  # fmt: skip
+    return _base_scene(base_scene, mode, accuracy)
 
 
 def _base_scene(base_scene, mode, accuracy=None):
@@ -164,8 +174,13 @@ def _plan(base_scene, variations, mode, max_points=MAX_POINTS):
     SweepError before anything runs."""
     points, names = expand(variations, max_points)
     scenes = [as_scene(base_scene, p) for p in points]  # SceneError before anything runs
-    if len({point_name(p) for p in points}) != len(points):
-        raise SweepError("two points of the sweep have the same values")
+    seen = {}
+    for p in points:
+        if seen.setdefault(point_name(p), p) is not p:
+            raise SweepError(
+                f"two points of the sweep have the same values ({point_name(p)}): give each value of a --vary or "
+                "--range once (a value twice in one list, or 1000 and 1e3)"
+            )
     labels = [point_dir_name(p, s, mode) for p, s in zip(points, scenes)]
     return points, names, scenes, labels
 

@@ -95,6 +95,12 @@ def make_target(loads, target=None, band=None, measured=None):
     loads = [float(v) for v in loads]
     if not loads:
         raise CalibrationError("no loads to fit")
+    twice = sorted({v for v in loads if loads.count(v) > 1})
+    if twice and measured is None:  # (measured data may repeat a load: each row is a measurement)
+        raise CalibrationError(
+            f"loads {', '.join(f'{v:g}' for v in loads)}: {twice[0]:g} N is given twice: give each load once "
+            "(a repeated load costs a solve and only weights the fit)"
+        )
     return loads, goal, info
 
 

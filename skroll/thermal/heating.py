@@ -124,11 +124,14 @@ def inner_tolerance(model, change, rise):
     return min(max(wanted, model.rolling.tolerance), INNER_TOLERANCE_MAX)
 
 
-def _checked(scene, disc, cold):
-    """The model of the scene after the arguments' checks (TypeError naming disc= or cold=)."""
+def _checked(scene, disc, cold, force, order=2):
+    """The model of the scene after the arguments' checks (TypeError naming disc=, cold=, force= or order=)."""
     model = resolve(scene)
     check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
     check_argument("cold", cold, RollingResult, "the cold skroll.result.RollingResult of the scene")
+    check_argument("force", force, (bool, np.bool_), "True or False")
+    if isinstance(order, bool) or order not in (1, 2):
+        raise TypeError(f"order: expected 1 (backward Euler) or 2 (BDF2), not {order!r}")
     return model
 
 
@@ -145,7 +148,7 @@ def steady_heating(scene, disc=None, force=False, cold=None):
     hot result's quality adds the heat checks (``skroll.thermal.quality``) to its rolling ones.
     """
     t0 = time.perf_counter()
-    model = _checked(scene, disc, cold)
+    model = _checked(scene, disc, cold, force)
     check_heat_path(model)
     c = Coupling.of(model, disc, force)
     th = c.model.thermal
@@ -219,7 +222,7 @@ def warm_up(scene, minutes, disc=None, force=False, cold=None, order=2):
     number > 0 of at most ``quality.MAX_TIME_STEPS`` time steps unless ``force`` (SceneError naming
     "--minutes" before solving); the hot result's quality adds the heat checks."""
     t0 = time.perf_counter()
-    model = _checked(scene, disc, cold)
+    model = _checked(scene, disc, cold, force, order)
     n = warm_up_steps(model, minutes, force)
     c = Coupling.of(model, disc, force)
     th = c.model.thermal
