@@ -47,6 +47,7 @@ def synthetic(tmp_path_factory):
     return [r["load_N"] for r in rows], [r["F_R"] for r in rows]
 
 
+@pytest.mark.slow
 def test_fit_recovers_viscous_shear_modulus(synthetic, tmp_path, capsys):
     """--fit viscous_shear_modulus from G* = 3.2 finds the G* = 4.0 that generated the data; the written
     TOML round-trips through load_scene; sensitivities reported for the fitted and the flow-law values."""

@@ -127,6 +127,7 @@ def test_slope_at_free_rolling_is_the_adhesion_stiffness(longitudinal):
         assert slope == pytest.approx(stiffness, rel=2e-3)
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_jobs():
     # catches: chains that depend on the number of processes, rows finished in the wrong place
     runs = [run_curve(coarse(), "longitudinal", H, points=3, jobs=j, progress=False) for j in (1, 2)]

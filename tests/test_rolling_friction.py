@@ -78,6 +78,7 @@ def test_slip_zones_and_fields(sliding):
     assert check["passed"] == (t["coulomb_residual"] <= 0.01)
 
 
+@pytest.mark.slow
 def test_elastic_rubber_resistance_is_friction_alone():
     # G* = 0: nothing dissipates in the rubber, F_R = 0; the drum work goes into friction (and the
     # discretisation residual of the adhesion solve, measured by its μ = inf twin)
@@ -361,6 +362,7 @@ def test_braking_with_friction_converges_on_the_default_mesh():
     assert r["rolling"]["energy_balance_error"] < 0.01
 
 
+@pytest.mark.slow
 def test_cornering_with_friction_ends_on_a_consistent_contact_set():
     # α = 6°, μ = 1: the adhesion stage pins points at the tread edge's exit that have no consistent
     # state under adhesion; under Coulomb they have one, and the friction stage must reach it (before:

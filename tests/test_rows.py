@@ -373,6 +373,7 @@ if __name__ == "__main__":
     benchmark()
 
 
+@pytest.mark.slow
 def test_periodic_start_gives_the_long_time_limit():
     """A closed ring marched from its own end state equals many revolutions marched from rest."""
     from skroll.numerics.rows import march

@@ -46,6 +46,7 @@ def test_product_order_and_bad_values(coarse, tmp_path):
     assert not list(tmp_path.iterdir())  # nothing ran: the scenes are validated first
 
 
+@pytest.mark.slow
 def test_failure_recorded_then_resume(coarse, tmp_path):
     """A point made to fail (ScopeError: 18 % compression) is recorded; the other completes; a rerun
     reuses the solved point (file untouched, solved = 0) and retries only the failed one."""
@@ -84,6 +85,7 @@ def test_failure_recorded_then_resume(coarse, tmp_path):
     assert _reuse(ok_dir, scene_hash(ok["scene"], "roll"), "roll") is not None
 
 
+@pytest.mark.slow
 def test_cli_parallel_static(tmp_path, capsys):
     """The command line with two local worker processes, static mode, a range and --set."""
     out = tmp_path / "cli"

@@ -297,6 +297,7 @@ def test_a_coupling_that_does_not_settle_stops_with_a_clear_error():
     assert len(err.value.history) == 2
 
 
+@pytest.mark.slow
 def test_cli_heat_steady_and_transient(tmp_path, capsys):
     base = [f"--set={o}" for o in MESH_24 + CALIBRATED]
     assert main(["heat", *base, "--set=thermal.shift_law=none", "--out", str(tmp_path / "s"), "--quiet"]) == 0

@@ -128,6 +128,7 @@ def test_chains_follow_neighbours_and_do_not_depend_on_jobs():
     assert loads == [[11500, 10000, 8000, 7000], [6000, 5000]]  # a greedy path from the first point
 
 
+@pytest.mark.slow
 def test_sweep_results_are_the_same_whatever_jobs():
     variations = {"operation.load": [6000, 7000, 8000, 9000, 10000]}
     one = run_sweep(scene(), variations, jobs=1, progress=False)
