@@ -15,6 +15,9 @@ from functools import cached_property
 import numpy as np
 
 from .model import Model
+from .numerics.active_set import Start
+from .numerics.discretize import Discretization
+from .scene import check_argument
 
 OPTIONAL = {"optional": True}  # left out of the summary while None
 INTERNAL = {"internal": True}  # never in the summary
@@ -321,3 +324,15 @@ class RollingResult(_Answers):
     point_data: dict = field(default=None, metadata=INTERNAL, repr=False)
     cell_data: dict = field(default=None, metadata=INTERNAL, repr=False)
     start: object = field(default=None, metadata=INTERNAL, repr=False)
+
+
+def check_solve_arguments(start=None, disc=None, force=False):
+    """The TypeError of a solve's ``start=`` (a result or its ``.start``), ``disc=`` and ``force=`` of another type
+    (solve_static, solve_rolling, the heat coupling)."""
+    check_argument(
+        "start", start, (StaticResult, RollingResult, Start),
+        "an earlier result (skroll.result.StaticResult or RollingResult) or its .start "
+        "(skroll.numerics.active_set.Start)",
+    )  # fmt: skip
+    check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
+    check_argument("force", force, (bool, np.bool_), "True or False")

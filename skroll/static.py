@@ -40,15 +40,11 @@ from .numerics.closure import bordered_solve
 from .numerics.contact import normal_pressure
 from .numerics.discretize import Discretization
 from .post import contact_summary, finished, peak_memory_mb, stress_fields
-from .result import RollingResult, StaticResult
-from .scene import SceneError, check_argument
+from .result import StaticResult, check_solve_arguments
+from .scene import SceneError
 
 log = logging.getLogger(__name__)
 
-#: what ``start=`` accepts, as its TypeError says
-START_ACCEPTED = (
-    "an earlier result (skroll.result.StaticResult or RollingResult) or its .start (skroll.numerics.active_set.Start)"
-)
 #: the most load steps of a "stick" static solve without ``force`` (each is a contact solve; 4 are the default)
 MAX_LOAD_STEPS = 1000
 
@@ -70,9 +66,7 @@ def solve_static(
     """
     t_start = time.perf_counter()
     model = resolve(scene)  # a scene edited after load_scene is checked again
-    check_argument("start", start, (StaticResult, RollingResult, Start), START_ACCEPTED)
-    check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
-    check_argument("force", force, (bool, np.bool_), "True or False")
+    check_solve_arguments(start, disc, force)
     check_penalties(model)
     stick = model.contact.static_tangential == "stick"
     _check_load_steps(model, stick, force)

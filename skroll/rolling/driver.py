@@ -18,7 +18,7 @@ from ..numerics.active_set import NotConverged, Start, usable_start
 from ..numerics.discretize import Discretization
 from ..numerics.linsolve import pardiso_threads
 from ..numerics.traction import TangentialLaw
-from ..result import RollingResult, StaticResult
+from ..result import RollingResult, check_solve_arguments
 from ..scene import check_argument
 from . import iteration
 from .iteration import RollingNotConverged
@@ -30,10 +30,6 @@ SINGLE_THREAD_MAX_DOFS = 30_000
 # the largest step in slip ratio between two solves of a prescribed κ (docs/model.md §9.7)
 SLIP_RATIO_STEP = 0.02
 SLIP_RATIO_MAX_STEP = 0.05
-#: what ``start=`` accepts (solve_rolling, solve_static), as its TypeError says
-START_ACCEPTED = (
-    "an earlier result (skroll.result.RollingResult or StaticResult) or its .start (skroll.numerics.active_set.Start)"
-)
 
 
 def solve_rolling(
@@ -56,9 +52,7 @@ def solve_rolling(
     """
     t_start = time.perf_counter()
     model = resolve(scene)  # a scene edited after load_scene is checked again
-    check_argument("start", start, (RollingResult, StaticResult, Start), START_ACCEPTED)
-    check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
-    check_argument("force", force, (bool, np.bool_), "True or False")
+    check_solve_arguments(start, disc, force)
     check_argument("flow_factor", flow_factor, np.ndarray, "a numpy array of B/ω factors, one per quadrature point")
     check_penalties(model)
     with overflow_named(model, "rolling solve"):  # an overflow is a SceneError naming the scaling fields

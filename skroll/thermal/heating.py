@@ -26,8 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import resolve
-from ..numerics.discretize import Discretization
-from ..result import RollingResult
+from ..result import RollingResult, check_solve_arguments
 from ..scene import check_argument
 from .coupling import Coupling, section_of
 from .files import write_heating
@@ -127,9 +126,8 @@ def inner_tolerance(model, change, rise):
 def _checked(scene, disc, cold, force, order=2):
     """The model of the scene after the arguments' checks (TypeError naming disc=, cold=, force= or order=)."""
     model = resolve(scene)
-    check_argument("disc", disc, Discretization, "a skroll.numerics.discretize.Discretization")
+    check_solve_arguments(disc=disc, force=force)
     check_argument("cold", cold, RollingResult, "the cold skroll.result.RollingResult of the scene")
-    check_argument("force", force, (bool, np.bool_), "True or False")
     if isinstance(order, bool) or order not in (1, 2):
         raise TypeError(f"order: expected 1 (backward Euler) or 2 (BDF2), not {order!r}")
     return model
