@@ -285,6 +285,11 @@ class _Answers(Result):
     approach_mm: float = None
     contact: Contact = field(default=None, metadata={"record": Contact})
     profile: Profile = field(default=None, metadata={"record": Profile})
+    # the fields and the warm start: not in the summary, so their place among the fields is free
+    sector: object = field(default=None, metadata=INTERNAL, repr=False)
+    point_data: dict = field(default=None, metadata=INTERNAL, repr=False)
+    cell_data: dict = field(default=None, metadata=INTERNAL, repr=False)
+    start: object = field(default=None, metadata=INTERNAL, repr=False)
 
 
 @dataclass(frozen=True)
@@ -299,10 +304,6 @@ class StaticResult(_Answers):
     solver: StaticSolverStats = field(default=None, metadata={"record": StaticSolverStats})
     quality: Quality = field(default=None, metadata={"record": Quality})
     error_estimate: dict = field(default=None, metadata=OPTIONAL)
-    sector: object = field(default=None, metadata=INTERNAL, repr=False)
-    point_data: dict = field(default=None, metadata=INTERNAL, repr=False)
-    cell_data: dict = field(default=None, metadata=INTERNAL, repr=False)
-    start: object = field(default=None, metadata=INTERNAL, repr=False)
 
 
 @dataclass(frozen=True)
@@ -320,10 +321,6 @@ class RollingResult(_Answers):
     thermal: dict = field(default=None, metadata=OPTIONAL)
     error_estimate: dict = field(default=None, metadata=OPTIONAL)
     flow_factor: np.ndarray = field(default=None, metadata=INTERNAL, repr=False)
-    sector: object = field(default=None, metadata=INTERNAL, repr=False)
-    point_data: dict = field(default=None, metadata=INTERNAL, repr=False)
-    cell_data: dict = field(default=None, metadata=INTERNAL, repr=False)
-    start: object = field(default=None, metadata=INTERNAL, repr=False)
 
 
 def check_solve_arguments(start=None, disc=None, force=False):
